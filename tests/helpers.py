@@ -1,0 +1,67 @@
+"""Shared test helpers: tolerances as named constants, pose comparison, finite differences."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+# Tolerances (named so that nobody loosens one silently).
+TOL_POSE_POS_M = 1e-9  # position agreement of two exact computations [m]
+TOL_POSE_ROT = 1e-9  # rotation agreement (Frobenius norm of R1 - R2)
+FD_STEP = 1e-6  # central-difference step
+FD_RTOL = 1e-6  # relative tolerance of a central difference against an analytic derivative
+FD_ATOL = 1e-7
+
+
+def assert_pose_close(
+    T1: np.ndarray, T2: np.ndarray, pos_tol: float = TOL_POSE_POS_M, rot_tol: float = TOL_POSE_ROT
+) -> None:
+    """Assert two homogeneous transforms (4, 4) agree in position and rotation."""
+    T1 = np.asarray(T1, dtype=float)
+    T2 = np.asarray(T2, dtype=float)
+    dp = np.linalg.norm(T1[:3, 3] - T2[:3, 3])
+    dR = np.linalg.norm(T1[:3, :3] - T2[:3, :3])
+    assert dp <= pos_tol, f"positions differ by {dp:.3e} m (tol {pos_tol:.1e})"
+    assert dR <= rot_tol, f"rotations differ by {dR:.3e} (tol {rot_tol:.1e})"
+    np.testing.assert_allclose(T1[3], [0.0, 0.0, 0.0, 1.0], atol=1e-15)
+
+
+def finite_difference(
+    f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float = FD_STEP
+) -> np.ndarray:
+    """Central-difference Jacobian of f at x: shape f(x).shape + x.shape."""
+    x = np.asarray(x, dtype=float)
+    f0 = np.asarray(f(x), dtype=float)
+    out = np.empty(f0.shape + x.shape)
+    for idx in np.ndindex(x.shape):
+        e = np.zeros_like(x)
+        e[idx] = h
+        out[(...,) + idx] = (np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2.0 * h)
+    return out
+
+
+def assert_derivative(
+    f: Callable[[np.ndarray], np.ndarray],
+    df: Callable[[np.ndarray], np.ndarray],
+    x: np.ndarray,
+    h: float = FD_STEP,
+    rtol: float = FD_RTOL,
+    atol: float = FD_ATOL,
+) -> None:
+    """Assert an analytic derivative df(x) matches the central difference of f at x."""
+    np.testing.assert_allclose(np.asarray(df(x)), finite_difference(f, x, h), rtol=rtol, atol=atol)
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random rotation matrix (3, 3)."""
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
