@@ -1,0 +1,645 @@
+"""Analytic inverse kinematics of the S-R-S arm KUKA LWR IV+ (thesis §2.2, Eq. (2.7)-(2.30)).
+
+Conventions
+-----------
+* The arm angle psi is the rotation about the shoulder-wrist axis e_sw that takes the reference
+  arm plane (q3 = 0, elbow angle q4 >= 0) to the actual arm plane, Eq. (2.11)-(2.15).
+  It is computed as the angle of R_0^w = R_0^3 (R_0^{3,o})^T, so it is also defined for the
+  stretched arm (q4 = 0); it is undefined only when the wrist centre is on the shoulder axis z0.
+* For a given pose and psi there are up to 8 solutions: the thesis formulas give q2, q4, q6
+  from arccos in [0, pi] (the "base" branch); each of the sign flips
+  (q1+pi, -q2, q3+pi), (q3+pi, -q4, q5+pi), (q5+pi, -q6, q7+pi) gives the same pose and the
+  same elbow position, hence the same psi. These are the branches of ``ik_all``; the joint-limit
+  repair of Eq. (2.29)-(2.30) picks one of them.
+* Branch choice of ``ik``: (1) the thesis repair sequence (Eq. (2.29)-(2.30) for q1, q3, q5,
+  q7, applied once each in that order) if the result is within limits; (2) else the first
+  feasible branch in the order base, flip2, flip4, flip6, flip2+4, flip2+6, flip4+6, all three;
+  with ``q_ref`` the feasible branch closest to ``q_ref``. (3) If no branch is within limits
+  (q2 or q6 beyond +-120 deg), the nearest arm angle with a feasible branch is searched on a
+  0.5 deg grid (thesis §2.2, last paragraph).
+* Departures from the thesis: atan2 instead of tan (2.22), (2.23b), (2.28a), (2.28c), with the
+  signs chosen for sin(q2) > 0, sin(q6) > 0; the reference-plane angles q1^o, q2^o of
+  Eq. (2.18), which the thesis leaves implicit, are solved in closed form; at sin(q2) = 0 or
+  sin(q6) = 0 (coupled axes) the sum q1 + q3 (q5 + q7) is split equally. Eq. (2.17) was checked
+  numerically against the FK of Table 2.1: with l_se,3 = (0, -d3, 0) and l_ew,4 = (0, 0, d5)
+  one gets |x_sw|^2 = d3^2 + d5^2 + 2 d3 d5 cos(q4), so (2.17) is correct as printed (q4 = 0 is
+  the stretched arm); no sign fix is needed. Note Eq. (2.3) is printed in the reverse order;
+  the product is T_0^7 = T_0^1 T_1^2 ... T_6^7.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from ropewind.exceptions import InvalidInputError, UnreachableError
+
+__all__ = ["AnalyticIK", "BRANCH_ORDER"]
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+#: Fallback branch order; bit 1 = flip of q2, bit 2 = flip of q4, bit 4 = flip of q6.
+BRANCH_ORDER = (0, 1, 2, 4, 3, 5, 6, 7)
+_EPS_SIN = 1e-13  # |sin q2|, |sin q6| below: coupled axes, q1+q3 (q5+q7) split equally;
+# above it the atan2 polar form reproduces R exactly even when the angles are noise-dominated
+_EPS_AXIS = 1e-6  # wrist centre within this distance of z0 [m]: reference plane undefined
+_TOL_REACH = 1e-9  # tolerance on cos(q4) outside [-1, 1]
+_TOL_LIMIT = 1e-12  # joint limit tolerance [rad]; values within it are clipped
+_PSI_GRID_STEP = math.radians(0.5)
+
+
+def _wrap(a: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    if -_PI < a <= _PI:
+        return a
+    a = math.fmod(a + _PI, _TWO_PI)
+    if a <= 0.0:
+        a += _TWO_PI
+    return a - _PI
+
+
+def _wrap_np(a: np.ndarray) -> np.ndarray:
+    return _PI - np.mod(_PI - a, _TWO_PI)
+
+
+def _flip(q: list[float], bits: int) -> list[float]:
+    """Apply the sign-branch flips of Eq. (2.29) to a base solution (list of 7 floats).
+
+    At a coupled-axis singularity (q2 = 0 or q6 = 0 exactly in the base solution) only the sum
+    q1 + q3 (q5 + q7) matters; it is re-split equally after the flips so that both angles stay
+    within +-90 deg, whatever pi the flips added to the sum.
+    """
+    coupled_sh = q[1] == 0.0 and math.copysign(1.0, q[1]) > 0  # exact 0 from the split branch
+    coupled_wr = q[5] == 0.0 and math.copysign(1.0, q[5]) > 0
+    q = list(q)
+    if bits & 1:
+        q[0] += _PI
+        q[1] = -q[1]
+        q[2] += _PI
+    if bits & 2:
+        q[2] += _PI
+        q[3] = -q[3]
+        q[4] += _PI
+    if bits & 4:
+        q[4] += _PI
+        q[5] = -q[5]
+        q[6] += _PI
+    for i in (0, 2, 4, 6):
+        q[i] = _wrap(q[i])
+    if coupled_sh:
+        q[0] = q[2] = 0.5 * _wrap(q[0] + q[2])
+    if coupled_wr:
+        q[4] = q[6] = 0.5 * _wrap(q[4] + q[6])
+    return q
+
+
+class AnalyticIK:
+    """Closed-form IK of thesis §2.2 with tool offset, limits, branches and batch form.
+
+    Args:
+        d3: shoulder-elbow distance [m] (Table A.1).
+        d5: elbow-wrist distance [m] (Table A.1).
+        q_min: lower joint limits [rad], shape (7,).
+        q_max: upper joint limits [rad], shape (7,).
+        tool_offset: TCP distance from the wrist centre along z7 [m].
+        shoulder_height: z of the shoulder (DH frame 0) in the base frame [m].
+    """
+
+    def __init__(
+        self,
+        d3: float,
+        d5: float,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+        tool_offset: float = 0.0,
+        shoulder_height: float = 0.0,
+    ) -> None:
+        self.d3 = float(d3)
+        self.d5 = float(d5)
+        self.q_min = np.array(q_min, dtype=float)
+        self.q_max = np.array(q_max, dtype=float)
+        self.q_min.setflags(write=False)
+        self.q_max.setflags(write=False)
+        self._qmin = [float(v) for v in self.q_min]
+        self._qmax = [float(v) for v in self.q_max]
+        self.tool_offset = float(tool_offset)
+        self.shoulder_height = float(shoulder_height)
+
+    # ------------------------------------------------------------------ validation
+    @staticmethod
+    def _check_pose(T: object) -> np.ndarray:
+        try:
+            T = np.asarray(T, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError("T_base_tcp must be a (4, 4) array of floats") from exc
+        if T.shape != (4, 4):
+            raise InvalidInputError(f"T_base_tcp must have shape (4, 4), got shape {T.shape}")
+        if not np.isfinite(T).all():
+            raise InvalidInputError("T_base_tcp must be finite (shape (4, 4)), got NaN/inf")
+        R = T[:3, :3]
+        err = np.abs(R.T @ R - np.eye(3)).max()
+        if err > 1e-6 or np.linalg.det(R) < 0:
+            raise InvalidInputError(
+                f"T_base_tcp[:3, :3] must be a rotation matrix (|R^T R - I| = {err:.2e})"
+            )
+        if np.abs(T[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-9:
+            raise InvalidInputError("T_base_tcp last row must be [0, 0, 0, 1]")
+        return T
+
+    @staticmethod
+    def _check_psi(psi: object) -> float:
+        try:
+            p = float(psi)  # type: ignore[arg-type]
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"psi must be a float [rad], got {psi!r}") from exc
+        if not math.isfinite(p):
+            raise InvalidInputError(f"psi must be finite [rad], got {p}")
+        return p
+
+    # ------------------------------------------------------------------ scalar core
+    def _wrist(self, T: np.ndarray) -> tuple[list[float], float, float, float]:
+        """Rotation (row-major list) and wrist-centre position in the shoulder frame."""
+        r = T[:3, :3].ravel().tolist()
+        t = self.tool_offset
+        x = float(T[0, 3]) - t * r[2]  # wrist centre = TCP - tool_offset * z7
+        y = float(T[1, 3]) - t * r[5]
+        z = float(T[2, 3]) - t * r[8] - self.shoulder_height
+        return r, x, y, z
+
+    def _base(
+        self, r: list[float], x: float, y: float, z: float, psi: float
+    ) -> tuple[list[float] | None, str]:
+        """Base solution (q2, q4, q6 >= 0) of Eq. (2.17)-(2.28), or (None, reason)."""
+        d3, d5 = self.d3, self.d5
+        L2 = x * x + y * y + z * z
+        c4 = (L2 - d3 * d3 - d5 * d5) / (2.0 * d3 * d5)  # Eq. (2.17)
+        if c4 > 1.0 + _TOL_REACH:
+            return None, (
+                f"wrist centre at distance {math.sqrt(L2):.4f} m from the shoulder is beyond the "
+                f"reach d3 + d5 = {d3 + d5:.4f} m"
+            )
+        if c4 < -1.0 - _TOL_REACH:
+            return None, (
+                f"wrist centre at distance {math.sqrt(L2):.4f} m from the shoulder is closer than "
+                f"|d3 - d5| = {abs(d3 - d5):.4f} m"
+            )
+        c4 = min(1.0, max(-1.0, c4))
+        q4 = math.acos(c4)
+        rxy = math.hypot(x, y)
+        if rxy < _EPS_AXIS:
+            return None, (
+                f"singular: wrist centre on the shoulder axis z0 (distance {rxy:.2e} m), the "
+                "reference plane of the arm angle is undefined"
+            )
+        # Reference plane, Eq. (2.18) with q3 = 0, solved in closed form:
+        # x_sw = [c1 (A c2 - B s2), s1 (A c2 - B s2), A s2 + B c2], A = d5 s4, B = d3 + d5 c4.
+        s4 = math.sin(q4)
+        q1o = math.atan2(y, x)
+        q2o = math.atan2(-rxy, z) + math.atan2(d5 * s4, d3 + d5 * c4)
+        c1, s1 = math.cos(q1o), math.sin(q1o)
+        c2, s2 = math.cos(q2o), math.sin(q2o)
+        # R_0^{3,o} = R_0^3(q1o, q2o, 0), columns x3 = (c1c2, s1c2, s2), y3 = (c1s2, s1s2, -c2),
+        # z3 = (-s1, c1, 0), cf. Eq. (2.21).
+        o = (c1 * c2, c1 * s2, -s1, s1 * c2, s1 * s2, c1, s2, -c2, 0.0)
+        L = math.sqrt(L2)
+        ex, ey, ez = x / L, y / L, z / L
+        # R_0^w(psi) = I + sin(psi) S(e) + (1 - cos(psi)) S(e)^2, Eq. (2.11)
+        sp, cp = math.sin(psi), math.cos(psi)
+        v = 1.0 - cp
+        w = (
+            cp + v * ex * ex,
+            v * ex * ey - sp * ez,
+            v * ex * ez + sp * ey,
+            v * ex * ey + sp * ez,
+            cp + v * ey * ey,
+            v * ey * ez - sp * ex,
+            v * ex * ez - sp * ey,
+            v * ey * ez + sp * ex,
+            cp + v * ez * ez,
+        )
+        # R_0^3(psi) = R_0^w R_0^{3,o}, Eq. (2.15) (= A_s sin + B_s cos + C_s, Eq. (2.19))
+        a = [
+            w[3 * i] * o[j] + w[3 * i + 1] * o[3 + j] + w[3 * i + 2] * o[6 + j]
+            for i in range(3)
+            for j in range(3)
+        ]
+        # Eq. (2.23a) as atan2: sin(q2) = |(R_0^3)_{12,22}| is exact near q2 = 0, acos is not.
+        s2 = math.hypot(a[1], a[4])
+        q2 = math.atan2(s2, -a[7])
+        if s2 > _EPS_SIN:
+            q1 = math.atan2(a[4], a[1])  # Eq. (2.22), atan2 with sin(q2) > 0
+        else:  # q2 = 0: R_0^3 = Rz(q1 + q3) Rx(-pi/2), split q1 + q3 equally
+            q1 = 0.5 * math.atan2(a[3], a[0])
+            q2 = 0.0  # exact zero marks the coupled case for _flip
+        # q3 from R_0^2(q1, q2)^T R_0^3 = Rz(q3) Rx(-pi/2): equals Eq. (2.23b) in exact
+        # arithmetic, and stays consistent with q1 near q2 = 0 where (2.23b) is 0/0.
+        c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+        q3 = math.atan2(-s1 * a[0] + c1 * a[3], c1 * c2 * a[0] + s1 * c2 * a[3] + s2 * a[6])
+        # R_0^4 = R_0^3 R_3^4, R_3^4 = Rz(q4) Rx(pi/2) = [[c4,0,s4],[s4,0,-c4],[0,1,0]]
+        b = (
+            a[0] * c4 + a[1] * s4,
+            a[2],
+            a[0] * s4 - a[1] * c4,
+            a[3] * c4 + a[4] * s4,
+            a[5],
+            a[3] * s4 - a[4] * c4,
+            a[6] * c4 + a[7] * s4,
+            a[8],
+            a[6] * s4 - a[7] * c4,
+        )
+        # R_4^7 = (R_0^4)^T R_0^7, Eq. (2.24)
+        m = [
+            b[i] * r[j] + b[3 + i] * r[3 + j] + b[6 + i] * r[6 + j]
+            for i in range(3)
+            for j in range(3)
+        ]
+        s6 = math.hypot(m[2], m[5])
+        q6 = math.atan2(s6, m[8])  # Eq. (2.28b) as atan2
+        if s6 > _EPS_SIN:
+            q5 = math.atan2(-m[5], -m[2])  # Eq. (2.28a)
+        else:  # q6 = 0: R_4^7 = Rz(q5 + q7), split equally
+            q5 = 0.5 * math.atan2(m[3], m[0])
+            q6 = 0.0  # exact zero marks the coupled case for _flip
+        # q7 from R_4^6(q5, q6)^T R_4^7 = Rz(q7): equals Eq. (2.28c), consistent near q6 = 0
+        c5, s5, c6, s6 = math.cos(q5), math.sin(q5), math.cos(q6), math.sin(q6)
+        q7 = math.atan2(-s5 * m[0] + c5 * m[3], c5 * c6 * m[0] + s5 * c6 * m[3] + s6 * m[6])
+        return [q1, q2, q3, q4, q5, q6, q7], ""
+
+    def _within(self, q: list[float]) -> bool:
+        lo, hi = self._qmin, self._qmax
+        for i in range(7):
+            if q[i] < lo[i] - _TOL_LIMIT or q[i] > hi[i] + _TOL_LIMIT:
+                return False
+        return True
+
+    def _clip(self, q: list[float]) -> np.ndarray:
+        return np.minimum(np.maximum(np.array(q), self.q_min), self.q_max)
+
+    def _thesis_bits(self, q: list[float]) -> int:
+        """Flip bits chosen by the repair sequence of Eq. (2.29)-(2.30) for q1, q3, q5, q7."""
+        lo, hi = self._qmin, self._qmax
+        bits = 0
+        q = list(q)
+        for i, bit in ((0, 1), (2, 2), (4, 4), (6, 4)):
+            if q[i] < lo[i] or q[i] > hi[i]:
+                bits ^= bit
+                q = _flip(q, bit)
+        return bits
+
+    def _select(self, base: list[float], q_ref: np.ndarray | None) -> list[float] | None:
+        if q_ref is not None:
+            best, best_d = None, math.inf
+            for bits in BRANCH_ORDER:
+                qb = _flip(base, bits)
+                if self._within(qb):
+                    dist = sum((qb[i] - q_ref[i]) ** 2 for i in range(7))
+                    if dist < best_d:
+                        best, best_d = qb, dist
+            return best
+        qb = _flip(base, self._thesis_bits(base))
+        if self._within(qb):
+            return qb
+        for bits in BRANCH_ORDER:
+            qb = _flip(base, bits)
+            if self._within(qb):
+                return qb
+        return None
+
+    # ------------------------------------------------------------------ public API
+    def ik(
+        self,
+        T_base_tcp: np.ndarray,
+        psi: float,
+        *,
+        q_ref: np.ndarray | None = None,
+        search_psi: bool = True,
+        return_psi: bool = False,
+    ) -> np.ndarray | tuple[np.ndarray, float]:
+        """Joint angles for a TCP pose and an arm angle; see the module docstring.
+
+        Args:
+            T_base_tcp: TCP pose in the base frame, shape (4, 4).
+            psi: arm angle [rad].
+            q_ref: optional reference configuration [rad], shape (7,).
+            search_psi: search the nearest feasible arm angle if psi has no feasible branch.
+            return_psi: also return the arm angle used [rad].
+
+        Returns:
+            q [rad], shape (7,) within the joint limits (or (q, psi_used)).
+
+        Raises:
+            UnreachableError: out of reach, only limit-violating solutions, singular.
+        """
+        T = self._check_pose(T_base_tcp)
+        psi = self._check_psi(psi)
+        r, x, y, z = self._wrist(T)
+        base, reason = self._base(r, x, y, z, psi)
+        if base is None:
+            raise UnreachableError(reason, position=T[:3, 3], pose=T)
+        q = self._select(base, q_ref)
+        if q is not None:
+            qa = self._clip(q)
+            return (qa, psi) if return_psi else qa
+        if base[3] > self._qmax[3] + _TOL_LIMIT:
+            raise UnreachableError(
+                f"elbow angle |q4| = {base[3]:.4f} rad exceeds its limit {self._qmax[3]:.4f} rad "
+                "for every arm angle (wrist centre too close to the shoulder)",
+                position=T[:3, 3],
+                pose=T,
+            )
+        if not search_psi:
+            raise UnreachableError(
+                f"no IK branch within the joint limits at arm angle psi = {psi:.4f} rad "
+                f"(base branch q = {np.array2string(np.array(base), precision=3)})",
+                position=T[:3, 3],
+                pose=T,
+            )
+        psi2 = self._search_psi(T, psi)
+        if psi2 is None:
+            raise UnreachableError(
+                "no arm angle gives a solution within the joint limits "
+                f"(searched a {math.degrees(_PSI_GRID_STEP):.1f} deg grid)",
+                position=T[:3, 3],
+                pose=T,
+            )
+        base, _ = self._base(r, x, y, z, psi2)
+        q = self._select(base, q_ref) if base is not None else None
+        if q is None:  # pragma: no cover - the grid said it is feasible
+            raise UnreachableError("arm-angle search inconsistent", position=T[:3, 3], pose=T)
+        qa = self._clip(q)
+        return (qa, psi2) if return_psi else qa
+
+    def _search_psi(self, T: np.ndarray, psi: float) -> float | None:
+        """Nearest arm angle to psi (on a grid) that has a feasible branch."""
+        k = np.arange(1, int(round(_PI / _PSI_GRID_STEP)) + 1)
+        deltas = np.empty(2 * k.size)
+        deltas[0::2] = k * _PSI_GRID_STEP
+        deltas[1::2] = -k * _PSI_GRID_STEP
+        psis = psi + deltas
+        Ts = np.broadcast_to(T, (psis.size, 4, 4))
+        q, ok, _ = self._batch_core(Ts, psis)
+        idx = np.flatnonzero(ok)
+        if idx.size == 0:
+            return None
+        return float(psis[idx[0]])
+
+    def ik_all(self, T_base_tcp: np.ndarray, psi: float) -> np.ndarray:
+        """All branches within the joint limits, shape (K, 7), K in 0..8, in BRANCH_ORDER.
+
+        Raises:
+            UnreachableError: out of reach or singular.
+        """
+        T = self._check_pose(T_base_tcp)
+        psi = self._check_psi(psi)
+        r, x, y, z = self._wrist(T)
+        base, reason = self._base(r, x, y, z, psi)
+        if base is None:
+            raise UnreachableError(reason, position=T[:3, 3], pose=T)
+        sols = [self._clip(qb) for bits in BRANCH_ORDER if self._within(qb := _flip(base, bits))]
+        return np.array(sols).reshape(-1, 7)
+
+    def arm_angle(self, q: np.ndarray) -> float:
+        """Arm angle psi of a configuration [rad] in (-pi, pi] (module docstring).
+
+        Args:
+            q: joint angles [rad], shape (7,) (validated by the caller).
+
+        Raises:
+            UnreachableError: wrist centre on the shoulder axis (psi undefined).
+        """
+        q1, q2, q3, q4 = (float(v) for v in q[:4])
+        # R_0^3(q) from the DH product of Table 2.1 (columns x3, y3, z3)
+        c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
+        c3, s3 = math.cos(q3), math.sin(q3)
+        ex2, ey2 = (c1 * c2, s1 * c2, s2), (-s1, c1, 0.0)  # R_0^2 e_x, R_0^2 e_y
+        x3 = tuple(c3 * ex2[i] + s3 * ey2[i] for i in range(3))
+        y3 = (c1 * s2, s1 * s2, -c2)
+        z3 = tuple(-s3 * ex2[i] + c3 * ey2[i] for i in range(3))
+        # canonical branch q4 >= 0 (frame 3 turned by pi about y3 = flip of q4); copysign so
+        # that the flipped branch of a stretched arm (q4 = -0.0) keeps its arm angle
+        if math.copysign(1.0, q4) < 0.0:
+            x3 = tuple(-v for v in x3)
+            z3 = tuple(-v for v in z3)
+            q4 = -q4
+        c4, s4 = math.cos(q4), math.sin(q4)
+        d3, d5 = self.d3, self.d5
+        u, vv = d5 * s4, -d3 - d5 * c4  # Eq. (2.10): x_sw = R_0^3 (l_se,3 + R_3^4 l_ew,4)
+        x = x3[0] * u + y3[0] * vv
+        y = x3[1] * u + y3[1] * vv
+        z = x3[2] * u + y3[2] * vv
+        rxy = math.hypot(x, y)
+        if rxy < _EPS_AXIS:
+            raise UnreachableError(
+                "singular: wrist centre on the shoulder axis z0, arm angle undefined",
+                position=(x, y, z + self.shoulder_height),
+            )
+        q1o = math.atan2(y, x)
+        q2o = math.atan2(-rxy, z) + math.atan2(d5 * s4, d3 + d5 * c4)
+        co1, so1, co2, so2 = math.cos(q1o), math.sin(q1o), math.cos(q2o), math.sin(q2o)
+        ox, oy, oz = (co1 * co2, so1 * co2, so2), (co1 * so2, so1 * so2, -co2), (-so1, co1, 0.0)
+        # R_0^w = R_0^3 (R_0^{3,o})^T, Eq. (2.15)
+        W = [[x3[i] * ox[j] + y3[i] * oy[j] + z3[i] * oz[j] for j in range(3)] for i in range(3)]
+        L = math.sqrt(x * x + y * y + z * z)
+        e = (x / L, y / L, z / L)
+        sin_psi = 0.5 * (
+            e[0] * (W[2][1] - W[1][2]) + e[1] * (W[0][2] - W[2][0]) + e[2] * (W[1][0] - W[0][1])
+        )
+        cos_psi = 0.5 * (W[0][0] + W[1][1] + W[2][2] - 1.0)
+        return math.atan2(sin_psi, cos_psi)
+
+    # ------------------------------------------------------------------ batch
+    def _batch_core(
+        self, T: np.ndarray, psi: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised IK without arm-angle search.
+
+        Returns:
+            q (N, 7) (NaN where not ok), ok (N,) bool, code (N,) int: 0 ok, 1 beyond reach,
+            2 too close (|d3 - d5|), 3 wrist on the shoulder axis, 4 no branch within limits.
+        """
+        d3, d5 = self.d3, self.d5
+        R = T[:, :3, :3]
+        t = self.tool_offset
+        x = T[:, 0, 3] - t * R[:, 0, 2]
+        y = T[:, 1, 3] - t * R[:, 1, 2]
+        z = T[:, 2, 3] - t * R[:, 2, 2] - self.shoulder_height
+        L2 = x * x + y * y + z * z
+        c4 = (L2 - d3 * d3 - d5 * d5) / (2.0 * d3 * d5)  # Eq. (2.17)
+        code = np.zeros(T.shape[0], dtype=np.int8)
+        code[c4 > 1.0 + _TOL_REACH] = 1
+        code[c4 < -1.0 - _TOL_REACH] = 2
+        rxy = np.hypot(x, y)
+        code[(code == 0) & (rxy < _EPS_AXIS)] = 3
+        c4 = np.clip(c4, -1.0, 1.0)
+        q4 = np.arccos(c4)
+        s4 = np.sin(q4)
+        q1o = np.arctan2(y, x)
+        q2o = np.arctan2(-rxy, z) + np.arctan2(d5 * s4, d3 + d5 * c4)  # Eq. (2.18)
+        c1, s1, c2, s2 = np.cos(q1o), np.sin(q1o), np.cos(q2o), np.sin(q2o)
+        zero = np.zeros_like(c1)
+        o = np.stack(
+            [
+                np.stack([c1 * c2, c1 * s2, -s1], -1),
+                np.stack([s1 * c2, s1 * s2, c1], -1),
+                np.stack([s2, -c2, zero], -1),
+            ],
+            -2,
+        )  # R_0^{3,o}
+        L = np.sqrt(L2)
+        L[L == 0.0] = 1.0
+        e = np.stack([x / L, y / L, z / L], -1)
+        sp, cp = np.sin(psi), np.cos(psi)
+        S = np.zeros(e.shape[:1] + (3, 3))
+        S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -e[:, 2], e[:, 1], -e[:, 0]
+        S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = e[:, 2], -e[:, 1], e[:, 0]
+        S2 = e[:, :, None] * e[:, None, :]
+        S2[:, [0, 1, 2], [0, 1, 2]] -= 1.0  # S(e)^2 = e e^T - I
+        W = sp[:, None, None] * S + (1.0 - cp)[:, None, None] * S2  # Eq. (2.11)
+        W[:, [0, 1, 2], [0, 1, 2]] += 1.0
+        a = np.matmul(W, o)  # Eq. (2.15)
+        s2 = np.hypot(a[:, 0, 1], a[:, 1, 1])
+        q2 = np.arctan2(s2, -a[:, 2, 1])  # Eq. (2.23a)
+        q1 = np.where(
+            s2 > _EPS_SIN,
+            np.arctan2(a[:, 1, 1], a[:, 0, 1]),  # Eq. (2.22)
+            0.5 * np.arctan2(a[:, 1, 0], a[:, 0, 0]),
+        )
+        coupled_sh = s2 <= _EPS_SIN
+        q2 = np.where(coupled_sh, 0.0, q2)
+        c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+        ax, ay, az = a[:, 0, 0], a[:, 1, 0], a[:, 2, 0]
+        q3 = np.arctan2(-s1 * ax + c1 * ay, c1 * c2 * ax + s1 * c2 * ay + s2 * az)  # (2.23b)
+        R34 = np.zeros_like(a)
+        R34[:, 0, 0], R34[:, 0, 2] = c4, s4
+        R34[:, 1, 0], R34[:, 1, 2] = s4, -c4
+        R34[:, 2, 1] = 1.0
+        b = np.matmul(a, R34)
+        m = np.matmul(np.swapaxes(b, 1, 2), R)  # Eq. (2.24)
+        s6 = np.hypot(m[:, 0, 2], m[:, 1, 2])
+        q6 = np.arctan2(s6, m[:, 2, 2])  # Eq. (2.28b)
+        q5 = np.where(
+            s6 > _EPS_SIN,
+            np.arctan2(-m[:, 1, 2], -m[:, 0, 2]),  # Eq. (2.28a)
+            0.5 * np.arctan2(m[:, 1, 0], m[:, 0, 0]),
+        )
+        coupled_wr = s6 <= _EPS_SIN
+        q6 = np.where(coupled_wr, 0.0, q6)
+        c5, s5, c6, s6 = np.cos(q5), np.sin(q5), np.cos(q6), np.sin(q6)
+        mx, my, mz = m[:, 0, 0], m[:, 1, 0], m[:, 2, 0]
+        q7 = np.arctan2(-s5 * mx + c5 * my, c5 * c6 * mx + s5 * c6 * my + s6 * mz)  # (2.28c)
+        base = np.stack([q1, q2, q3, q4, q5, q6, q7], -1)
+
+        lo, hi = self.q_min, self.q_max
+        # Thesis repair sequence, Eq. (2.29)-(2.30), vectorised
+        out = (base[:, 0] < lo[0]) | (base[:, 0] > hi[0])
+        bits = out.astype(np.int8)
+        q3r = _wrap_np(base[:, 2] + _PI * out)
+        out = (q3r < lo[2]) | (q3r > hi[2])
+        bits |= 2 * out.astype(np.int8)
+        q5r = _wrap_np(base[:, 4] + _PI * out)
+        out = (q5r < lo[4]) | (q5r > hi[4])
+        f6 = out.copy()
+        q7r = _wrap_np(base[:, 6] + _PI * out)
+        out = (q7r < lo[6]) | (q7r > hi[6])
+        f6 ^= out
+        bits |= 4 * f6.astype(np.int8)
+
+        branches = np.empty((T.shape[0], 8, 7))
+        for k in range(8):
+            qb = base.copy()
+            if k & 1:
+                qb[:, 0] += _PI
+                qb[:, 1] *= -1.0
+                qb[:, 2] += _PI
+            if k & 2:
+                qb[:, 2] += _PI
+                qb[:, 3] *= -1.0
+                qb[:, 4] += _PI
+            if k & 4:
+                qb[:, 4] += _PI
+                qb[:, 5] *= -1.0
+                qb[:, 6] += _PI
+            qb[:, 0::2] = _wrap_np(qb[:, 0::2])
+            half = 0.5 * _wrap_np(qb[:, 0] + qb[:, 2])
+            qb[coupled_sh, 0] = qb[coupled_sh, 2] = half[coupled_sh]
+            half = 0.5 * _wrap_np(qb[:, 4] + qb[:, 6])
+            qb[coupled_wr, 4] = qb[coupled_wr, 6] = half[coupled_wr]
+            branches[:, k] = qb
+        feas = ((branches >= lo - _TOL_LIMIT) & (branches <= hi + _TOL_LIMIT)).all(-1)
+        rows = np.arange(T.shape[0])
+        choice = bits.astype(np.intp)
+        thesis_ok = feas[rows, choice]
+        order = np.array(BRANCH_ORDER)
+        feas_ordered = feas[:, order]
+        first = order[np.argmax(feas_ordered, axis=1)]
+        choice = np.where(thesis_ok, choice, first)
+        ok = feas[rows, choice] & (code == 0)
+        code[(code == 0) & ~ok] = 4
+        q = np.clip(branches[rows, choice], lo, hi)
+        q[~ok] = np.nan
+        return q, ok, code
+
+    def ik_batch(
+        self,
+        T_base_tcp: np.ndarray,
+        psi: np.ndarray | float,
+        *,
+        on_failure: Literal["raise", "mask"] = "raise",
+        search_psi: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised IK for N poses; row k equals ``ik(T[k], psi[k])``.
+
+        Args:
+            T_base_tcp: poses, shape (N, 4, 4).
+            psi: arm angles [rad], shape (N,) or scalar.
+            on_failure: ``"raise"`` raises UnreachableError with ``point_index`` of the first
+                failing pose; ``"mask"`` returns NaN rows with ``valid[k] = False``.
+            search_psi: rows without a feasible branch at psi[k] fall back to the scalar
+                :meth:`ik` with the arm-angle search.
+
+        Returns:
+            q (N, 7) [rad], valid (N,) bool.
+        """
+        if on_failure not in ("raise", "mask"):
+            raise InvalidInputError(f"on_failure must be 'raise' or 'mask', got {on_failure!r}")
+        try:
+            T = np.asarray(T_base_tcp, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError("T_base_tcp must be an (N, 4, 4) float array") from exc
+        if T.ndim != 3 or T.shape[1:] != (4, 4):
+            raise InvalidInputError(f"T_base_tcp must have shape (N, 4, 4), got {T.shape}")
+        n = T.shape[0]
+        psi_arr = np.asarray(psi, dtype=float)
+        if psi_arr.ndim == 0:
+            psi_arr = np.full(n, float(psi_arr))
+        if psi_arr.shape != (n,):
+            raise InvalidInputError(f"psi must be a scalar or shape ({n},), got {psi_arr.shape}")
+        finite = np.isfinite(T).all(axis=(1, 2)) & np.isfinite(psi_arr)
+        if not finite.all():
+            k = int(np.flatnonzero(~finite)[0])
+            raise InvalidInputError(f"pose {k}: T_base_tcp (4, 4) and psi must be finite")
+        R = T[:, :3, :3]
+        orth = np.abs(np.matmul(np.swapaxes(R, 1, 2), R) - np.eye(3)).max(axis=(1, 2))
+        bad = (orth > 1e-6) | (np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(axis=1) > 1e-9)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise InvalidInputError(f"pose {k}: not a homogeneous transform with a rotation")
+        q, ok, code = self._batch_core(T, psi_arr)
+        if search_psi:
+            for k in np.flatnonzero(code == 4):
+                try:
+                    q[k] = self.ik(T[k], psi_arr[k])
+                    ok[k] = True
+                except UnreachableError:
+                    pass
+        if on_failure == "raise" and not ok.all():
+            k = int(np.flatnonzero(~ok)[0])
+            try:
+                self.ik(T[k], psi_arr[k], search_psi=search_psi)
+                reason = "no solution"  # pragma: no cover
+            except UnreachableError as exc:
+                reason = exc.reason
+            raise UnreachableError(reason, position=T[k, :3, 3], point_index=k, pose=T[k])
+        return q, ok
