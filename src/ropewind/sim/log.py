@@ -150,8 +150,9 @@ def read_log(path: str | os.PathLike) -> RunLog:
         (n,) = struct.unpack("<Q", body[-len(_TRAILER_END) - 8 : -len(_TRAILER_END)])
         start = len(body) - len(_TRAILER_END) - 8 - n - len(_TRAILER_START)
         if start >= 0 and body[start : start + len(_TRAILER_START)] == _TRAILER_START:
+            j0 = start + len(_TRAILER_START)
             try:
-                trailer = json.loads(body[start + len(_TRAILER_START) : start + len(_TRAILER_START) + n])
+                trailer = json.loads(body[j0 : j0 + n])
                 complete = True
                 body = body[:start]
             except ValueError:

@@ -1,0 +1,186 @@
+"""Null-space reference configurations along the path, planned by analytic IK.
+
+The path-following law (3.54) stabilises the self-motion with a PD term towards a reference
+configuration; the thesis uses q = 0 (3.53). A fixed reference cannot suit a path that sweeps
+60 cm across the workspace, so ropewind plans a reference *along the path*: for each arm angle ψ
+of a grid and each IK branch (signs of q2, q4, q6; thesis §2.2) it solves the IK of the desired
+pose [R_d(ϑ), σ(ϑ)] (Eq. 4.19) at samples of ϑ, keeping each branch continuous, and keeps the
+(ψ, branch) whose configurations stay farthest from the joint limits and from the wrist
+singularity over the whole path. The controller pulls the null space towards q_ref(ϑ*).
+
+Joint 7 rotates about z7, which is the spool axis, and the TCP lies on it: q7 changes neither
+the TCP position nor the spool axis. It is the free rotation about the spool axis of the thesis'
+argument after (4.19), so the reference holds it constant (at ``q7``, by default the middle of
+its range) instead of following the arbitrary first column κ of R_d.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ropewind.exceptions import InvalidInputError, UnreachableError
+from ropewind.winding.spool import desired_rotation
+
+__all__ = ["JointReference", "plan_joint_reference"]
+
+WRIST_SINGULAR_RAD = math.radians(10.0)  # |q6| below this counts as near the wrist singularity
+ELBOW_SINGULAR_RAD = math.radians(10.0)  # |q4| below this: arm nearly stretched
+BRANCH_JUMP_RAD = 1.0  # a larger joint step between neighbouring samples is a branch change
+
+
+@dataclass(frozen=True)
+class JointReference:
+    """Joint configurations along the path, linearly interpolated in ϑ.
+
+    Attributes:
+        theta: sample parameters, increasing from 0 to 1, shape (M,).
+        q: configurations [rad], shape (M, 7), within the joint limits.
+        psi: arm angle ψ of the plan [rad].
+        min_margin_rad: smallest distance of any joint (1..6) to its limits along the plan [rad].
+        score: the selection score (normalised margin, penalised near singularities).
+    """
+
+    theta: np.ndarray
+    q: np.ndarray
+    psi: float
+    min_margin_rad: float
+    score: float
+
+    def __post_init__(self) -> None:
+        for a in (self.theta, self.q):
+            a.setflags(write=False)
+        # Slopes dq/dϑ per interval, for the feed-forward q̇_ref = (dq/dϑ) ϑ̇*.
+        slopes = np.diff(self.q, axis=0) / np.diff(self.theta)[:, None]
+        slopes.setflags(write=False)
+        object.__setattr__(self, "_slopes", slopes)
+        object.__setattr__(self, "_n", self.theta.size - 1)
+
+    def evaluate(self, theta: float, q_out: np.ndarray, dq_dtheta_out: np.ndarray) -> None:
+        """Hot path: q_ref(ϑ) and dq_ref/dϑ into the given (7,) buffers (no validation)."""
+        n = self._n
+        x = theta * n  # uniform samples (see plan_joint_reference)
+        i = int(x)
+        if i >= n:
+            i = n - 1
+        elif i < 0:
+            i = 0
+        s = self._slopes[i]
+        np.multiply(s, theta - self.theta[i], out=q_out)
+        q_out += self.q[i]
+        dq_dtheta_out[:] = s
+
+    def __call__(self, theta: float) -> np.ndarray:
+        """q_ref(ϑ) [rad], shape (7,)."""
+        q = np.empty(7)
+        d = np.empty(7)
+        self.evaluate(float(np.clip(theta, 0.0, 1.0)), q, d)
+        return q
+
+
+def _poses(curve, thetas, B_d):
+    P = curve(thetas)
+    T = np.zeros((thetas.size, 4, 4))
+    for k in range(thetas.size):
+        T[k, :3, :3] = desired_rotation(B_d[k], P[k])  # Eq. (4.19)
+        T[k, :3, 3] = P[k]
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def _rot_about_axis(T: np.ndarray, gamma: float) -> np.ndarray:
+    """T with its rotation turned by γ about its own z axis (the spool axis): q7 shifts by γ."""
+    c, s = math.cos(gamma), math.sin(gamma)
+    out = T.copy()
+    out[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return out
+
+
+def _follow(robot, Ts, psi, q0, gamma0, q7c):
+    """IK along the samples from q0, continuous in the branch, steering the rotation about the
+    spool axis so that q7 stays near q7c. Returns the (M, 7) plan or the failing sample index."""
+    M = Ts.shape[0]
+    qs = np.empty((M, 7))
+    qs[0] = q0
+    gamma = gamma0
+    for k in range(1, M):
+        gamma += q7c - qs[k - 1, 6]  # q7 shifts by exactly the added rotation about z7
+        try:
+            qs[k] = robot.ik(_rot_about_axis(Ts[k], gamma), psi, q_ref=qs[k - 1], search_psi=False)
+        except UnreachableError:
+            return k
+        # Branch continuity: a jump means the closest feasible branch changed.
+        if np.max(np.abs(qs[k, :6] - qs[k - 1, :6])) > BRANCH_JUMP_RAD:
+            return k
+    return qs
+
+
+def plan_joint_reference(
+    robot,
+    curve,
+    spool_axis_desired: np.ndarray,
+    psi_grid: np.ndarray | None = None,
+    q7: float | None = None,
+) -> JointReference:
+    """Plan q_ref(ϑ) along the path (module docstring).
+
+    Args:
+        robot: ``ropewind.robot.RobotModel``.
+        curve: the path on [0, 1].
+        spool_axis_desired: B_d at M uniformly spaced ϑ = linspace(0, 1, M), shape (M, 3).
+        psi_grid: arm angles to try [rad]; default every 10°.
+        q7: the constant joint-7 value [rad]; default the middle of its range.
+
+    Returns:
+        The best :class:`JointReference`.
+
+    Raises:
+        UnreachableError: no (ψ, branch) keeps the whole path reachable within the limits;
+            ``point_index`` is the first sample that failed for the plan that got farthest.
+    """
+    B_d = np.asarray(spool_axis_desired, dtype=float)
+    if B_d.ndim != 2 or B_d.shape[1] != 3 or B_d.shape[0] < 2:
+        raise InvalidInputError(f"spool_axis_desired must have shape (M >= 2, 3), got {B_d.shape}")
+    M = B_d.shape[0]
+    thetas = np.linspace(0.0, 1.0, M)
+    Ts = _poses(curve, thetas, B_d)
+    psis = np.radians(np.arange(-180.0, 180.0, 10.0)) if psi_grid is None else np.asarray(psi_grid)
+    q7c = 0.5 * (robot.q_min[6] + robot.q_max[6]) if q7 is None else float(q7)
+    span = robot.q_max - robot.q_min
+    best: JointReference | None = None
+    farthest = (-1, None)
+    for psi in psis:
+        for gamma0 in (0.0, 0.5 * math.pi, math.pi, -0.5 * math.pi):
+            try:
+                starts = robot.ik_all(_rot_about_axis(Ts[0], gamma0), float(psi))
+            except UnreachableError:
+                continue
+            if len(starts) == 0:
+                continue
+            for q0 in np.atleast_2d(starts):
+                qs = _follow(robot, Ts, float(psi), q0, gamma0, q7c)
+                if isinstance(qs, int):  # failed at that sample
+                    if qs > farthest[0]:
+                        farthest = (qs, Ts[qs])
+                    continue
+                qs[:, 6] = q7c
+                margin = np.minimum(qs - robot.q_min, robot.q_max - qs)[:, :6]
+                score = float(np.min(margin / span[:6]))
+                if np.min(np.abs(qs[:, 5])) < WRIST_SINGULAR_RAD:
+                    score -= 1.0
+                if np.min(np.abs(qs[:, 3])) < ELBOW_SINGULAR_RAD:
+                    score -= 1.0
+                if best is None or score > best.score:
+                    best = JointReference(thetas, qs, float(psi), float(np.min(margin)), score)
+            break  # the first rotation about the axis with solutions: the others only move q7
+    if best is None:
+        k, T = farthest
+        raise UnreachableError(
+            "no arm angle and IK branch keeps the whole path within the joint limits "
+            f"(the best plan failed at sample {k} of {M}, theta = {thetas[max(k, 0)]:.4f})",
+            position=None if T is None else T[:3, 3],
+            point_index=k if k >= 0 else None,
+        )
+    return best

@@ -1,0 +1,423 @@
+"""Frenet-Serret frame with the thesis' three repairs, thesis §4.5.1, Eq. (4.2)-(4.11).
+
+Column order of every frame matrix: ``(T, N, B)`` - unit tangent, principal normal, binormal
+(Eq. 4.2); B is the spool vector.
+
+The raw frame (Eq. 4.2a, 4.6, 4.2c) is undefined on straight pieces and flips at inflection
+points, and the osculating plane can jump. The repairs depend on the history, so the frame is
+produced by a stateful :class:`FrenetSerretGenerator` stepped along theta* (the controller calls
+:meth:`~FrenetSerretGenerator.step` once per sample); :func:`frenet_serret` is the same generator
+run over an array of parameters.
+
+Repairs (thresholds in :class:`FrenetSerretParams`):
+
+1. **Hold** where the curvature vanishes: if ``kappa = |sigma' x sigma''| / |sigma'|^3 <
+   min_curvature`` [1/m] (default ``1e-6 / curve.length``, i.e. relative to the path length:
+   a radius of curvature a million path lengths is "straight"), N is undefined and the previous N
+   is kept (re-orthogonalised against the current tangent, which on a straight piece is the same
+   tangent, so the whole previous frame is held). At :meth:`~FrenetSerretGenerator.reset` on a
+   straight piece there is no previous frame: the generator looks ahead along the curve for the
+   first point with curvature and uses its N (so a straight start blends into the first arc
+   without a jump); on a curve with no curvature at all the default normal
+   ``(T x z)/|T x z|`` is used (as for the parallel transport frame).
+2. **Flip** at inflection points: if ``|N_k - N_{k-1}| > flip_threshold`` the sign of N is
+   reversed. The default ``sqrt(2)`` means "N turned by more than 90 deg in one step", which a
+   sign flip (180 deg) always exceeds and a resolved smooth rotation never does.
+3. **Smooth** jumps of the osculating plane by quaternion integration (Eq. 4.7-4.11). A *jump*
+   is a step in which the repaired raw frame rotates by more than ``jump_angle_rad`` (default
+   0.05 rad: at 1 kHz this is a frame rate of 50 rad/s, far above the ~1 rad/s of smooth winding
+   paths; for a coarse batch, choose it from the sample spacing). At a jump the output frame
+   stays where it was, and the error quaternion ``Delta Q = Q_a (x) Q_b^{-1}`` between the output
+   (Q_a) and the raw frame (Q_b) (Eq. 4.7) is driven to the identity by ``omega = -k_q
+   Delta eps`` (Eq. 4.9, **sign fixed**, see below), ``Qdot = 1/2 {0, omega} (x) Q_a`` (4.10),
+   ``Q_k = Q_{k-1} + T_s Qdot`` and normalisation (4.11). Between jumps the output also follows
+   the raw frame's own rotation (feed-forward), so that after a jump only the jump part decays
+   and on jump-free paths the output *is* the raw frame (no lag). The error angle phi then obeys
+   ``dphi/dt = -k_q sin(phi/2)``, i.e. ``tan(phi/4) = tan(phi_0/4) exp(-k_q t / 2)``: for small
+   errors the angle decays exponentially with rate ``k_q / 2`` (the vector part of a unit
+   quaternion is ``sin(phi/2)``, half the angle). Quaternion signs are kept continuous (the raw
+   quaternion takes the sign nearest to the previous one; the error is taken with scalar part
+   >= 0, the short way round).
+
+**Sign of Eq. (4.7)/(4.9).** With ``Delta Q = Q_a (x) Q_b^{-1}`` the rotation ``Delta R = R_a
+R_b^T`` carries b onto a, so its vector part points along the axis *from Q_b to Q_a*; the
+printed ``omega = +k_q Delta eps`` in (4.10) (world-frame angular velocity) therefore turns Q_a
+*away* from Q_b and diverges (``dphi/dt = +k_q sin(phi/2)``). The same error definition is used
+correctly in Eq. (3.61)/(3.59), where the control law carries the minus sign. We use
+``omega = -k_q Delta eps``; ``tests/frames/test_frenet_serret.py`` shows the printed sign
+diverging and the fixed one converging.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ropewind.exceptions import InvalidInputError
+from ropewind.frames._common import check_curve, check_theta, check_thetas, default_normal
+from ropewind.rotations import quat_from_matrix_f, quat_multiply_f, quat_to_matrix_f
+
+__all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret"]
+
+#: Below this error-quaternion vector norm the smoothing transient is over (angle < 2e-10 rad)
+#: and the output snaps to the raw frame.
+_SMOOTHING_DONE = 1e-10
+
+
+@dataclass(frozen=True)
+class FrenetSerretParams:
+    """Parameters of the repaired Frenet-Serret frame.
+
+    Attributes:
+        k_q: gain of the jump smoothing, Eq. (4.9) [1/s] (> 0). The error angle decays as
+            ``exp(-k_q t / 2)`` for small angles.
+        dt: sampling time T_s of the integration, Eq. (4.11) [s] (> 0); the time between two
+            calls of ``step``.
+        min_curvature: curvature [1/m] below which N is undefined and the frame is held, or None
+            for ``1e-6 / curve.length``.
+        flip_threshold: threshold on ``|N_k - N_{k-1}|`` (dimensionless, in (0, 2)) above which N
+            is reversed (inflection point).
+        jump_angle_rad: rotation of the raw frame in one step [rad] above which the step counts
+            as a jump of the osculating plane and is smoothed, in (0, pi].
+        lookahead_samples: number of samples scanned ahead at reset on a straight start (>= 2).
+    """
+
+    k_q: float = 5.0
+    dt: float = 0.001
+    min_curvature: float | None = None
+    flip_threshold: float = math.sqrt(2.0)
+    jump_angle_rad: float = 0.05
+    lookahead_samples: int = 1000
+
+    def __post_init__(self) -> None:
+        def positive(name: str, v: float) -> None:
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise InvalidInputError(f"FrenetSerretParams.{name} must be > 0, got {v!r}")
+
+        positive("k_q", self.k_q)
+        positive("dt", self.dt)
+        if self.min_curvature is not None:
+            positive("min_curvature", self.min_curvature)
+        if not (0.0 < self.flip_threshold < 2.0):
+            raise InvalidInputError(
+                f"FrenetSerretParams.flip_threshold must lie in (0, 2), got {self.flip_threshold!r}"
+            )
+        if not (0.0 < self.jump_angle_rad <= math.pi):
+            raise InvalidInputError(
+                "FrenetSerretParams.jump_angle_rad must lie in (0, pi], "
+                f"got {self.jump_angle_rad!r}"
+            )
+        if int(self.lookahead_samples) != self.lookahead_samples or self.lookahead_samples < 2:
+            raise InvalidInputError(
+                "FrenetSerretParams.lookahead_samples must be an integer >= 2, "
+                f"got {self.lookahead_samples!r}"
+            )
+
+
+class FrenetSerretGenerator:
+    """Stateful repaired Frenet-Serret frame (T, N, B), stepped along theta*.
+
+    Setup: ``FrenetSerretGenerator(curve, k_q, dt, ...)``, then ``reset(theta0)``; then
+    ``step(theta)`` once per controller sample (``dt`` apart). See the module docstring for the
+    repairs and their thresholds.
+
+    Args:
+        curve: a Curve on [0, 1]; only the protocol is used (``curve.derivatives(theta)``).
+        k_q: smoothing gain, Eq. (4.9) [1/s].
+        dt: sampling time T_s [s].
+        min_curvature: hold threshold [1/m] or None (``1e-6 / curve.length``).
+        flip_threshold: inflection threshold on ``|N_k - N_{k-1}|``.
+        jump_angle_rad: jump threshold [rad per step].
+        params: a complete :class:`FrenetSerretParams` instead of the keyword arguments.
+
+    Attributes:
+        params: the parameters (frozen).
+        n_holds: number of steps since reset that held the frame (no curvature).
+        n_flips: number of sign reversals of N since reset (inflection points passed).
+        n_jumps: number of smoothing transients started since reset (jumps detected).
+        last_position: sigma(theta) of the last step [m], 3 floats.
+    """
+
+    def __init__(
+        self,
+        curve: Any,
+        k_q: float = 5.0,
+        dt: float = 0.001,
+        *,
+        min_curvature: float | None = None,
+        flip_threshold: float = math.sqrt(2.0),
+        jump_angle_rad: float = 0.05,
+        params: FrenetSerretParams | None = None,
+    ) -> None:
+        check_curve(curve)
+        if params is None:
+            params = FrenetSerretParams(
+                k_q=k_q,
+                dt=dt,
+                min_curvature=min_curvature,
+                flip_threshold=flip_threshold,
+                jump_angle_rad=jump_angle_rad,
+            )
+        elif not isinstance(params, FrenetSerretParams):
+            raise InvalidInputError(
+                f"params must be FrenetSerretParams, got {type(params).__name__}"
+            )
+        self.params = params
+        self.curve = curve
+        self._kmin = (
+            params.min_curvature if params.min_curvature is not None else 1e-6 / float(curve.length)
+        )
+        self._flip_sq = params.flip_threshold**2
+        self._cos_half_jump = math.cos(0.5 * params.jump_angle_rad)
+        self._half_kdt = 0.5 * params.k_q * params.dt
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self._N = (0.0, 0.0, 0.0)
+        self._sign = 1.0
+        self._q = (1.0, 0.0, 0.0, 0.0)
+        self._E = (1.0, 0.0, 0.0, 0.0)
+        self._active = False
+        self._R: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        self._R_raw = self._R
+        self._ready = False
+        self.n_holds = 0
+        self.n_flips = 0
+        self.n_jumps = 0
+        self.last_position = (0.0, 0.0, 0.0)
+
+    # -- raw frame -------------------------------------------------------------------------------
+    def _normal(self, s1: list[float], s2: list[float]) -> tuple[float, ...] | None:
+        """Unit tangent and Eq. (4.6) normal, or None for N if the curvature vanishes."""
+        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
+        # c = sigma' x sigma''
+        cx = s1[1] * s2[2] - s1[2] * s2[1]
+        cy = s1[2] * s2[0] - s1[0] * s2[2]
+        cz = s1[0] * s2[1] - s1[1] * s2[0]
+        nc = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if nc < self._kmin * n1 * n1 * n1:  # kappa = |sigma' x sigma''| / |sigma'|^3 too small
+            return None
+        # Eq. (4.6): N = sigma' x (sigma'' x sigma') / (|sigma'| |sigma'' x sigma'|)
+        #              = (sigma' x sigma'') x sigma' / (|sigma'| |sigma' x sigma''|)
+        k = 1.0 / (nc * n1)
+        return (
+            (cy * s1[2] - cz * s1[1]) * k,
+            (cz * s1[0] - cx * s1[2]) * k,
+            (cx * s1[1] - cy * s1[0]) * k,
+        )
+
+    @staticmethod
+    def _orthonormalise(
+        nx: float, ny: float, nz: float, tx: float, ty: float, tz: float
+    ) -> tuple[float, float, float]:
+        d = nx * tx + ny * ty + nz * tz
+        nx, ny, nz = nx - d * tx, ny - d * ty, nz - d * tz
+        s = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if s < 1e-9:
+            return default_normal(tx, ty, tz)
+        return (nx / s, ny / s, nz / s)
+
+    def _raw_step(self, theta: float) -> tuple[float, ...]:
+        """Raw frame with the hold and flip repairs; updates N history. Row-major 9 floats."""
+        d = self.curve.derivatives(theta).tolist()
+        self.last_position = (d[0][0], d[0][1], d[0][2])
+        s1 = d[1]
+        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
+        tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1  # Eq. (4.2a)
+        N = self._normal(s1, d[2])
+        if N is None:
+            # repair 1: curvature vanishes -> hold the previous frame
+            nx, ny, nz = self._orthonormalise(*self._N, tx, ty, tz)
+            self.n_holds += 1
+        else:
+            sg = self._sign
+            nx, ny, nz = sg * N[0], sg * N[1], sg * N[2]
+            px, py, pz = self._N
+            ex, ey, ez = nx - px, ny - py, nz - pz
+            if ex * ex + ey * ey + ez * ez > self._flip_sq:
+                # repair 2: inflection point -> reverse N (and keep it reversed afterwards)
+                nx, ny, nz = -nx, -ny, -nz
+                self._sign = -sg
+                self.n_flips += 1
+        self._N = (nx, ny, nz)
+        # Eq. (4.2c): B = T x N
+        bx, by, bz = ty * nz - tz * ny, tz * nx - tx * nz, tx * ny - ty * nx
+        return (tx, nx, bx, ty, ny, by, tz, nz, bz)
+
+    # -- public ----------------------------------------------------------------------------------
+    def reset(self, theta0: float) -> np.ndarray:
+        """Start a new run at theta0 (no smoothing transient, counters cleared).
+
+        Args:
+            theta0: initial path parameter in [0, 1].
+
+        Returns:
+            The initial frame, shape (3, 3), columns (T, N, B).
+        """
+        th0 = check_theta(theta0)
+        self._reset_state()
+        d = self.curve.derivatives(th0).tolist()
+        s1 = d[1]
+        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
+        if not n1 > 0.0:
+            raise InvalidInputError(f"curve is singular at theta = {th0} (sigma' = 0)")
+        tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1
+        N = self._normal(s1, d[2])
+        if N is None:
+            # straight start: look ahead for the first point with curvature
+            for th in np.linspace(th0, 1.0, self.params.lookahead_samples)[1:].tolist():
+                dd = self.curve.derivatives(th).tolist()
+                N = self._normal(dd[1], dd[2])
+                if N is not None:
+                    break
+        if N is None:
+            N = default_normal(tx, ty, tz)
+        self._N = self._orthonormalise(*N, tx, ty, tz)
+        R = self._raw_step(th0)
+        self.n_holds = 0
+        self.n_flips = 0
+        self._q = quat_from_matrix_f(*R)
+        self._R = self._R_raw = R
+        self._ready = True
+        return np.array(R).reshape(3, 3)
+
+    def step_tuple(self, theta: float) -> tuple[float, ...]:
+        """Hot-path step: the repaired frame at theta as 9 floats, row-major (no arrays).
+
+        Args:
+            theta: path parameter theta* in [0, 1] of this sample.
+
+        Returns:
+            ``R[0,0], R[0,1], ..., R[2,2]`` of the frame (columns T, N, B).
+        """
+        if not self._ready:
+            raise InvalidInputError("FrenetSerretGenerator.step called before reset(theta0)")
+        if not (0.0 <= theta <= 1.0):
+            check_theta(theta)
+        R = self._raw_step(theta)
+        self._R_raw = R
+        q = quat_from_matrix_f(*R)
+        qp = self._q
+        dot = q[0] * qp[0] + q[1] * qp[1] + q[2] * qp[2] + q[3] * qp[3]
+        if dot < 0.0:  # sign continuity: q and -q are the same rotation
+            q = (-q[0], -q[1], -q[2], -q[3])
+            dot = -dot
+        self._q = q
+        if dot < self._cos_half_jump:
+            # repair 3: a jump of the osculating plane. Keep the output where it was:
+            # Q_out = E_new (x) q = E (x) q_prev  ->  E_new = E (x) q_prev (x) q^{-1}
+            self.n_jumps += 1
+            w, x, y, z = self._E
+            e = quat_multiply_f(w, x, y, z, *qp)
+            self._E = quat_multiply_f(*e, q[0], -q[1], -q[2], -q[3])
+            self._active = True
+        if not self._active:
+            self._R = R
+            return R
+        # Eq. (4.7): Delta Q = Q_a (x) Q_b^{-1} with Q_a = E (x) q (output), Q_b = q (raw): = E
+        w, x, y, z = self._E
+        if w < 0.0:  # shortest way round
+            w, x, y, z = -w, -x, -y, -z
+        # Eq. (4.9) with the sign FIXED: omega = -k_q Delta eps (the printed + diverges).
+        # Eq. (4.10): Qdot = 1/2 {0, omega} (x) Q; in terms of E (feed-forward of the raw
+        # rotation removed): Edot = 1/2 {0, omega} (x) E = 1/2 k_q {|eps|^2, -w eps}.
+        # Eq. (4.11): E_k = E_{k-1} + T_s Edot, then normalise.
+        h = self._half_kdt
+        ee = x * x + y * y + z * z
+        f = 1.0 - h * w
+        w = w + h * ee
+        x, y, z = x * f, y * f, z * f
+        n = math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w / n, x / n, y / n, z / n
+        if x * x + y * y + z * z < _SMOOTHING_DONE * _SMOOTHING_DONE:
+            self._E = (1.0, 0.0, 0.0, 0.0)
+            self._active = False
+            self._R = R
+            return R
+        self._E = (w, x, y, z)
+        qo = quat_multiply_f(w, x, y, z, *q)
+        Ro = quat_to_matrix_f(*qo)
+        self._R = Ro
+        return Ro
+
+    def step(self, theta: float) -> np.ndarray:
+        """Advance one sample and return the repaired frame at theta.
+
+        Args:
+            theta: path parameter theta* in [0, 1] of this sample (``dt`` after the last one).
+
+        Returns:
+            Rotation matrix, shape (3, 3), columns (T, N, B) in the base frame.
+
+        Raises:
+            InvalidInputError: if theta is outside [0, 1] or reset was not called.
+        """
+        return np.array(self.step_tuple(theta)).reshape(3, 3)
+
+    @property
+    def frame(self) -> np.ndarray:
+        """The last output frame, shape (3, 3), columns (T, N, B)."""
+        return np.array(self._R).reshape(3, 3)
+
+    @property
+    def raw_frame(self) -> np.ndarray:
+        """The last raw frame (hold and flip repairs, no smoothing), shape (3, 3)."""
+        return np.array(self._R_raw).reshape(3, 3)
+
+    @property
+    def smoothing(self) -> bool:
+        """True while a jump is being smoothed (output differs from the raw frame)."""
+        return self._active
+
+    @property
+    def smoothing_angle(self) -> float:
+        """Rotation angle [rad] between the output and the raw frame (0 when not smoothing)."""
+        w, x, y, z = self._E
+        return 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
+
+
+def frenet_serret(
+    curve: Any,
+    thetas: Any,
+    k_q: float = 5.0,
+    dt: float = 0.001,
+    *,
+    min_curvature: float | None = None,
+    flip_threshold: float = math.sqrt(2.0),
+    jump_angle_rad: float = 0.05,
+    params: FrenetSerretParams | None = None,
+) -> np.ndarray:
+    """Repaired Frenet-Serret frames over a sample array (batch form).
+
+    Runs :class:`FrenetSerretGenerator` over ``thetas``: ``reset(thetas[0])`` then ``step`` for
+    each further entry, the samples being ``dt`` apart in time. The repairs depend on the
+    sampling (they compare consecutive samples), so pass the controller's sequence of theta* to
+    reproduce what the controller sees.
+
+    Args:
+        curve: a Curve on [0, 1].
+        thetas: path parameters in [0, 1], shape (M,), non-decreasing.
+        k_q, dt, min_curvature, flip_threshold, jump_angle_rad, params: as for
+            :class:`FrenetSerretGenerator`.
+
+    Returns:
+        Frames, shape (M, 3, 3), columns (T, N, B).
+    """
+    th = check_thetas(thetas)
+    gen = FrenetSerretGenerator(
+        curve,
+        k_q,
+        dt,
+        min_curvature=min_curvature,
+        flip_threshold=flip_threshold,
+        jump_angle_rad=jump_angle_rad,
+        params=params,
+    )
+    out = np.empty((th.size, 9))
+    out[0] = gen.reset(th[0]).ravel()
+    for k in range(1, th.size):
+        out[k] = gen.step_tuple(float(th[k]))
+    return out.reshape(-1, 3, 3)

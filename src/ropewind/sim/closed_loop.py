@@ -1,0 +1,423 @@
+"""The closed-loop winding simulation (thesis §4.6–4.7).
+
+Phases, as in the thesis: a computed-torque controller (Eq. 4.30) drives the arm from its
+initial configuration to the IK solution of the path start plus the initial offset d₀; the
+path-following controller is switched on at ``t_controller_on_s``; the spool motor at
+``t_spool_on_s``; the traversal (η₁ᵈ from the setpoint filter, rate-limited to v_max) starts at
+``t_traversal_s``; the run ends when η₁ᵈ has reached the path length and the arm has settled.
+
+Every signal of thesis Figures 4.9–4.17 is logged each step to an incremental log file
+(:mod:`ropewind.sim.log`); :func:`simulate` returns a :class:`SimulationResult` with the signals
+and a summary.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ropewind import __version__
+from ropewind.control.computed_torque import ComputedTorqueController
+from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+from ropewind.control.setpoint_filter import SetpointFilter
+from ropewind.exceptions import InvalidInputError
+from ropewind.frames import ParallelTransportFrame
+from ropewind.sim.log import LogWriter, RunLog, read_log
+from ropewind.sim.plant import FlexiblePlant, RigidPlant
+from ropewind.sim.setup import WindingSetup, build_setup
+from ropewind.winding.tension import SpoolMotor, desired_motor_torque
+
+__all__ = ["SimulationResult", "simulate", "SIGNALS", "load_result"]
+
+#: Logged signals and their widths (one row per control step). Units: SI (s, rad, N m, m).
+SIGNALS: dict[str, int] = {
+    "t": 1,
+    "phase": 1,  # 0 computed torque, 1 path following (hold), 2 traversal
+    "q": 7,
+    "dq": 7,
+    "tau": 7,
+    "tau_ext": 7,  # true external torque on the arm (plant)
+    "tau_ext_hat": 7,  # the controller's estimate
+    "y_t": 3,
+    "theta_star": 1,
+    "alpha": 1,
+    "eta1": 1,
+    "eta2": 1,
+    "eta1_d": 1,
+    "eta2_d": 1,
+    "eta1_dd": 1,
+    "xi": 4,
+    "d": 1,
+    "B": 3,
+    "B_d": 3,
+    "e_r": 3,
+    "tau_m": 1,
+    "tau_m_d": 1,
+    "rope_force": 3,
+    "step_us": 1,
+}
+
+SETTLE_S = 1.5  # run this long after η₁ᵈ reached the path length [s]
+JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approach [rad/s]
+TAU_EXT_ESTIMATE_LAG_S = 0.002  # first-order lag of the external-torque estimate [s]
+PATH_DISTANCE_ABORT_M = 0.05  # basic safety stop on the path distance (supervisor: issue 7)
+
+
+@dataclass
+class SimulationResult:
+    """The outcome of one simulated winding.
+
+    Attributes:
+        signals: logged signals, name -> array (rows,) or (rows, width); see :data:`SIGNALS`.
+        summary: the summary figures (see :func:`summarise`).
+        meta: scenario, frame, version and other header data of the log.
+        log_path: the log file, if kept.
+    """
+
+    signals: dict[str, np.ndarray]
+    summary: dict[str, Any]
+    meta: dict[str, Any] = field(default_factory=dict)
+    log_path: Path | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+
+def load_result(path: str | os.PathLike) -> SimulationResult:
+    """Load a :class:`SimulationResult` from a log file written by :func:`simulate`."""
+    log: RunLog = read_log(path)
+    summary = dict(log.trailer.get("summary", {}))
+    if not log.complete:
+        summary.setdefault("status", "aborted")
+        summary.setdefault("abort_reason", "log truncated (the run did not finish)")
+    return SimulationResult(log.signals, summary, log.meta, Path(path))
+
+
+def simulate(
+    scenario,
+    frame: str | None = None,
+    log_path: str | os.PathLike | None = None,
+    progress: bool = False,
+    t_end_s: float | None = None,
+) -> SimulationResult:
+    """Simulate one winding in closed loop.
+
+    Args:
+        scenario: a :class:`ropewind.sim.scenario.Scenario`.
+        frame: "fs" or "pt" to override the scenario's orientation frame.
+        log_path: where to write the log (a temporary file if None).
+        progress: show a progress bar.
+        t_end_s: stop at this time [s] instead of at the end of the traversal.
+
+    Returns:
+        The :class:`SimulationResult`.
+    """
+    if frame is not None:
+        scenario = scenario.with_frame(frame)
+    setup = build_setup(scenario)
+    return run(setup, log_path=log_path, progress=progress, t_end_s=t_end_s)
+
+
+def run(
+    setup: WindingSetup,
+    log_path: str | os.PathLike | None = None,
+    progress: bool = False,
+    t_end_s: float | None = None,
+) -> SimulationResult:
+    """Run the closed loop of a prepared :class:`WindingSetup`."""
+    sc = setup.scenario
+    robot = setup.robot
+    dt = sc.sim.dt_s
+    mo = sc.motion
+    n = robot.dof
+    flexible = sc.robot.plant == "flexible"
+    added = setup.added_inertia
+
+    plant = FlexiblePlant(robot, dt) if flexible else RigidPlant(robot, dt)
+    plant.reset(setup.q_init)
+
+    ct = ComputedTorqueController(robot, pole=-10.0, added_inertia=added)
+    joint_filter = SetpointFilter(n, dt, rate_limit=JOINT_RATE_RAD_S)
+    joint_filter.reset(setup.q_init)
+
+    pt = ParallelTransportFrame(setup.curve)
+    gains = PathFollowingGains(
+        pole_tangential=sc.controller.pole_tangential,
+        pole_transversal=sc.controller.pole_transversal,
+        pole_rotational=sc.controller.pole_rotational,
+        nullspace_k0=sc.controller.nullspace_k0,
+        nullspace_k1=sc.controller.nullspace_k1,
+    )
+    pf = PathFollowingController(
+        robot,
+        setup.curve,
+        setup.spool,
+        gains,
+        q_ref=setup.reference,
+        added_inertia=added,
+        pt_frame=pt,
+    )
+    eta_filter = SetpointFilter(1, dt, rate_limit=mo.v_max_m_s)
+    motor = SpoolMotor(dt=dt)
+    motor.reset()
+    tau_m_d = desired_motor_torque(sc.rope.tension_N, sc.rope.spool_radius_m)
+    r_a = sc.rope.spool_radius_m
+    anchor = np.asarray(sc.rope.anchor, dtype=float)
+
+    length = setup.curve.length
+    t_traverse_est = length / mo.v_max_m_s + 2.0
+    t_stop_nominal = mo.t_traversal_s + t_traverse_est + SETTLE_S
+    t_end = t_end_s if t_end_s is not None else t_stop_nominal + 30.0
+    nsteps_max = int(math.ceil(t_end / dt))
+
+    if log_path is None:
+        fd, tmp = tempfile.mkstemp(suffix=".rwlog", prefix="ropewind-")
+        os.close(fd)
+        log_path = tmp
+    meta = {
+        "scenario": sc.to_dict(),
+        "frame": sc.orientation.frame,
+        "version": __version__,
+        "dt_s": dt,
+        "q_start": setup.q_start,
+        "q_init": setup.q_init,
+        "psi_start": setup.psi_start,
+        "path_length_m": length,
+    }
+    writer = LogWriter(log_path, SIGNALS, meta)
+    offs = {}
+    c = 0
+    for k, w in SIGNALS.items():
+        offs[k] = slice(c, c + w)
+        c += w
+
+    tau_ext = np.zeros(n)
+    tau_ext_hat = np.zeros(n)
+    wrench = np.zeros(6)
+    rope_force = np.zeros(3)
+    lag = math.exp(-dt / TAU_EXT_ESTIMATE_LAG_S)
+    ws_plant = robot.workspace()
+
+    status = "completed"
+    abort_reason = ""
+    abort_time = None
+    eta1_d = eta2_d = eta1_dd = 0.0
+    pf_started = False
+    hold = 0.0
+    t_reached = None
+    wall0 = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=round(t_stop_nominal, 1), unit="s sim", desc=f"simulate {sc.orientation.frame}"
+        )
+    try:
+        for k in range(nsteps_max):
+            t = k * dt
+            q = plant.q
+            dq = plant.dq
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+                status, abort_reason, abort_time = "aborted", "non-finite state", t
+                break
+
+            # Rope and spool motor (Eq. 4.1): the rope pulls the TCP towards the anchor.
+            motor_cmd = tau_m_d if t >= mo.t_spool_on_s else 0.0
+            tau_m = motor.step(motor_cmd)
+            ws_plant.update(q, dq)
+            tension = tau_m / r_a
+            to_anchor = anchor - ws_plant.p
+            dist = math.sqrt(float(to_anchor @ to_anchor))
+            rope_force[:] = (tension / dist) * to_anchor if dist > 1e-9 else 0.0
+            wrench[:3] = rope_force
+            # The motor's reaction torque acts on the housing about the spool axis.
+            wrench[3:] = -tau_m * ws_plant.R[:, 2]
+            np.dot(ws_plant.J.T, wrench, out=tau_ext)  # τ_ext = Jᵀ F
+            tau_ext_hat *= lag
+            tau_ext_hat += (1.0 - lag) * tau_ext  # the KUKA's estimate: a short lag
+
+            t0 = time.perf_counter()
+            if t < mo.t_controller_on_s:
+                phase = 0.0
+                qd, dqd, ddqd = joint_filter.step(setup.q_start)
+                tau = ct.step(q, dq, qd, dqd, ddqd, tau_ext_hat)
+            else:
+                if not pf_started:
+                    pf.reset(q, dq)
+                    hold = setup.curve.arc_length(pf.theta_star)
+                    eta_filter.reset(np.array([hold]))
+                    pf_started = True
+                target = length if t >= mo.t_traversal_s else hold
+                phase = 2.0 if t >= mo.t_traversal_s else 1.0
+                y, dy, ddy = eta_filter.step(np.array([target]))
+                eta1_d, eta2_d, eta1_dd = float(y[0]), float(dy[0]), float(ddy[0])
+                tau = pf.step(q, dq, tau_ext_hat, eta1_d, eta2_d, eta1_dd)
+            step_us = (time.perf_counter() - t0) * 1e6
+
+            row = writer.row
+            row[offs["t"]] = t
+            row[offs["phase"]] = phase
+            row[offs["q"]] = q
+            row[offs["dq"]] = dq
+            row[offs["tau"]] = tau
+            row[offs["tau_ext"]] = tau_ext
+            row[offs["tau_ext_hat"]] = tau_ext_hat
+            row[offs["y_t"]] = ws_plant.p
+            row[offs["tau_m"]] = tau_m
+            row[offs["tau_m_d"]] = motor_cmd
+            row[offs["rope_force"]] = rope_force
+            row[offs["step_us"]] = step_us
+            if pf_started:
+                row[offs["theta_star"]] = pf.theta_star
+                row[offs["alpha"]] = pf.alpha
+                row[offs["eta1"]] = pf.eta[0]
+                row[offs["eta2"]] = pf.eta[1]
+                row[offs["eta1_d"]] = eta1_d
+                row[offs["eta2_d"]] = eta2_d
+                row[offs["eta1_dd"]] = eta1_dd
+                row[offs["xi"]] = pf.xi
+                row[offs["d"]] = pf.distance
+                row[offs["B"]] = pf.spool_axis
+                row[offs["B_d"]] = pf.spool_axis_desired
+                row[offs["e_r"]] = pf.e_r
+            else:
+                row[offs["theta_star"]] = np.nan
+                row[offs["alpha"]] = np.nan
+                row[offs["eta1"]] = np.nan
+                row[offs["eta2"]] = np.nan
+                row[offs["eta1_d"]] = np.nan
+                row[offs["eta2_d"]] = np.nan
+                row[offs["eta1_dd"]] = np.nan
+                row[offs["xi"]] = np.nan
+                row[offs["d"]] = np.nan
+                row[offs["B"]] = ws_plant.R[:, 2]
+                row[offs["B_d"]] = np.nan
+                row[offs["e_r"]] = np.nan
+            writer.commit()
+
+            if pf_started:
+                if not pf.feasible:
+                    status, abort_reason, abort_time = (
+                        "aborted",
+                        "projection left the feasible neighbourhood",
+                        t,
+                    )
+                    break
+                if pf.distance > PATH_DISTANCE_ABORT_M:
+                    status, abort_reason, abort_time = (
+                        "aborted",
+                        (
+                            f"path distance {pf.distance * 1e3:.1f} mm exceeds "
+                            f"{PATH_DISTANCE_ABORT_M * 1e3:.0f} mm"
+                        ),
+                        t,
+                    )
+                    break
+            if not np.all(np.isfinite(tau)):
+                status, abort_reason, abort_time = "aborted", "non-finite torque command", t
+                break
+
+            plant.step(tau, tau_ext)
+
+            if (
+                pf_started
+                and t >= mo.t_traversal_s
+                and t_reached is None
+                and eta1_d >= length - 1e-6
+            ):
+                t_reached = t
+            if t_reached is not None and t - t_reached >= SETTLE_S and t_end_s is None:
+                break
+            if bar is not None and k % 500 == 0:
+                bar.n = min(round(t, 1), bar.total)
+                bar.refresh()
+        else:
+            if t_end_s is None:
+                status, abort_reason, abort_time = (
+                    "aborted",
+                    "did not reach the path end in time",
+                    t_end,
+                )
+    except KeyboardInterrupt:
+        status, abort_reason, abort_time = "aborted", "interrupted", k * dt
+        raise
+    finally:
+        wall = time.perf_counter() - wall0
+        if bar is not None:
+            bar.n = bar.total if status == "completed" else bar.n
+            bar.close()
+        writer.flush()
+        partial = read_log(log_path)
+        summary = summarise(setup, partial.signals, status, abort_reason, abort_time, wall)
+        writer.close({"summary": summary})
+    return SimulationResult(partial.signals, summary, meta, Path(log_path))
+
+
+def summarise(
+    setup: WindingSetup,
+    s: dict[str, np.ndarray],
+    status: str,
+    abort_reason: str,
+    abort_time: float | None,
+    wall_s: float,
+) -> dict[str, Any]:
+    """The summary figures of a run (keys documented in ``docs/simulation.md``)."""
+    robot = setup.robot
+    sc = setup.scenario
+    t = s["t"]
+    if t.size == 0:
+        raise InvalidInputError("the run produced no samples")
+    trav = s["phase"] >= 2.0
+    d = s["d"][trav]
+    Bdot = np.clip(np.sum(s["B"] * s["B_d"], axis=1), -1.0, 1.0)
+    ang = np.degrees(np.arccos(Bdot))[trav]
+    start_idx = np.argmax(trav) if np.any(trav) else None
+    traversal_time = None
+    if start_idx is not None:
+        reached = np.nonzero(trav & (s["theta_star"] >= 1.0 - 1e-6))[0]
+        if reached.size:
+            traversal_time = float(t[reached[0]] - t[start_idx])
+    q = s["q"]
+    margin = np.minimum(q - robot.q_min, robot.q_max - q)
+    step_us = s["step_us"][s["phase"] >= 1.0]
+
+    def stat(a: np.ndarray, f) -> float | None:
+        a = a[np.isfinite(a)]
+        return float(f(a)) if a.size else None
+
+    def rms(a: np.ndarray) -> float:
+        return np.sqrt(np.mean(a**2))
+
+    theta_end = s["theta_star"][-1]
+    return {
+        "scenario": sc.name,
+        "frame": sc.orientation.frame,
+        "plant": sc.robot.plant,
+        "status": status,
+        "abort_reason": abort_reason,
+        "abort_time_s": abort_time,
+        "duration_s": float(t[-1]),
+        "traversal_time_s": traversal_time,
+        "final_theta": float(theta_end) if np.isfinite(theta_end) else None,
+        "path_length_m": float(setup.curve.length),
+        "max_path_distance_mm": stat(d * 1e3, np.max),
+        "rms_path_distance_mm": stat(d * 1e3, rms),
+        "max_orientation_error_deg": stat(ang, np.max),
+        "rms_orientation_error_deg": stat(ang, rms),
+        "max_torque_ratio": float(np.max(np.abs(s["tau"]) / robot.tau_max)),
+        "max_joint_velocity_ratio": float(np.max(np.abs(s["dq"]) / robot.dq_max)),
+        "min_joint_limit_margin_deg": float(np.degrees(np.min(margin))),
+        "controller_step_us_median": stat(step_us, np.median),
+        "controller_step_us_p99": stat(step_us, lambda a: np.percentile(a, 99)),
+        "realtime_factor": float(t[-1] / wall_s) if wall_s > 0 else None,
+        "wall_time_s": float(wall_s),
+        "version": __version__,
+    }

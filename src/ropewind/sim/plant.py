@@ -1,0 +1,125 @@
+"""Simulated robots: the rigid-body plant (Eq. 3.1) and the flexible-joint plant (Eq. 2.56).
+
+Both advance the state by one control period with the torque command and the external torque
+held constant over the period (zero-order hold, as a 1 kHz torque interface does). The rigid
+plant integrates with classical RK4 at the control period; the flexible plant, whose joint
+stiffness makes it stiff, integrates with RK4 on ``substeps`` sub-steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["RigidPlant", "FlexiblePlant"]
+
+
+class RigidPlant:
+    """M(q) q̈ + C(q, q̇) q̇ + g(q) = τ + τ_ext (Eq. 3.1), forward dynamics from Pinocchio.
+
+    Args:
+        robot: the plant's robot model (may differ from the controller's: model mismatch).
+        dt: control period [s].
+        substeps: RK4 sub-steps per period.
+    """
+
+    def __init__(self, robot, dt: float, substeps: int = 1) -> None:
+        self.robot = robot
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        model, data = robot.pin_model, robot.pin_model.createData()
+        aba = pin.aba
+        self._fd = lambda q, dq, u: aba(model, data, q, dq, u)  # hot path: no validation
+        n = robot.dof
+        self.q = np.zeros(n)
+        self.dq = np.zeros(n)
+        self.ddq = np.zeros(n)
+        self._u = np.zeros(n)
+
+    def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
+        """Set the state: joint angles [rad] and velocities [rad/s], shape (7,)."""
+        self.q[:] = q
+        self.dq[:] = 0.0 if dq is None else dq
+
+    def step(self, tau: np.ndarray, tau_ext: np.ndarray) -> None:
+        """Advance by one control period with τ [N m] and τ_ext [N m] held constant."""
+        u = self._u
+        np.add(tau, tau_ext, out=u)
+        fd = self._fd
+        h = self.dt / self.substeps
+        q, dq = self.q, self.dq
+        for _ in range(self.substeps):
+            k1v = fd(q, dq, u)
+            k1q = dq
+            q2 = q + 0.5 * h * k1q
+            v2 = dq + 0.5 * h * k1v
+            k2v = fd(q2, v2, u)
+            q3 = q + 0.5 * h * v2
+            v3 = dq + 0.5 * h * k2v
+            k3v = fd(q3, v3, u)
+            q4 = q + h * v3
+            v4 = dq + h * k3v
+            k4v = fd(q4, v4, u)
+            q = q + (h / 6.0) * (k1q + 2.0 * v2 + 2.0 * v3 + v4)
+            dq = dq + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        self.q[:] = q
+        self.dq[:] = dq
+        self.ddq[:] = k4v
+
+
+class FlexiblePlant:
+    """Flexible-joint robot (Eq. 2.56) with the inner joint-torque loop (Eq. 2.58).
+
+    The state is (q, q̇, ϑ, ϑ̇) (link and motor angles); the joint torque τ = K(ϑ − q). The
+    model and its parameters come from :mod:`ropewind.robot.flexible`.
+
+    Args:
+        robot: the plant's robot model.
+        dt: control period [s].
+        substeps: RK4 sub-steps per period (the joint stiffness makes the system stiff).
+        params: flexible-joint parameters (default: those of :mod:`ropewind.robot.flexible`).
+    """
+
+    def __init__(self, robot, dt: float, substeps: int = 20, params=None) -> None:
+        from ropewind.robot.flexible import FlexibleJointModel
+
+        self.robot = robot
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.model = FlexibleJointModel(robot, params)
+        n = robot.dof
+        self.x = np.zeros(4 * n)
+        self.n = n
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.x[: self.n]
+
+    @property
+    def dq(self) -> np.ndarray:
+        return self.x[self.n : 2 * self.n]
+
+    @property
+    def joint_torque(self) -> np.ndarray:
+        """Measured joint torque τ = K(ϑ − q) [N m], shape (7,)."""
+        return self.model.joint_torque(self.x)
+
+    def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
+        """Start in static equilibrium: motor angles such that K(ϑ − q) = g(q)."""
+        self.x[:] = self.model.equilibrium_state(q)
+        if dq is not None:
+            self.x[self.n : 2 * self.n] = dq
+            self.x[3 * self.n :] = dq
+
+    def step(self, tau_d: np.ndarray, tau_ext: np.ndarray) -> None:
+        """Advance by one control period; τ_d [N m] is the desired joint torque of the loop."""
+        h = self.dt / self.substeps
+        f = self.model.derivative
+        x = self.x
+        for _ in range(self.substeps):
+            k1 = f(x, tau_d, tau_ext)
+            k2 = f(x + 0.5 * h * k1, tau_d, tau_ext)
+            k3 = f(x + 0.5 * h * k2, tau_d, tau_ext)
+            k4 = f(x + h * k3, tau_d, tau_ext)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        self.x[:] = x

@@ -1,0 +1,133 @@
+"""From a scenario to everything a run needs: robot, path, spool orientation, start pose.
+
+The start configuration is the IK solution (thesis §2.2) of the path start moved by the initial
+offset d₀ (thesis §4.7: 10 mm) along e⊥(0) of the parallel transport frame, with the desired
+spool orientation R_d(0) (Eq. 4.19), at the arm angle and IK branch of the null-space reference
+planned over the whole path (``ropewind.control.reference``). The computed-torque controller
+(Eq. 4.30) drives the arm there from the initial configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ropewind.control.reference import JointReference, plan_joint_reference
+from ropewind.exceptions import InvalidInputError
+from ropewind.frames import ParallelTransportFrame
+from ropewind.path import QuarticSpline
+from ropewind.path import teach as teach_mod
+from ropewind.robot import lwr4
+from ropewind.winding.spool import SpoolOrientation, desired_rotation
+
+__all__ = ["WindingSetup", "build_setup", "build_path", "plan_reference"]
+
+#: The initial configuration is the start configuration moved by this much per joint [rad],
+#: so that the computed-torque approach of the first 2 s has visible work to do.
+INITIAL_JOINT_OFFSET_RAD = np.array([0.15, -0.10, 0.10, 0.15, -0.10, 0.10, 0.10])
+REFERENCE_SAMPLES = 301  # samples of the planned null-space reference along ϑ
+
+
+@dataclass(frozen=True)
+class WindingSetup:
+    """Everything one run needs, derived from a scenario.
+
+    Attributes:
+        scenario: the scenario.
+        robot: the robot model (controller and plant; the plant may be perturbed by faults).
+        curve: the path (``QuarticSpline``).
+        spool: the spool-orientation generator of the scenario's frame.
+        q_start: start configuration [rad], shape (7,).
+        psi_start: arm angle of the start configuration [rad].
+        q_init: initial configuration of the run [rad], shape (7,).
+        p_start: TCP position of the start configuration [m], shape (3,).
+        added_inertia: B̃ of Eq. (2.61) used by the controllers [kg m²], shape (7,).
+        reference: the planned null-space reference q_ref(ϑ).
+    """
+
+    scenario: object
+    robot: object
+    curve: QuarticSpline
+    spool: SpoolOrientation
+    q_start: np.ndarray
+    psi_start: float
+    q_init: np.ndarray
+    p_start: np.ndarray
+    added_inertia: np.ndarray
+    reference: JointReference
+
+
+def build_path(scenario) -> QuarticSpline:
+    """The C³ path of a scenario: inline points, a points CSV, or a teach-in recording."""
+    pc = scenario.path
+    if pc.points is not None:
+        pts = np.asarray(pc.points, dtype=float)
+    elif pc.points_file is not None:
+        pts = teach_mod.load_points_csv(pc.points_file)
+    else:
+        rec = teach_mod.load_teach_csv(pc.teach_file)
+        pts = teach_mod.select_points(rec, tolerance=pc.select_tolerance_m).points
+    for start, stop in pc.flatten:
+        pts = teach_mod.flatten(pts, start, stop)
+    return QuarticSpline(pts)
+
+
+def plan_reference(scenario, robot, curve, n_samples: int = REFERENCE_SAMPLES) -> JointReference:
+    """Plan the null-space reference q_ref(ϑ) (``ropewind.control.reference``).
+
+    B_d(ϑ) is generated as the controller will see it: the spool-orientation generator stepped
+    at the control period along ϑ at the nominal traversal speed (this matters for the
+    Frenet-Serret frame, whose repairs depend on time), then sampled at ``n_samples`` ϑ.
+    """
+    sc = scenario
+    t_traverse = curve.length / sc.motion.v_max_m_s
+    k = max(1, math.ceil(t_traverse / sc.sim.dt_s / (n_samples - 1)))
+    thetas = np.linspace(0.0, 1.0, (n_samples - 1) * k + 1)
+    gen = SpoolOrientation(
+        curve,
+        frame=sc.orientation.frame,
+        inclination_deg=sc.orientation.inclination_deg,
+        dt=sc.sim.dt_s,
+    )
+    B_d = gen.run(thetas).spool_axis_desired[::k]
+    return plan_joint_reference(robot, curve, B_d)
+
+
+def build_setup(scenario) -> WindingSetup:
+    """Prepare a run: robot, path, spool orientation, start and initial configurations."""
+    sc = scenario
+    if sc.robot.model != "lwr4":
+        raise InvalidInputError(f"robot model {sc.robot.model!r} is not supported (allowed: lwr4)")
+    robot = lwr4(tool_offset=sc.robot.tool_offset_m)
+    curve = build_path(sc)
+    spool = SpoolOrientation(
+        curve,
+        frame=sc.orientation.frame,
+        inclination_deg=sc.orientation.inclination_deg,
+        dt=sc.sim.dt_s,
+    )
+    pt = ParallelTransportFrame(curve)
+    spool.reset(0.0)
+    B_d0 = np.array(spool.step(0.0))
+    sigma0 = curve(0.0)
+    e_perp0 = pt.frame(0.0)[:, 1]
+    p_start = sigma0 + sc.motion.initial_offset_m * e_perp0
+    T = np.eye(4)
+    T[:3, :3] = desired_rotation(B_d0, sigma0)
+    T[:3, 3] = p_start
+    reference = plan_reference(sc, robot, curve)
+    psi = reference.psi
+    q_start = np.array(robot.ik(T, psi, q_ref=reference(0.0)))
+    q_start[6] = reference.q[0, 6]  # joint 7 turns about the spool axis: free (reference.py)
+    q_init = np.clip(q_start + INITIAL_JOINT_OFFSET_RAD, robot.q_min + 0.05, robot.q_max - 0.05)
+    if sc.robot.plant == "flexible":
+        # The controller uses the reduced model (2.60) of the simulated flexible plant; the
+        # thesis' B̃ = I (B̃₂₂ = 0) was identified on the real KUKA and is robot.reduced_inertia.
+        from ropewind.robot.flexible import FlexibleJointParams, reduced_inertia
+
+        added = np.array(reduced_inertia(FlexibleJointParams()))
+    else:
+        added = np.zeros(robot.dof)
+    return WindingSetup(sc, robot, curve, spool, q_start, psi, q_init, p_start, added, reference)

@@ -1,0 +1,483 @@
+"""Spool orientation from the path, thesis §4.5.2-4.5.3, Eq. (4.12)-(4.20).
+
+The spool vector B (the spool axis, z of the TCP, third column of R_base_tcp) is taken from a
+moving frame: the binormal of the Frenet-Serret frame (Eq. 4.2c) or e⋔ of the parallel transport
+frame (Eq. 4.12c) - in both cases the third column. It is then adapted to winding (§4.5.3), in
+the thesis' order:
+
+1. projection onto the r-z plane (Eq. 4.13-4.16), ``kappa = z x r`` (4.15) removed;
+2. restriction to the range between -z and r: a positive z-component is reversed. We flip only
+   ``B_z`` (a mirror through the horizontal plane), as printed. Flipping the whole vector would
+   also reverse the radial component, but step 4 reflects a negative radial component back, so
+   both readings give the same B_d; flipping B_z keeps the radial part meaningful in between;
+3. inclination angle alpha against the wrist singularity (Eq. 4.17), **corrected**: the printed
+   ``B_z := min(B_z, -arctan(alpha))`` takes the arctangent of an angle and, followed by the
+   normalisation (4.17b), does not give the required minimum angle. With B in the r-z plane and
+   radial component ``b_r``, the angle between B and the horizontal (the radial line) is
+   ``atan2(-B_z, |b_r|)``; requiring it >= alpha gives ``B_z <= -tan(alpha) |b_r|`` *before*
+   normalisation (equivalently ``B_z <= -sin(alpha)`` after it). The bound uses ``|b_r|`` since
+   the reflection of step 4 has not happened yet (it does not change the angle);
+4. reflection through the kappa-z plane if ``B . r < 0`` (Eq. 4.18).
+
+Each step keeps B a unit vector (4.16b, 4.17b, 4.18b). The result is
+``B_d = normalise(|b_r| r - max(|b_z|, tan(alpha) |b_r|) z)``: continuous in B, in the r-z plane,
+between -z and r, at least alpha below the radial direction.
+
+Degenerate inputs: ``p`` on the z axis (``|(p_x, p_y)| < P_AXIS_TOL``): r of Eq. (4.13) is
+undefined -> :class:`~ropewind.exceptions.InvalidInputError` (the TCP cannot be there: it is
+inside the robot base). B parallel to kappa (projection shorter than ``PROJECTION_TOL``): the
+projection direction is undefined -> B_d = -z, the spool pointing down, which is the winding
+orientation for upright rods and is always in the allowed range.
+
+Orientation error (Eq. 4.20) and its sign: see :func:`spool_axis_error`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ropewind.exceptions import InvalidInputError
+from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelTransportFrame
+from ropewind.frames._common import check_theta, check_thetas
+from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES
+
+__all__ = [
+    "P_AXIS_TOL",
+    "PROJECTION_TOL",
+    "ANTIPARALLEL_TOL",
+    "spool_vector",
+    "radial_vector",
+    "modify_spool_vector",
+    "desired_rotation",
+    "spool_axis_error",
+    "SpoolOrientation",
+    "SpoolSamples",
+    "spool_orientation_samples",
+]
+
+#: Minimum distance [m] of the path point from the base z axis; r (4.13) is undefined below.
+P_AXIS_TOL = 1e-9
+#: Minimum length of the r-z projection (4.16a) of the unit spool vector; below: B_d = -z.
+PROJECTION_TOL = 1e-9
+#: ``|B x B_d|`` below this with ``B . B_d < 0``: antiparallel case of (4.20).
+ANTIPARALLEL_TOL = 1e-12
+
+
+# ---------------------------------------------------------------------------------------------
+# validation helpers
+# ---------------------------------------------------------------------------------------------
+def _vec3(v: Any, name: str) -> tuple[float, float, float]:
+    # plain float checks: np.asarray + np.isfinite would cost more than the arithmetic
+    try:
+        x, y, z = v.tolist() if isinstance(v, np.ndarray) else v
+        x, y, z = float(x), float(y), float(z)
+    except (TypeError, ValueError):
+        raise InvalidInputError(
+            f"{name} must be a finite vector of shape (3,), got {np.asarray(v).shape!r}"
+        ) from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise InvalidInputError(f"{name} must be finite, got ({x}, {y}, {z})")
+    return x, y, z
+
+
+def _unit3(v: Any, name: str) -> tuple[float, float, float]:
+    x, y, z = _vec3(v, name)
+    n = math.sqrt(x * x + y * y + z * z)
+    if n < 1e-12:
+        raise InvalidInputError(f"{name} must be a nonzero direction, got {v!r}")
+    return x / n, y / n, z / n
+
+
+# ---------------------------------------------------------------------------------------------
+# float kernels (hot path)
+# ---------------------------------------------------------------------------------------------
+def _radial_f(px: float, py: float) -> tuple[float, float]:
+    """(r_x, r_y) of Eq. (4.13); r_z = 0. Raises for p on the z axis."""
+    rho = math.sqrt(px * px + py * py)
+    if not rho >= P_AXIS_TOL:
+        raise InvalidInputError(
+            f"point p = ({px:.6g}, {py:.6g}, .) [m] lies on the base z axis (distance "
+            f"{rho:.3g} m < {P_AXIS_TOL:g} m): the radial vector r of Eq. (4.13) is undefined"
+        )
+    return px / rho, py / rho
+
+
+def _modify_f(
+    bx: float, by: float, bz: float, px: float, py: float, tan_alpha: float
+) -> tuple[float, float, float]:
+    """Modified unit spool vector B_d (§4.5.3) from a unit B and the point p (floats)."""
+    rx, ry = _radial_f(px, py)  # Eq. (4.13)
+    # Eq. (4.15): kappa = z x r = (-r_y, r_x, 0); Eq. (4.16a) removes the kappa component, leaving
+    # B_p = b_r r + b_z z  (r, z, kappa orthonormal)
+    br = bx * rx + by * ry
+    n = math.sqrt(br * br + bz * bz)
+    if n < PROJECTION_TOL:
+        return (0.0, 0.0, -1.0)  # B parallel to kappa: documented fallback -z
+    br, bz = br / n, bz / n  # Eq. (4.16b)
+    if bz > 0.0:
+        bz = -bz  # range between -z and r: reverse a positive z-component
+    # Eq. (4.17a) corrected (see module docstring): B_z <= -tan(alpha) |b_r|, then (4.17b)
+    lim = -tan_alpha * abs(br)
+    if bz > lim:
+        bz = lim
+        n = math.sqrt(br * br + bz * bz)
+        br, bz = br / n, bz / n
+    if br < 0.0:
+        br = -br  # Eq. (4.18a): B_r = B - 2 r r^T B (reflection through the kappa-z plane)
+    return (br * rx, br * ry, bz)
+
+
+def _axis_error_f(
+    bx: float, by: float, bz: float, dx: float, dy: float, dz: float
+) -> tuple[float, float, float]:
+    """Spool axis error e_r for unit B (current) and B_d (desired), floats. See
+    :func:`spool_axis_error`."""
+    c = bx * dx + by * dy + bz * dz
+    # B_d x B  (the thesis' B x B_d with the sign reversed, see spool_axis_error)
+    ux = dy * bz - dz * by
+    uy = dz * bx - dx * bz
+    uz = dx * by - dy * bx
+    if c > 0.0:
+        k = 1.0 / math.sqrt(2.0 * (1.0 + c))  # Eq. (4.20), well conditioned for c > 0
+        return (k * ux, k * uy, k * uz)
+    s = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if s > ANTIPARALLEL_TOL:
+        # Eq. (4.20) with |eps| = sqrt((1 - c)/2) = sin(phi/2) = |B - B_d|/2 computed from the
+        # chord (no cancellation in 1 + c near the antiparallel case)
+        ex, ey, ez = bx - dx, by - dy, bz - dz
+        k = 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez) / s
+        return (k * ux, k * uy, k * uz)
+    # antiparallel, c -> -1: (4.20) divides by zero. Rotate by 180 deg about an axis orthogonal
+    # to B: the world axis least aligned with B crossed with B, normalised; |e_r| = 1.
+    ax, ay, az = abs(bx), abs(by), abs(bz)
+    if ax <= ay and ax <= az:
+        ux, uy, uz = 0.0, bz, -by  # B x e_x
+    elif ay <= az:
+        ux, uy, uz = -bz, 0.0, bx  # B x e_y
+    else:
+        ux, uy, uz = by, -bx, 0.0  # B x e_z
+    s = math.sqrt(ux * ux + uy * uy + uz * uz)
+    return (ux / s, uy / s, uz / s)
+
+
+# ---------------------------------------------------------------------------------------------
+# public functions
+# ---------------------------------------------------------------------------------------------
+def spool_vector(frame: Any) -> np.ndarray:
+    """Spool vector B from a moving frame: its third column, Eq. (4.2c) / (4.12c).
+
+    Args:
+        frame: frame matrix, shape (3, 3): columns (T, N, B) of the Frenet-Serret frame or
+            (e∥, e⊥, e⋔) of the parallel transport frame.
+
+    Returns:
+        The unit spool vector B (binormal, or e⋔), shape (3,).
+    """
+    R = np.asarray(frame, dtype=float)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise InvalidInputError(f"frame must be a finite (3, 3) matrix, got shape {R.shape}")
+    return R[:, 2].copy()
+
+
+def radial_vector(p: Any) -> np.ndarray:
+    """Unit radial vector r(p) of Eq. (4.13).
+
+    Args:
+        p: point [m], shape (3,), not on the base z axis.
+
+    Returns:
+        ``[p_x, p_y, 0] / |[p_x, p_y, 0]|``, shape (3,).
+
+    Raises:
+        InvalidInputError: if p is within ``P_AXIS_TOL`` of the z axis.
+    """
+    px, py, _ = _vec3(p, "p")
+    rx, ry = _radial_f(px, py)
+    return np.array([rx, ry, 0.0])
+
+
+def modify_spool_vector(B: Any, p: Any, inclination_rad: float) -> np.ndarray:
+    """Adapt the spool vector to winding, §4.5.3 (Eq. 4.13-4.18, 4.17 corrected).
+
+    Steps in the thesis' order: projection onto the r-z plane (4.16), reversal of a positive
+    z-component, inclination limit (4.17, corrected to ``B_z <= -tan(alpha) |b_r|`` before
+    normalisation), reflection through the kappa-z plane if ``B . r < 0`` (4.18). See the module
+    docstring for the reasoning and the degenerate cases.
+
+    Args:
+        B: spool vector from the frame, shape (3,), nonzero (normalised here).
+        p: point on the path sigma(theta*) [m], shape (3,), not on the base z axis.
+        inclination_rad: minimum angle alpha between r and B_d [rad], in [0, pi/2).
+
+    Returns:
+        The desired unit spool vector B_d, shape (3,): ``B_d . kappa = 0``, ``B_d . r >= 0``,
+        ``B_d . z <= 0`` and ``angle(B_d, r) >= alpha``.
+
+    Raises:
+        InvalidInputError: for bad shapes, non-finite values, B = 0, p on the z axis, or alpha
+            outside [0, pi/2).
+    """
+    bx, by, bz = _unit3(B, "B")
+    px, py, _ = _vec3(p, "p")
+    a = float(inclination_rad)
+    if not (0.0 <= a < 0.5 * math.pi):
+        raise InvalidInputError(f"inclination_rad must lie in [0, pi/2), got {inclination_rad!r}")
+    return np.array(_modify_f(bx, by, bz, px, py, math.tan(a)))
+
+
+def desired_rotation(B_d: Any, p: Any) -> np.ndarray:
+    """Desired TCP orientation ``R_d = [kappa, B_d x kappa, B_d]``, Eq. (4.19).
+
+    Args:
+        B_d: desired unit spool vector, shape (3,), orthogonal to kappa(p) (as returned by
+            :func:`modify_spool_vector`).
+        p: point on the path [m], shape (3,), not on the base z axis.
+
+    Returns:
+        Rotation matrix R_base_tcp, shape (3, 3), det +1, third column B_d.
+
+    Raises:
+        InvalidInputError: if B_d is not unit (1e-6) or not orthogonal to kappa (1e-6).
+    """
+    dx, dy, dz = _vec3(B_d, "B_d")
+    px, py, _ = _vec3(p, "p")
+    rx, ry = _radial_f(px, py)
+    kx, ky = -ry, rx  # Eq. (4.15)
+    if abs(math.sqrt(dx * dx + dy * dy + dz * dz) - 1.0) > 1e-6:
+        raise InvalidInputError(f"B_d must be a unit vector, got |B_d| = {np.linalg.norm(B_d)}")
+    if abs(dx * kx + dy * ky) > 1e-6:
+        raise InvalidInputError(
+            "B_d must be orthogonal to kappa(p) = z x r(p) (use modify_spool_vector first); "
+            f"B_d . kappa = {dx * kx + dy * ky:.3g}"
+        )
+    # B_d x kappa, kappa = (kx, ky, 0)
+    yx, yy, yz = -dz * ky, dz * kx, dx * ky - dy * kx
+    return np.array([[kx, yx, dx], [ky, yy, dy], [0.0, yz, dz]])  # Eq. (4.19)
+
+
+def spool_axis_error(B: Any, B_d: Any) -> np.ndarray:
+    """Orientation error e_r of the spool axis for the control law (3.59), from Eq. (4.20).
+
+    Eq. (4.20) gives the unit quaternion ``{sqrt((1+c)/2), (B x B_d)/sqrt(2(1+c))}``,
+    ``c = B . B_d``, that rotates the current axis B onto B_d, and the thesis uses its vector
+    part as e_r. **Sign:** the law (3.59) ``v_r = -a_{r,0} e_r - a_{r,1} ydot_r`` was derived for
+    the error (3.61) ``Delta Q = Q(q) (x) Q_d^{-1}`` (current relative to desired), whose vector
+    part points along the axis from the desired to the current orientation - the *opposite* of
+    (4.20). Used as printed, ``omega = -k e_r`` turns B away from B_d (``dB/dt = -k (B_d - c B) /
+    sqrt(2(1+c))``). We therefore return the vector part of the *inverse* of (4.20),
+    ``e_r = (B_d x B) / sqrt(2(1+c))``, consistent with (3.61)/(3.63), so that the controller
+    uses (3.59) exactly as printed (tested by integrating ``dB/dt = omega x B``).
+
+    The rotation about the spool axis stays free (thesis, after Eq. 4.19): ``e_r . B = 0``.
+    ``|e_r| = sin(phi/2)`` with phi the angle between B and B_d. Antiparallel case (c -> -1,
+    ``|B x B_d| < ANTIPARALLEL_TOL``): a 180 deg rotation about a fixed axis orthogonal to B
+    (the world axis least aligned with B, crossed with B), ``|e_r| = 1``.
+
+    Args:
+        B: current spool axis B(q) (z of the TCP) in the base frame, shape (3,), nonzero
+            (normalised here).
+        B_d: desired spool axis, shape (3,), nonzero (normalised here).
+
+    Returns:
+        e_r, shape (3,), base frame, dimensionless (vector part of a unit quaternion).
+    """
+    bx, by, bz = _unit3(B, "B")
+    dx, dy, dz = _unit3(B_d, "B_d")
+    return np.array(_axis_error_f(bx, by, bz, dx, dy, dz))
+
+
+# ---------------------------------------------------------------------------------------------
+# stateful form for the controller
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SpoolSamples:
+    """Spool orientation along a path (batch result, for plots and pre-flight checks).
+
+    Attributes:
+        theta: path parameters, shape (M,).
+        position: points sigma(theta) [m], shape (M, 3).
+        spool_axis: raw spool vector B from the frame, shape (M, 3).
+        spool_axis_desired: modified spool vector B_d, shape (M, 3).
+    """
+
+    theta: np.ndarray
+    position: np.ndarray
+    spool_axis: np.ndarray
+    spool_axis_desired: np.ndarray
+
+
+class SpoolOrientation:
+    """Desired spool axis B_d(theta*) along the path, stepped by the controller at 1 kHz.
+
+    Each step takes the moving frame at theta* (the stateful Frenet-Serret generator, or the
+    precomputed parallel transport frame), its third column as spool vector B (Eq. 4.2c / 4.12c),
+    and the modifications of §4.5.3 with ``p = sigma(theta*)``, the point on the path - not the
+    measured TCP position. B_d is thereby a function of the path alone (for the FS frame: of the
+    path and the sequence of theta*), so the whole orientation profile can be computed and checked
+    (reach, joint limits, wrist singularity) before the robot moves, and a tracking error of the
+    TCP cannot feed back into the desired orientation.
+
+    Args:
+        curve: a Curve on [0, 1].
+        frame: ``"fs"`` (Frenet-Serret with repairs) or ``"pt"`` (parallel transport).
+        inclination_deg: inclination angle alpha [deg] (Eq. 4.17), in [0, 90).
+        k_q: FS smoothing gain [1/s] (Eq. 4.9); ignored for ``"pt"``.
+        dt: sampling time [s]; ignored for ``"pt"``.
+        n_samples: PT samples; ignored for ``"fs"``.
+        e_perp0: PT initial normal, shape (3,), or None; ignored for ``"fs"``.
+        fs_params: complete FS parameters instead of ``k_q`` and ``dt``.
+
+    Attributes:
+        inclination_rad: alpha [rad].
+        frame_kind: ``"fs"`` or ``"pt"``.
+    """
+
+    def __init__(
+        self,
+        curve: Any,
+        frame: str = "fs",
+        inclination_deg: float = 10.0,
+        k_q: float = 5.0,
+        dt: float = 0.001,
+        *,
+        n_samples: int = DEFAULT_N_SAMPLES,
+        e_perp0: Any = None,
+        fs_params: FrenetSerretParams | None = None,
+    ) -> None:
+        if frame not in ("fs", "pt"):
+            raise InvalidInputError(f"frame must be 'fs' or 'pt', got {frame!r}")
+        a = float(inclination_deg)
+        if not (0.0 <= a < 90.0):
+            raise InvalidInputError(f"inclination_deg must lie in [0, 90), got {inclination_deg!r}")
+        self.frame_kind = frame
+        self.inclination_rad = math.radians(a)
+        self._tan_a = math.tan(self.inclination_rad)
+        self.curve = curve
+        self._fs: FrenetSerretGenerator | None = None
+        self._pt: ParallelTransportFrame | None = None
+        if frame == "fs":
+            self._fs = FrenetSerretGenerator(curve, k_q, dt, params=fs_params)
+        else:
+            self._pt = ParallelTransportFrame(curve, n_samples=n_samples, e_perp0=e_perp0)
+        self._B = (0.0, 0.0, -1.0)
+        self._Bd = (0.0, 0.0, -1.0)
+        self._p = (0.0, 0.0, 0.0)
+        self._ready = False
+
+    def reset(self, theta0: float) -> np.ndarray:
+        """Start at theta0 (resets the FS generator).
+
+        Args:
+            theta0: initial path parameter in [0, 1].
+
+        Returns:
+            B_d at theta0, shape (3,).
+        """
+        th = check_theta(theta0)
+        if self._fs is not None:
+            R = self._fs.reset(th).ravel().tolist()
+            p = self._fs.last_position
+        else:
+            R = self._pt.frame_tuple(th)
+            p = self._pt.last_position
+        self._ready = True
+        return np.array(self._finish(R, p))
+
+    def _finish(self, R: Any, p: tuple[float, float, float]) -> tuple[float, float, float]:
+        bx, by, bz = R[2], R[5], R[8]  # third column: B (4.2c) or e_pitch (4.12c)
+        self._B = (bx, by, bz)
+        self._p = p
+        self._Bd = _modify_f(bx, by, bz, p[0], p[1], self._tan_a)
+        return self._Bd
+
+    def step_tuple(self, theta_star: float) -> tuple[float, float, float]:
+        """Hot-path step: B_d at theta* as 3 floats (no arrays)."""
+        if not self._ready:
+            raise InvalidInputError("SpoolOrientation.step called before reset(theta0)")
+        if self._fs is not None:
+            R = self._fs.step_tuple(theta_star)
+            p = self._fs.last_position
+        else:
+            R = self._pt.frame_tuple(theta_star)
+            p = self._pt.last_position
+        return self._finish(R, p)
+
+    def step(self, theta_star: float) -> np.ndarray:
+        """Advance one controller sample.
+
+        Args:
+            theta_star: path parameter theta* in [0, 1] of the projected TCP.
+
+        Returns:
+            The desired spool axis B_d, shape (3,), base frame.
+
+        Raises:
+            InvalidInputError: if theta* is outside [0, 1], reset was not called, or sigma(theta*)
+                lies on the base z axis.
+        """
+        return np.array(self.step_tuple(theta_star))
+
+    @property
+    def spool_axis_raw(self) -> np.ndarray:
+        """Raw spool vector B of the last step (third frame column), shape (3,)."""
+        return np.array(self._B)
+
+    @property
+    def spool_axis_desired(self) -> np.ndarray:
+        """B_d of the last step, shape (3,)."""
+        return np.array(self._Bd)
+
+    @property
+    def position(self) -> np.ndarray:
+        """sigma(theta*) of the last step [m], shape (3,)."""
+        return np.array(self._p)
+
+    def desired_rotation(self) -> np.ndarray:
+        """R_d of Eq. (4.19) for the last step, shape (3, 3)."""
+        return desired_rotation(self._Bd, self._p)
+
+    def run(self, thetas: Any) -> SpoolSamples:
+        """Batch form: reset at ``thetas[0]`` and step through the rest.
+
+        Args:
+            thetas: path parameters in [0, 1], shape (M,), non-decreasing (``dt`` apart in time
+                for the FS frame).
+
+        Returns:
+            :class:`SpoolSamples` with raw and desired spool vectors.
+        """
+        th = check_thetas(thetas).copy()
+        m = th.size
+        P = np.empty((m, 3))
+        B = np.empty((m, 3))
+        Bd = np.empty((m, 3))
+        Bd[0] = self.reset(float(th[0]))
+        B[0], P[0] = self._B, self._p
+        for k in range(1, m):
+            Bd[k] = self.step_tuple(float(th[k]))
+            B[k], P[k] = self._B, self._p
+        for a in (th, P, B, Bd):
+            a.flags.writeable = False
+        return SpoolSamples(theta=th, position=P, spool_axis=B, spool_axis_desired=Bd)
+
+
+def spool_orientation_samples(
+    curve: Any, thetas: Any, frame: str = "fs", inclination_deg: float = 10.0, **kwargs: Any
+) -> SpoolSamples:
+    """Raw and desired spool vectors over a sample array (for plotting and pre-flight checks).
+
+    Args:
+        curve: a Curve on [0, 1].
+        thetas: path parameters in [0, 1], shape (M,), non-decreasing.
+        frame: ``"fs"`` or ``"pt"``.
+        inclination_deg: alpha [deg].
+        **kwargs: further arguments of :class:`SpoolOrientation` (k_q, dt, n_samples, ...).
+
+    Returns:
+        :class:`SpoolSamples`.
+    """
+    return SpoolOrientation(curve, frame, inclination_deg, **kwargs).run(thetas)

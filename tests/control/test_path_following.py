@@ -1,0 +1,103 @@
+"""Path-following controller: exact linearisation, the drift term against finite differences,
+closed-loop convergence to the path."""
+
+import numpy as np
+import pytest
+
+from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+from ropewind.path import QuarticSpline
+from ropewind.robot import lwr4
+from ropewind.winding.spool import SpoolOrientation
+
+TOL_LINEARISATION = 1e-8  # ŷ̈ = v through the forward dynamics, relative to |v|
+TOL_DRIFT_FD = 1e-5  # relative agreement of Ĵ̇q̇ with a central difference (h = 1e-5 s)
+
+
+def _setup(frame="pt", spool_rotation="free"):
+    robot = lwr4()
+    th = np.linspace(0.0, 1.5 * np.pi, 12)
+    pts = np.c_[0.5 + 0.1 * np.cos(th), 0.1 * np.sin(th), -0.15 + 0.03 * th]
+    curve = QuarticSpline(pts)
+    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0)
+    q_ref = np.radians([0.0, 40.0, 0.0, -70.0, 0.0, 60.0, 0.0])
+    ctrl = PathFollowingController(
+        robot, curve, spool, PathFollowingGains(), q_ref=q_ref, spool_rotation=spool_rotation
+    )
+    return robot, curve, ctrl, q_ref
+
+
+def _state_near_path(robot, curve, q_ref, rng):
+    # A configuration whose TCP lies close to the path: pull q_ref's TCP onto σ(0.3) by a few
+    # damped least-squares iterations (test set-up only).
+    q = q_ref.copy()
+    target = curve(0.3) + np.array([0.004, -0.003, 0.002])
+    for _ in range(50):
+        e = target - robot.fk(q)[:3, 3]
+        Jv = robot.jacobian(q)[:3]
+        q += Jv.T @ np.linalg.solve(Jv @ Jv.T + 1e-6 * np.eye(3), e)
+    dq = 0.2 * rng.normal(size=7)
+    return q, dq
+
+
+@pytest.mark.parametrize("frame", ["pt", "fs"])
+@pytest.mark.parametrize("spool_rotation", ["free", "damped"])
+def test_linearisation_is_exact_with_nullspace(frame, spool_rotation, rng):
+    robot, curve, ctrl, q_ref = _setup(frame, spool_rotation)
+    assert ctrl.task_jacobian.shape == ((5, 7) if spool_rotation == "free" else (6, 7))
+    q, dq = _state_near_path(robot, curve, q_ref, rng)
+    ctrl.reset(q, dq)
+    tau_ext = 0.3 * rng.normal(size=7)
+    tau = ctrl.step(q, dq, tau_ext, 0.2, 0.05, 0.01).copy()
+    v = ctrl.v.copy()
+    assert np.linalg.norm(q - q_ref) > 0.05  # the null-space term is active
+    ddq = robot.forward_dynamics(q, dq, tau, tau_ext)
+    yhat_dd = ctrl.task_jacobian @ ddq + ctrl.drift
+    np.testing.assert_allclose(yhat_dd, v, atol=TOL_LINEARISATION * (1 + np.abs(v).max()))
+
+
+@pytest.mark.parametrize("spool_rotation", ["free", "damped"])
+def test_drift_term_matches_finite_difference(spool_rotation, rng):
+    """Ĵ̇q̇ against d/dt (Ĵ q̇) − Ĵ q̈ along a smooth joint trajectory q(t)."""
+    robot, curve, ctrl, q_ref = _setup("pt", spool_rotation)
+    q0, _ = _state_near_path(robot, curve, q_ref, rng)
+    a = 0.05 * rng.normal(size=7)
+    w = 2.0 + rng.random(7)
+
+    def traj(t):
+        return q0 + a * np.sin(w * t), a * w * np.cos(w * t), -a * w * w * np.sin(w * t)
+
+    def yhat_dot(t):
+        q, dq, _ = traj(t)
+        ctrl.step(q, dq, np.zeros(7), 0.0, 0.0, 0.0)
+        return ctrl.task_jacobian @ dq
+
+    q, dq, ddq = traj(0.0)
+    ctrl.reset(q, dq)
+    h = 1e-5
+    for t in (0.0, 0.13, 0.37):
+        fd = (yhat_dot(t + h) - yhat_dot(t - h)) / (2 * h)
+        q, dq, ddq = traj(t)
+        ctrl.step(q, dq, np.zeros(7), 0.0, 0.0, 0.0)
+        analytic = ctrl.task_jacobian @ ddq + ctrl.drift
+        np.testing.assert_allclose(analytic, fd, rtol=TOL_DRIFT_FD, atol=TOL_DRIFT_FD)
+
+
+def test_free_spool_rotation_leaves_joint7_in_the_null_space(rng):
+    """Joint 7 turns about the spool axis, on which the TCP lies: its column of Ĵ is zero."""
+    robot, curve, ctrl, q_ref = _setup("pt", "free")
+    q, dq = _state_near_path(robot, curve, q_ref, rng)
+    ctrl.reset(q, dq)
+    ctrl.step(q, dq, np.zeros(7), 0.0, 0.0, 0.0)
+    np.testing.assert_allclose(ctrl.task_jacobian[:, 6], 0.0, atol=1e-12)
+
+
+def test_invalid_arguments():
+    robot, curve, ctrl, q_ref = _setup()
+    with pytest.raises(ValueError, match="spool_rotation"):
+        PathFollowingController(
+            robot, curve, ctrl.spool, PathFollowingGains(), q_ref, spool_rotation="stiff"
+        )
+    with pytest.raises(ValueError, match="q_ref"):
+        PathFollowingController(robot, curve, ctrl.spool, PathFollowingGains(), np.zeros(6))
+    with pytest.raises(ValueError):
+        PathFollowingGains(pole_tangential=1.0)

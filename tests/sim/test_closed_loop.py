@@ -1,0 +1,57 @@
+"""Closed loop: the computed-torque approach reaches the start; path following converges;
+the log holds every signal and reads back."""
+
+import numpy as np
+import pytest
+
+from ropewind.sim.closed_loop import SIGNALS, load_result, simulate
+from ropewind.sim.scenario import default_scenario
+
+START_TOL_MM = 12.0  # at t_on the TCP is at the start: d ≈ d0 = 10 mm plus the approach error
+CONVERGED_MM = 0.5  # the path follower has pulled the TCP onto the path 1 s after switch-on
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    log = tmp_path_factory.mktemp("run") / "log.rwlog"
+    res = simulate(default_scenario(), frame="pt", log_path=log, t_end_s=6.0)
+    return res, log
+
+
+def test_phases_and_convergence(short_run):
+    res, _ = short_run
+    t, d = res["t"], res["d"]
+    assert res.summary["status"] == "completed"
+    i_on = np.searchsorted(t, 2.0)
+    assert np.all(np.isnan(d[: i_on - 1]))  # path follower off
+    assert d[i_on] * 1e3 <= START_TOL_MM
+    assert d[np.searchsorted(t, 3.0)] * 1e3 <= CONVERGED_MM
+    assert np.all(res["phase"][t >= 5.0] == 2.0)
+    assert res["theta_star"][-1] > res["theta_star"][np.searchsorted(t, 5.0)]  # traversing
+
+
+def test_spool_motor_switches_on(short_run):
+    res, _ = short_run
+    t = res["t"]
+    assert np.all(res["tau_m"][t < 2.8] == 0.0)
+    assert res["tau_m"][-1] == pytest.approx(6.0 * 0.03, rel=1e-3)  # Eq. (4.1), r_a F
+    # The rope force is the tension towards the anchor.
+    F = np.linalg.norm(res["rope_force"][-1])
+    assert F == pytest.approx(6.0, rel=1e-3)
+
+
+def test_log_round_trip(short_run):
+    res, log = short_run
+    back = load_result(log)
+    assert set(back.signals) == set(SIGNALS)
+    np.testing.assert_array_equal(back["q"], res["q"])
+    assert back.summary["status"] == "completed"
+    assert back.meta["frame"] == "pt"
+
+
+def test_limits_respected(short_run):
+    res, _ = short_run
+    s = res.summary
+    assert s["max_torque_ratio"] <= 1.0
+    assert s["max_joint_velocity_ratio"] <= 1.0
+    assert s["min_joint_limit_margin_deg"] > 0.0
