@@ -1,6 +1,8 @@
 """Closed loop: the computed-torque approach reaches the start; path following converges;
 the log holds every signal and reads back."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,23 @@ def test_limits_respected(short_run):
     assert s["max_torque_ratio"] <= 1.0
     assert s["max_joint_velocity_ratio"] <= 1.0
     assert s["min_joint_limit_margin_deg"] > 0.0
+
+
+def test_external_torque_estimate_is_configurable():
+    """With the estimate switched off (gain 0) the controller sees no external torque, while
+    the plant still feels the rope: the estimate signal stays zero."""
+    sc = default_scenario()
+    sc = sc.replace(robot=dataclasses.replace(sc.robot, tau_ext_estimate_gain=0.0))
+    res = simulate(sc, frame="pt", t_end_s=3.5)
+    t = res["t"]
+    assert np.max(np.abs(res["tau_ext"][t > 3.2])) > 0.1  # the rope pulls
+    assert np.max(np.abs(res["tau_ext_hat"])) == 0.0
+
+
+def test_flexible_plant_follows_the_path():
+    """Flexible joints with the torque loop (Eq. 2.56, 2.58); the controller uses the reduced
+    model M + B̃ (Eq. 2.60): the path follower still converges."""
+    res = simulate(default_scenario().with_plant("flexible"), frame="pt", t_end_s=2.6)
+    t, d = res["t"], res["d"]
+    assert res.summary["status"] == "completed"
+    assert d[np.searchsorted(t, 2.5)] * 1e3 <= CONVERGED_MM

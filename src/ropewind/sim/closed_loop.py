@@ -66,7 +66,6 @@ SIGNALS: dict[str, int] = {
 
 SETTLE_S = 1.5  # run this long after η₁ᵈ reached the path length [s]
 JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approach [rad/s]
-TAU_EXT_ESTIMATE_LAG_S = 0.002  # first-order lag of the external-torque estimate [s]
 PATH_DISTANCE_ABORT_M = 0.05  # basic safety stop on the path distance (supervisor: issue 7)
 
 
@@ -164,7 +163,9 @@ def run(
         added_inertia=added,
         pt_frame=pt,
     )
-    eta_filter = SetpointFilter(1, dt, rate_limit=mo.v_max_m_s)
+    eta_filter = SetpointFilter(
+        1, dt, rate_limit=mo.v_max_m_s, pole=sc.controller.setpoint_filter_pole
+    )
     motor = SpoolMotor(dt=dt)
     motor.reset()
     tau_m_d = desired_motor_torque(sc.rope.tension_N, sc.rope.spool_radius_m)
@@ -202,7 +203,10 @@ def run(
     tau_ext_hat = np.zeros(n)
     wrench = np.zeros(6)
     rope_force = np.zeros(3)
-    lag = math.exp(-dt / TAU_EXT_ESTIMATE_LAG_S)
+    # The robot's external-torque estimate: gain × true value through a first-order lag.
+    lag_s = sc.robot.tau_ext_estimate_lag_s
+    lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
+    est_gain = sc.robot.tau_ext_estimate_gain
     ws_plant = robot.workspace()
 
     status = "completed"
@@ -242,7 +246,7 @@ def run(
             wrench[3:] = -tau_m * ws_plant.R[:, 2]
             np.dot(ws_plant.J.T, wrench, out=tau_ext)  # τ_ext = Jᵀ F
             tau_ext_hat *= lag
-            tau_ext_hat += (1.0 - lag) * tau_ext  # the KUKA's estimate: a short lag
+            tau_ext_hat += ((1.0 - lag) * est_gain) * tau_ext
 
             t0 = time.perf_counter()
             if t < mo.t_controller_on_s:

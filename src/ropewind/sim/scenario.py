@@ -75,7 +75,13 @@ DEFAULT_NULLSPACE_K1 = 2.0 * math.sqrt(DEFAULT_NULLSPACE_K0)
 
 # Every table and key a scenario file may contain (documentation order).
 SCHEMA: dict[str, tuple[str, ...]] = {
-    "robot": ("model", "tool_offset_m", "plant"),
+    "robot": (
+        "model",
+        "tool_offset_m",
+        "plant",
+        "tau_ext_estimate_gain",
+        "tau_ext_estimate_lag_s",
+    ),
     "path": ("points", "points_file", "teach_file", "select_tolerance_m", "flatten"),
     "rods": ("name", "base", "axis", "length_m", "radius_m", "turns"),
     "orientation": ("frame", "inclination_deg"),
@@ -148,11 +154,17 @@ class RobotConfig:
         model: robot model name, one of :data:`ROBOT_MODELS` (``"lwr4"``: KUKA LWR IV+).
         tool_offset_m: TCP (spool centre) offset from DH frame 7 along z₇ [m].
         plant: simulated plant, ``"rigid"`` or ``"flexible"`` (flexible joints, Eq. 2.56–2.61).
+        tau_ext_estimate_gain: the robot's external-torque estimate (thesis §4.8, compensated in
+            Eq. 3.49) is this multiple of the true external torque [-], in [0, 2]; 1 = exact,
+            0 = no compensation.
+        tau_ext_estimate_lag_s: time constant of the estimate's first-order lag [s], in [0, 1].
     """
 
     model: str = "lwr4"
     tool_offset_m: float = 0.0
     plant: str = "rigid"
+    tau_ext_estimate_gain: float = 1.0
+    tau_ext_estimate_lag_s: float = 0.002
 
 
 @dataclass(frozen=True, eq=False)
@@ -731,6 +743,12 @@ class _Parser:
             model=self.choice(t, "model", "robot", "lwr4", ROBOT_MODELS),
             tool_offset_m=self.number(t, "tool_offset_m", "robot", 0.0, "m", -0.5, 0.5),
             plant=self.choice(t, "plant", "robot", "rigid", PLANTS),
+            tau_ext_estimate_gain=self.number(
+                t, "tau_ext_estimate_gain", "robot", 1.0, "-", 0.0, 2.0
+            ),
+            tau_ext_estimate_lag_s=self.number(
+                t, "tau_ext_estimate_lag_s", "robot", 0.002, "s", 0.0, 1.0
+            ),
         )
 
     def path(self, t: Mapping[str, Any]) -> PathConfig:
