@@ -1,13 +1,18 @@
 """Speed of the robot layer: python benchmarks/bench_robot.py
 
 Prints median and p99 [us per call] (timed in blocks of ``INNER`` calls, so the clock overhead
-is amortised) for the raw Pinocchio calls and for the validated ropewind wrappers, the
-hot-path workspace, single-pose IK and batch IK (poses per second).
+is amortised) for every call twice: the raw Pinocchio call(s) it is built from ("pin") and the
+validated ropewind wrapper ("ropewind"), with the wrapper overhead (difference of the medians).
+Then the hot-path workspace against its raw Pinocchio floor, single-pose IK and batch IK (poses
+per second). The issue's targets (2 cores): fk/jacobian/dynamics terms <= 2 us, single-pose
+IK <= 30 us, batch IK >= 100,000 poses/s. On a shared machine run it a few times and keep the
+quietest run.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -18,7 +23,8 @@ INNER = 20
 REPEAT = 1000
 
 
-def bench(name: str, f, repeat: int = REPEAT, inner: int = INNER) -> None:
+def bench(f: Callable[[], object], repeat: int = REPEAT, inner: int = INNER) -> tuple[float, float]:
+    """(median, p99) of the time per call [us]."""
     for _ in range(50):
         f()
     t = np.empty(repeat)
@@ -27,7 +33,19 @@ def bench(name: str, f, repeat: int = REPEAT, inner: int = INNER) -> None:
         for _ in range(inner):
             f()
         t[k] = (time.perf_counter_ns() - t0) / inner / 1e3
-    print(f"{name:<44s} median {np.median(t):8.2f} us   p99 {np.percentile(t, 99):8.2f} us")
+    return float(np.median(t)), float(np.percentile(t, 99))
+
+
+def line(name: str, med: float, p99: float, extra: str = "") -> None:
+    print(f"{name:<52s} median {med:7.2f} us   p99 {p99:7.2f} us{extra}")
+
+
+def pair(name: str, raw: Callable[[], object], wrapped: Callable[[], object], target: str) -> None:
+    """Raw Pinocchio vs ropewind wrapper of one call."""
+    mr, pr = bench(raw)
+    mw, pw = bench(wrapped)
+    line(f"{name}  pin", mr, pr)
+    line(f"{name}  ropewind", mw, pw, f"   (+{mw - mr:.2f} us)  target {target}")
 
 
 def main() -> None:
@@ -36,37 +54,89 @@ def main() -> None:
     q = rng.uniform(robot.q_min, robot.q_max)
     dq = rng.normal(size=7)
     tau = rng.normal(size=7)
+    z7 = np.zeros(7)
     m, d = robot.pin_model, robot.pin_model.createData()
     fid = robot.tcp_frame_id
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     print(f"pinocchio {pin.__version__}, numpy {np.__version__}")
-    print("-- raw pinocchio calls")
-    bench(
-        "pin.forwardKinematics + updateFramePlacement",
-        lambda: (pin.forwardKinematics(m, d, q), pin.updateFramePlacement(m, d, fid)),
+    print("-- kinematics and dynamics: raw pinocchio vs validated wrapper")
+
+    def fk_raw() -> np.ndarray:
+        pin.forwardKinematics(m, d, q)
+        return pin.updateFramePlacement(m, d, fid).homogeneous
+
+    pair("fk", fk_raw, lambda: robot.fk(q), "<= 2 us")
+    pair(
+        "jacobian",
+        lambda: pin.computeFrameJacobian(m, d, q, fid, lwa),
+        lambda: robot.jacobian(q),
+        "<= 2 us",
     )
-    bench("pin.computeFrameJacobian (LWA)", lambda: pin.computeFrameJacobian(m, d, q, fid, lwa))
-    bench("pin.crba", lambda: pin.crba(m, d, q))
-    bench("pin.nonLinearEffects", lambda: pin.nonLinearEffects(m, d, q, dq))
-    bench("pin.computeGeneralizedGravity", lambda: pin.computeGeneralizedGravity(m, d, q))
-    bench("pin.computeCoriolisMatrix", lambda: pin.computeCoriolisMatrix(m, d, q, dq))
-    bench("pin.aba", lambda: pin.aba(m, d, q, dq, tau))
-    bench("pin.computeAllTerms", lambda: pin.computeAllTerms(m, d, q, dq))
-    print("-- ropewind wrappers (validated)")
-    bench("robot.fk", lambda: robot.fk(q))
-    bench("robot.jacobian", lambda: robot.jacobian(q))
-    bench("robot.mass_matrix", lambda: robot.mass_matrix(q))
-    bench("robot.nonlinear_effects", lambda: robot.nonlinear_effects(q, dq))
-    bench("robot.gravity", lambda: robot.gravity(q))
-    bench("robot.coriolis", lambda: robot.coriolis(q, dq))
-    bench("robot.forward_dynamics", lambda: robot.forward_dynamics(q, dq, tau))
+    pair("mass_matrix (crba)", lambda: pin.crba(m, d, q), lambda: robot.mass_matrix(q), "<= 2 us")
+    pair(
+        "nonlinear_effects",
+        lambda: pin.nonLinearEffects(m, d, q, dq),
+        lambda: robot.nonlinear_effects(q, dq),
+        "<= 2 us",
+    )
+    pair(
+        "gravity",
+        lambda: pin.computeGeneralizedGravity(m, d, q),
+        lambda: robot.gravity(q),
+        "<= 2 us",
+    )
+    pair(
+        "coriolis (computeCoriolisMatrix)",
+        lambda: pin.computeCoriolisMatrix(m, d, q, dq),
+        lambda: robot.coriolis(q, dq),
+        "<= 2 us",
+    )
+    pair(
+        "inverse_dynamics (rnea)",
+        lambda: pin.rnea(m, d, q, dq, tau),
+        lambda: robot.inverse_dynamics(q, dq, tau),
+        "<= 2 us",
+    )
+    pair(
+        "forward_dynamics (aba, LOCAL)",
+        lambda: pin.aba(m, d, q, dq, tau),
+        lambda: robot.forward_dynamics(q, dq, tau),
+        "<= 2 us",
+    )
+    world = pin.Convention.WORLD
+    line(
+        "  (reference, not used: pin.aba WORLD convention)",
+        *bench(lambda: pin.aba(m, d, q, dq, tau, world)),
+    )
+    crba_world = bench(lambda: pin.crba(m, d, q, world))
+    line("  (reference, not used: pin.crba WORLD convention)", *crba_world)
+
+    print("-- hot path: RobotWorkspace.update (M, nle, J, dJdq, T)")
+    line("pin.computeAllTerms alone", *bench(lambda: pin.computeAllTerms(m, d, q, dq)))
+
+    def ws_raw() -> None:
+        pin.computeAllTerms(m, d, q, dq)
+        pin.getFrameJacobian(m, d, fid, lwa)
+        pin.getFrameClassicalAcceleration(m, d, fid, lwa)
+
+    def ws_alt() -> None:
+        pin.forwardKinematics(m, d, q, dq, z7)
+        pin.crba(m, d, q, world)
+        pin.nonLinearEffects(m, d, q, dq)
+        pin.getFrameJacobian(m, d, fid, lwa)
+        pin.getFrameClassicalAcceleration(m, d, fid, lwa)
+
+    line("pin floor: computeAllTerms + getFrameJacobian + FCA", *bench(ws_raw))
+    line("pin alt: fk(q,v,0) + crba(WORLD) + nle + J + FCA", *bench(ws_alt))
     ws = robot.workspace()
-    bench("workspace.update (M, nle, J, dJdq, T)", lambda: ws.update(q, dq))
+    mw, pw = bench(lambda: ws.update(q, dq))
+    line("workspace.update", mw, pw)
+
     print("-- inverse kinematics")
     T = robot.fk(q)
     psi = robot.arm_angle(q)
-    bench("robot.ik (single pose)", lambda: robot.ik(T, psi), repeat=300, inner=10)
-    bench("robot.arm_angle", lambda: robot.arm_angle(q), repeat=300, inner=10)
+    line("robot.ik (single pose)", *bench(lambda: robot.ik(T, psi), 300, 10), "   target <= 30 us")
+    line("robot.arm_angle", *bench(lambda: robot.arm_angle(q), 300, 10))
     n = 10_000
     qs = rng.uniform(robot.q_min, robot.q_max, size=(n, 7))
     Ts = np.array([robot.fk(x) for x in qs])
@@ -78,8 +148,8 @@ def main() -> None:
         times.append(time.perf_counter() - t0)
     t_med = float(np.median(times))
     print(
-        f"{'robot.ik_batch (N = 10000, no psi search)':<44s} median {t_med * 1e3:8.2f} ms   "
-        f"= {n / t_med:,.0f} poses/s (best {n / min(times):,.0f})"
+        f"{'robot.ik_batch (N = 10000, no psi search)':<52s} median {t_med * 1e3:7.2f} ms   "
+        f"= {n / t_med:,.0f} poses/s (best {n / min(times):,.0f})   target >= 100,000 poses/s"
     )
 
 

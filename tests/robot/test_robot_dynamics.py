@@ -167,3 +167,25 @@ def test_potential_energy_gradient_is_gravity(rng: np.random.Generator) -> None:
     q = rng.uniform(robot.q_min, robot.q_max)
     dV = finite_difference(lambda x: np.array(robot.potential_energy(x)), q)  # Eq. (2.53)
     np.testing.assert_allclose(dV, robot.gravity(q), atol=1e-7)
+
+
+TOL_ABA_RESIDUAL_REL = 6e-14  # |M ddq + n - tau| / |tau - n| of Pinocchio's ABA, LOCAL convention
+
+
+def test_forward_dynamics_backward_error_is_at_rounding_level(rng: np.random.Generator) -> None:
+    """ABA in Pinocchio's default LOCAL convention has a residual of ~1e-14 relative.
+
+    The WORLD convention (0.15 us faster) reaches 1.2e-13 on these samples and 3e-12 over
+    3000 random states (docs/robot.md), so forward_dynamics keeps LOCAL; this test fails for
+    WORLD.
+    """
+    robot = lwr4(tool_offset=0.1, payload=PAYLOAD)
+    worst = 0.0
+    for _ in range(300):
+        q, dq = rng.uniform(robot.q_min, robot.q_max), rng.normal(scale=2.0, size=7)
+        tau = rng.normal(scale=20.0, size=7)
+        ddq = robot.forward_dynamics(q, dq, tau)
+        n = robot.nonlinear_effects(q, dq)
+        res = np.abs(robot.mass_matrix(q) @ ddq + n - tau).max() / np.abs(tau - n).max()
+        worst = max(worst, res)
+    assert worst < TOL_ABA_RESIDUAL_REL, f"ABA residual {worst:.2e}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from helpers import assert_pose_close
 from ropewind.robot import Payload, RobotWorkspace, lwr4
@@ -50,3 +51,55 @@ def test_two_workspaces_are_independent(rng: np.random.Generator) -> None:
     M1 = a.M.copy()
     b.update(q2, np.zeros(7))
     np.testing.assert_array_equal(a.M, M1)
+
+
+def test_workspace_equals_public_methods_at_random_states(rng: np.random.Generator) -> None:
+    """Every workspace array equals the public method at many random states (views stay live)."""
+    for robot in (lwr4(), lwr4(tool_offset=0.1, base="flange", payload=Payload(0.5))):
+        ws = robot.workspace()
+        for _ in range(50):
+            q = rng.uniform(robot.q_min, robot.q_max)
+            dq = rng.normal(scale=2.0, size=7)
+            ws.update(q, dq)
+            np.testing.assert_allclose(ws.M, robot.mass_matrix(q), rtol=0, atol=TOL_EXACT)
+            np.testing.assert_array_equal(ws.M, ws.M.T)
+            np.testing.assert_allclose(
+                ws.nle, robot.nonlinear_effects(q, dq), rtol=0, atol=TOL_EXACT
+            )
+            np.testing.assert_allclose(ws.J, robot.jacobian(q), rtol=0, atol=TOL_EXACT)
+            np.testing.assert_allclose(ws.T, robot.fk(q), rtol=0, atol=TOL_EXACT)
+            np.testing.assert_array_equal(ws.T[3], [0.0, 0.0, 0.0, 1.0])
+            # nle is RNEA at ddq = 0 (dJdq has no public counterpart: finite-difference test)
+            np.testing.assert_allclose(
+                ws.nle, robot.inverse_dynamics(q, dq, np.zeros(7)), rtol=0, atol=TOL_EXACT
+            )
+
+
+def test_workspace_M_and_nle_are_read_only_views_of_pinocchio_data() -> None:
+    robot = lwr4()
+    ws = robot.workspace()
+    ws.update(np.full(7, 0.3), np.full(7, 0.2))
+    assert np.shares_memory(ws.M, ws._data.M) and np.shares_memory(ws.nle, ws._data.nle)
+    for a in (ws.M, ws.nle):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError):
+            a[0] = 1.0
+    # every entry is rewritten on each update, both triangles of M
+    ws._data.M[:] = np.nan
+    ws._data.nle[:] = np.nan
+    ws.update(np.full(7, -0.4), np.full(7, 0.5))
+    assert np.isfinite(ws.M).all() and np.isfinite(ws.nle).all()
+    np.testing.assert_array_equal(ws.M, ws.M.T)
+
+
+def test_update_kinematics_matches_full_update(rng):
+    """The kinematics-only update gives the same pose and Jacobian as the full one."""
+    robot = lwr4(tool_offset=0.05)
+    full, kin = robot.workspace(), robot.workspace()
+    for _ in range(20):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        full.update(q, rng.normal(size=7))
+        kin.update_kinematics(q)
+        np.testing.assert_allclose(kin.T, full.T, atol=1e-14)
+        np.testing.assert_allclose(kin.J, full.J, atol=1e-14)
+        np.testing.assert_allclose(kin.T, robot.fk(q), atol=1e-14)

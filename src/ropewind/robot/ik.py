@@ -48,6 +48,23 @@ _EPS_AXIS = 1e-6  # wrist centre within this distance of z0 [m]: reference plane
 _TOL_REACH = 1e-9  # tolerance on cos(q4) outside [-1, 1]
 _TOL_LIMIT = 1e-12  # joint limit tolerance [rad]; values within it are clipped
 _PSI_GRID_STEP = math.radians(0.5)
+_TOL_ROT = 1e-6  # max |R^T R - I| of a pose's rotation
+_F64 = np.dtype(np.float64)
+
+
+def _rotation_error(t: list[float]) -> float:
+    """max |R^T R - I| of the rotation in a row-major (4, 4) list, or inf if det R <= 0."""
+    a, b, c, d, e, f, g, h, i = t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]
+    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) <= 0.0:
+        return math.inf
+    return max(
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )
 
 
 def _wrap(a: float) -> float:
@@ -130,6 +147,18 @@ class AnalyticIK:
     # ------------------------------------------------------------------ validation
     @staticmethod
     def _check_pose(T: object) -> np.ndarray:
+        # Fast path (~2 us instead of ~10 us) for a float64 (4, 4) ndarray: the same checks in
+        # scalar Python, accepting only clear cases (orthonormality error <= half the
+        # tolerance, exact last row); anything else gets the full numpy check and its message.
+        if type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4):
+            t = T.ravel().tolist()
+            if math.isfinite(sum(t)) and t[12] == 0.0 and t[13] == 0.0 and t[14] == 0.0:
+                if t[15] == 1.0 and _rotation_error(t) <= 0.5 * _TOL_ROT:
+                    return T
+        return AnalyticIK._check_pose_full(T)
+
+    @staticmethod
+    def _check_pose_full(T: object) -> np.ndarray:
         try:
             T = np.asarray(T, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -140,7 +169,7 @@ class AnalyticIK:
             raise InvalidInputError("T_base_tcp must be finite (shape (4, 4)), got NaN/inf")
         R = T[:3, :3]
         err = np.abs(R.T @ R - np.eye(3)).max()
-        if err > 1e-6 or np.linalg.det(R) < 0:
+        if err > _TOL_ROT or np.linalg.det(R) < 0:
             raise InvalidInputError(
                 f"T_base_tcp[:3, :3] must be a rotation matrix (|R^T R - I| = {err:.2e})"
             )

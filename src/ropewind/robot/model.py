@@ -25,6 +25,10 @@ from ropewind.robot.params import THESIS_REDUCED_INERTIA_KGM2, RobotParams, load
 __all__ = ["Payload", "RobotModel", "RobotWorkspace", "lwr4"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_compute_all_terms = pin.computeAllTerms
+_frame_jacobian = pin.getFrameJacobian
+_frame_classical_acc = pin.getFrameClassicalAcceleration
+_compute_joint_jacobians = pin.computeJointJacobians
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -74,30 +78,61 @@ def _dh_placement(d: float, a: float, alpha: float) -> pin.SE3:
 
 
 _F64 = np.dtype(np.float64)
+_isfinite = math.isfinite
+_ndarray = np.ndarray
+_SHAPE7 = (7,)
+_Q = "q (joint angles)"
+_DQ = "dq (joint velocities)"
 
 
 def _check_vec(x: object, n: int, name: str, unit: str) -> np.ndarray:
     """Validate a finite float vector of shape (n,) at the public boundary.
 
-    Fast path (~0.3 us) for a float64 ndarray of the right shape; anything else is converted.
+    Fast path (~0.3 us): a float64 ndarray of shape (n,) whose element sum is finite is returned
+    as is (no copy; Pinocchio also accepts strided views). NaN and +-inf always make the sum
+    non-finite; a non-finite sum of finite values (overflow, e.g. 7 x 1e308) only sends the
+    input to the full check below, which accepts it. Everything else (lists, other dtypes,
+    wrong shapes, non-finite values) goes through :func:`_check_vec_full`, which produces the
+    error messages.
     """
-    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,):
-        arr = x
-    else:
-        try:
-            arr = np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(
-                f"{name} must be an array of {n} floats [{unit}], got {type(x).__name__}"
-            ) from exc
-        if arr.shape != (n,):
-            raise InvalidInputError(
-                f"{name} must have shape ({n},) [{unit}], got shape {arr.shape}"
-            )
-        if not arr.flags.c_contiguous:
-            arr = np.ascontiguousarray(arr)
-    # cheap finiteness probe (NaN/inf propagate through the sum); exact check only if it fails
-    if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
+    if type(x) is _ndarray and x.dtype is _F64 and x.shape == (n,) and _isfinite(sum(x.tolist())):
+        return x
+    return _check_vec_full(x, n, name, unit)
+
+
+def _check_q_dq(q: object, dq: object) -> tuple[np.ndarray, np.ndarray]:
+    """``_check_vec`` of joint angles q and velocities dq in one call (saves ~0.1 us).
+
+    Same fast path as :func:`_check_vec` for both; otherwise each is checked in turn (q first),
+    with the same messages.
+    """
+    if (
+        type(q) is _ndarray
+        and type(dq) is _ndarray
+        and q.dtype is _F64
+        and dq.dtype is _F64
+        and q.shape == _SHAPE7
+        and dq.shape == _SHAPE7
+        and _isfinite(sum(q.tolist()))
+        and _isfinite(sum(dq.tolist()))
+    ):
+        return q, dq
+    return _check_vec(q, 7, _Q, "rad"), _check_vec(dq, 7, _DQ, "rad/s")
+
+
+def _check_vec_full(x: object, n: int, name: str, unit: str) -> np.ndarray:
+    """Full (message-producing) check of :func:`_check_vec`; converts lists, ints, float32."""
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{name} must be an array of {n} floats [{unit}], got {type(x).__name__}"
+        ) from exc
+    if arr.shape != (n,):
+        raise InvalidInputError(f"{name} must have shape ({n},) [{unit}], got shape {arr.shape}")
+    if not arr.flags.c_contiguous:
+        arr = np.ascontiguousarray(arr)
+    if not np.isfinite(arr).all():
         bad = int(np.flatnonzero(~np.isfinite(arr))[0])
         raise InvalidInputError(
             f"{name} must be finite [{unit}]; element {bad} is {arr[bad]} (shape ({n},))"
@@ -213,7 +248,7 @@ class RobotModel:
         return self._tcp_id
 
     def _q(self, q: object) -> np.ndarray:
-        return _check_vec(q, 7, "q (joint angles)", "rad")
+        return _check_vec(q, 7, _Q, "rad")
 
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: np.ndarray) -> np.ndarray:
@@ -225,7 +260,7 @@ class RobotModel:
         Returns:
             T_base_tcp, shape (4, 4).
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         pin.forwardKinematics(self.pin_model, self._data, q)
         return pin.updateFramePlacement(self.pin_model, self._data, self._tcp_id).homogeneous
 
@@ -238,7 +273,7 @@ class RobotModel:
         Returns:
             T_base_i for i = 0..7, shape (8, 4, 4). Frame 7 is the wrist centre (not the TCP).
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         pin.forwardKinematics(self.pin_model, self._data, q)
         out = np.empty((8, 4, 4))
         for k, fid in enumerate(self._dh_frame_ids):
@@ -254,7 +289,7 @@ class RobotModel:
         Returns:
             J, shape (6, 7): rows [v; omega] of the TCP in base-frame axes (LOCAL_WORLD_ALIGNED).
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         return pin.computeFrameJacobian(self.pin_model, self._data, q, self._tcp_id, _LWA)
 
     def com_positions(self, q: np.ndarray) -> np.ndarray:
@@ -266,7 +301,7 @@ class RobotModel:
         Returns:
             p_0^i, shape (7, 3) [m].
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         pin.forwardKinematics(self.pin_model, self._data, q)
         return np.array(
             [
@@ -285,7 +320,7 @@ class RobotModel:
             J_0^i for links i = 1..7, shape (7, 6, 7): rows [v; omega] of the CoM of link i in
             base-frame axes. Columns j > i are zero.
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         pin.computeJointJacobians(self.pin_model, self._data, q)
         out = np.empty((7, 6, 7))
         for k, fid in enumerate(self._com_frame_ids):
@@ -303,7 +338,7 @@ class RobotModel:
             M, shape (7, 7), symmetric positive definite [kg m^2]. Does not include the
             reduced motor inertia B~ of Eq. (2.61); add ``np.diag(robot.reduced_inertia)``.
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         return pin.crba(self.pin_model, self._data, q)  # Pinocchio 4 fills both triangles
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -318,8 +353,7 @@ class RobotModel:
         Returns:
             C, shape (7, 7) [kg m^2 / s].
         """
-        q = self._q(q)
-        dq = _check_vec(dq, 7, "dq (joint velocities)", "rad/s")
+        q, dq = _check_q_dq(q, dq)
         return pin.computeCoriolisMatrix(self.pin_model, self._data, q, dq)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
@@ -331,7 +365,7 @@ class RobotModel:
         Returns:
             g, shape (7,) [N m].
         """
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         return pin.computeGeneralizedGravity(self.pin_model, self._data, q)
 
     def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -344,8 +378,7 @@ class RobotModel:
         Returns:
             n, shape (7,) [N m].
         """
-        q = self._q(q)
-        dq = _check_vec(dq, 7, "dq (joint velocities)", "rad/s")
+        q, dq = _check_q_dq(q, dq)
         return pin.nonLinearEffects(self.pin_model, self._data, q, dq)
 
     def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
@@ -359,8 +392,7 @@ class RobotModel:
         Returns:
             tau, shape (7,) [N m].
         """
-        q = self._q(q)
-        dq = _check_vec(dq, 7, "dq (joint velocities)", "rad/s")
+        q, dq = _check_q_dq(q, dq)
         ddq = _check_vec(ddq, 7, "ddq (joint accelerations)", "rad/s^2")
         return pin.rnea(self.pin_model, self._data, q, dq, ddq)
 
@@ -385,8 +417,7 @@ class RobotModel:
         Returns:
             ddq, shape (7,) [rad/s^2].
         """
-        q = self._q(q)
-        dq = _check_vec(dq, 7, "dq (joint velocities)", "rad/s")
+        q, dq = _check_q_dq(q, dq)
         tau = _check_vec(tau, 7, "tau (joint torques)", "N m")
         if tau_ext is not None:
             tau = tau + _check_vec(tau_ext, 7, "tau_ext (external joint torques)", "N m")
@@ -394,13 +425,12 @@ class RobotModel:
 
     def kinetic_energy(self, q: np.ndarray, dq: np.ndarray) -> float:
         """Kinetic energy T = dq^T M dq / 2, Eq. (2.45) [J]."""
-        q = self._q(q)
-        dq = _check_vec(dq, 7, "dq (joint velocities)", "rad/s")
+        q, dq = _check_q_dq(q, dq)
         return float(pin.computeKineticEnergy(self.pin_model, self._data, q, dq))
 
     def potential_energy(self, q: np.ndarray) -> float:
         """Potential energy V of Eq. (2.52) [J] (zero at base height)."""
-        q = self._q(q)
+        q = _check_vec(q, 7, _Q, "rad")
         return float(pin.computePotentialEnergy(self.pin_model, self._data, q))
 
     # ------------------------------------------------------------------ inverse kinematics
@@ -500,18 +530,21 @@ class RobotModel:
 class RobotWorkspace:
     """Hot-path kinematics and dynamics: one Pinocchio pass per :meth:`update`.
 
-    After ``update(q, dq)`` the preallocated arrays hold (overwritten in place on every call):
+    After ``update(q, dq)`` these arrays hold the results (the same array objects on every
+    call, overwritten in place):
 
     Attributes:
-        M: mass matrix, shape (7, 7), full symmetric [kg m^2].
-        nle: C(q, dq) dq + g(q), shape (7,) [N m].
+        M: mass matrix, shape (7, 7), full symmetric [kg m^2]. Read-only view of Pinocchio's
+            ``data.M``.
+        nle: C(q, dq) dq + g(q), shape (7,) [N m]. Read-only view of ``data.nle``.
         J: TCP Jacobian [v; omega], base axes (LOCAL_WORLD_ALIGNED), shape (6, 7).
         dJdq: Jdot dq = classical TCP acceleration at ddq = 0 (linear; angular), shape (6,).
         T: T_base_tcp, shape (4, 4); p: TCP position [m], view T[:3, 3]; R: R_base_tcp,
             view T[:3, :3].
 
-    ``update`` does not validate its inputs (validate once in the caller's setup): q and dq
-    must be float64 arrays of shape (7,).
+    Copy an array (``ws.M.copy()``) to keep it beyond the next ``update``. ``update`` does not
+    validate its inputs (validate once in the caller's setup): q and dq must be float64
+    arrays of shape (7,).
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -520,40 +553,52 @@ class RobotWorkspace:
         self._model = robot.pin_model
         self._data = self._model.createData()
         self._fid = robot.tcp_frame_id
-        self.M = np.zeros((7, 7))
-        self.nle = np.zeros(7)
+        # M and nle are views of Pinocchio's own buffers (Eigen storage of fixed size, never
+        # reallocated; computeAllTerms overwrites every entry, both triangles of M): no copy
+        # in update(). Read-only, so a caller cannot corrupt Data. Verified in
+        # tests/robot/test_robot_workspace.py.
+        self.M = self._data.M
+        self.M.setflags(write=False)
+        self.nle = self._data.nle
+        self.nle.setflags(write=False)
         self.J = np.zeros((6, 7))
         self.dJdq = np.zeros(6)
         self.T = np.eye(4)
         self.p = self.T[:3, 3]
         self.R = self.T[:3, :3]
-        # Live views into Pinocchio's Data (no attribute look-up / copy in update()).
-        self._dM = self._data.M
-        self._dnle = self._data.nle
-        oMf = self._data.oMf[self._fid]
-        self._oR = oMf.rotation
-        self._op = oMf.translation
+        # Live reference to data.oMf[tcp] (updated by getFrameJacobian in update()).
+        self._oMf = self._data.oMf[self._fid]
 
     def update(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Compute M, nle, J, dJdq and the TCP pose at (q, dq).
 
-        One ``computeAllTerms`` pass (CRBA, NLE, joint Jacobians, velocities and ddq = 0
-        accelerations), then the TCP frame Jacobian and classical acceleration from it.
+        One ``computeAllTerms`` pass (CRBA with both triangles of M, NLE, joint Jacobians,
+        velocities and ddq = 0 accelerations), then the TCP frame Jacobian and classical
+        acceleration from it. ~5 us, of which ~2.8 us is computeAllTerms (docs/robot.md).
 
         Args:
             q: joint angles [rad], float64 shape (7,) (not validated).
             dq: joint velocities [rad/s], float64 shape (7,) (not validated).
         """
-        model, data = self._model, self._data
-        pin.computeAllTerms(model, data, q, dq)
-        # Pinocchio 4's computeAllTerms fills both triangles of M.
-        np.copyto(self.M, self._dM)
-        np.copyto(self.nle, self._dnle)
+        model, data, fid = self._model, self._data, self._fid
+        _compute_all_terms(model, data, q, dq)  # fills self.M and self.nle in place
         # getFrameJacobian also updates data.oMf[tcp] (read through the cached views).
-        np.copyto(self.J, pin.getFrameJacobian(model, data, self._fid, _LWA))
-        np.copyto(self.dJdq, pin.getFrameClassicalAcceleration(model, data, self._fid, _LWA).vector)
-        np.copyto(self.R, self._oR)
-        np.copyto(self.p, self._op)
+        np.copyto(self.J, _frame_jacobian(model, data, fid, _LWA))
+        np.copyto(self.dJdq, _frame_classical_acc(model, data, fid, _LWA).vector)
+        np.copyto(self.T, self._oMf.homogeneous)  # one copy instead of R and p (-0.1 us)
+
+    def update_kinematics(self, q: np.ndarray) -> None:
+        """Only the TCP pose (T, p, R) and Jacobian J at q, for a caller that needs no dynamics
+        (e.g. mapping a TCP force to joint torques, τ = Jᵀ F). M, nle and dJdq are not
+        updated. Not validated (hot path).
+
+        Args:
+            q: joint angles [rad], float64 shape (7,).
+        """
+        model, data, fid = self._model, self._data, self._fid
+        _compute_joint_jacobians(model, data, q)  # also the joint placements
+        np.copyto(self.J, _frame_jacobian(model, data, fid, _LWA))  # updates oMf[tcp]
+        np.copyto(self.T, self._oMf.homogeneous)
 
 
 def lwr4(
