@@ -289,3 +289,61 @@ def test_batch_function_and_errors() -> None:
     so = SpoolOrientation(Helix(offset=(0.08, 0.0, 0.0)), frame="fs")
     with pytest.raises(InvalidInputError):
         so.reset(0.4)  # phi = pi: sigma = (0, ~1e-17, .)
+
+
+# ---------------------------------------------------------------------------------------------
+# hot path (step_at, axis_error_at) and the B_d rate bound, on the shipped three-rod path
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def shipped_path():
+    from ropewind.sim.scenario import default_scenario
+    from ropewind.sim.setup import build_path
+
+    return build_path(default_scenario())
+
+
+def _step_angles(B: np.ndarray) -> np.ndarray:
+    c = np.einsum("ij,ij->i", B[1:], B[:-1])
+    s = np.linalg.norm(np.cross(B[1:], B[:-1]), axis=1)
+    return np.arctan2(s, c)
+
+
+@pytest.mark.parametrize("frame", ["fs", "pt"])
+def test_step_at_equals_step_along_the_shipped_path(shipped_path, frame: str) -> None:
+    S = shipped_path
+    dth = 0.07e-3 / S.length
+    th = np.concatenate((np.arange(0.33, 0.37, dth), np.arange(0.6, 0.7, 20 * dth)))
+    a = SpoolOrientation(S, frame=frame)
+    b = SpoolOrientation(S, frame=frame)
+    np.testing.assert_array_equal(a.reset(th[0]), b.reset(th[0]))
+    B = np.array([0.1, 0.2, -0.97])
+    out = b.step_at(th[1], S.derivatives(th[1]))
+    a.step(th[1])
+    for t in th[2:]:
+        Bd_a = a.step(t)
+        Bd_b = b.step_at(t, S.derivatives(t))
+        assert Bd_b is out  # the owned buffer
+        np.testing.assert_allclose(Bd_b, Bd_a, atol=1e-12, rtol=0)
+        np.testing.assert_allclose(b.axis_error_at(B), spool_axis_error(B, Bd_a), atol=1e-12)
+    np.testing.assert_array_equal(a.position, b.position)
+    np.testing.assert_array_equal(a.spool_axis_raw, b.spool_axis_raw)
+
+
+def test_fs_spool_vector_rate_is_bounded_on_the_shipped_path(shipped_path) -> None:
+    S = shipped_path
+    dt = 1e-3
+    th = np.append(np.arange(0.0, 1.0, 0.07 * dt / S.length), 1.0)  # nominal speed
+    so = SpoolOrientation(S, frame="fs", dt=dt, max_rate_rad_s=1.0)
+    s = so.run(th)
+    assert _step_angles(s.spool_axis_desired).max() <= 1.0 * dt * (1.0 + 1e-3)
+    assert so.n_limited > 0
+    # B_d stays a valid winding orientation (Eq. 4.19 needs B_d orthogonal to kappa)
+    for k in range(0, th.size, 997):
+        so.reset(th[k])
+        R = desired_rotation(s.spool_axis_desired[k], s.position[k])
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    Bd = s.spool_axis_desired
+    assert np.all(Bd[:, 2] <= -math.sin(math.radians(10.0)) + 1e-12)
+    # the thesis frame (no bound) turns far faster there
+    s0 = SpoolOrientation(S, frame="fs", dt=dt, max_rate_rad_s=None).run(th)
+    assert _step_angles(s0.spool_axis_desired).max() > 10.0 * dt

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import struct
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -12,6 +14,40 @@ from ropewind.exceptions import InvalidInputError
 #: If ``|e_par x z| < VERTICAL_TANGENT_SIN`` (tangent within ~5.7 deg of the world z axis), the
 #: default normal is built from the world x axis instead of z.
 VERTICAL_TANGENT_SIN = 0.1
+
+#: 9 floats into a C-contiguous (3, 3) float64 buffer (hot-path output of the ``*_at`` methods)
+PACK9 = struct.Struct("9d").pack_into
+#: 3 floats into a C-contiguous (3,) float64 buffer
+PACK3 = struct.Struct("3d").pack_into
+_UNPACK12 = struct.Struct("12d").unpack_from
+
+
+def read12(derivs: Any) -> tuple[float, ...]:
+    """The 12 curve derivatives of a (4, 3) float64 array as a row-major tuple of floats.
+
+    Fast for a C-contiguous float64 array (one buffer read); anything else array-like is
+    converted through NumPy.
+    """
+    try:
+        return _UNPACK12(derivs)
+    except (TypeError, ValueError, BufferError, struct.error):
+        return tuple(np.ravel(np.asarray(derivs, dtype=float)).tolist())
+
+
+def curve_flat_derivatives(curve: Any) -> Callable[[float], tuple[float, ...]]:
+    """The fastest available ``theta -> 12 floats`` of a curve (rows sigma to sigma''').
+
+    Uses the private ``_derivs_flat`` of a QuarticSpline when present, else
+    ``curve.derivatives``.
+    """
+    flat = getattr(curve, "_derivs_flat", None)
+    if flat is not None:
+        return flat
+
+    def flat_generic(theta: float, _d: Any = curve.derivatives) -> tuple[float, ...]:
+        return tuple(np.ravel(_d(theta)).tolist())
+
+    return flat_generic
 
 
 def check_curve(curve: Any) -> None:

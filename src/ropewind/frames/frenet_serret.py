@@ -57,7 +57,14 @@ from typing import Any
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.frames._common import check_curve, check_theta, check_thetas, default_normal
+from ropewind.frames._common import (
+    check_curve,
+    check_theta,
+    check_thetas,
+    curve_flat_derivatives,
+    default_normal,
+    read12,
+)
 from ropewind.rotations import quat_from_matrix_f, quat_multiply_f, quat_to_matrix_f
 
 __all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret"]
@@ -83,6 +90,14 @@ class FrenetSerretParams:
         jump_angle_rad: rotation of the raw frame in one step [rad] above which the step counts
             as a jump of the osculating plane and is smoothed, in (0, pi].
         lookahead_samples: number of samples scanned ahead at reset on a straight start (>= 2).
+        max_rate_rad_s: rate bound [rad/s] of the spool vector B (the binormal), or None (off,
+            the thesis' behaviour). When set, (a) a step in which the *raw* B turns faster than
+            this (by more than ``max_rate_rad_s * dt``) is treated as a jump (repair 3), so a
+            fast but continuous turn of the osculating plane is smoothed by (4.9)-(4.11) like a
+            jump, and (b) the *output* B never turns by more than ``max_rate_rad_s * dt`` per
+            step. Only B is limited; the rotation about B (the tangent turning in the
+            osculating plane) is free. Choose it below what the wrist can follow (e.g. 1 rad/s;
+            ``SpoolOrientation`` uses 1 rad/s by default).
     """
 
     k_q: float = 5.0
@@ -91,6 +106,7 @@ class FrenetSerretParams:
     flip_threshold: float = math.sqrt(2.0)
     jump_angle_rad: float = 0.05
     lookahead_samples: int = 1000
+    max_rate_rad_s: float | None = None
 
     def __post_init__(self) -> None:
         def positive(name: str, v: float) -> None:
@@ -110,6 +126,8 @@ class FrenetSerretParams:
                 "FrenetSerretParams.jump_angle_rad must lie in (0, pi], "
                 f"got {self.jump_angle_rad!r}"
             )
+        if self.max_rate_rad_s is not None:
+            positive("max_rate_rad_s", self.max_rate_rad_s)
         if int(self.lookahead_samples) != self.lookahead_samples or self.lookahead_samples < 2:
             raise InvalidInputError(
                 "FrenetSerretParams.lookahead_samples must be an integer >= 2, "
@@ -131,6 +149,7 @@ class FrenetSerretGenerator:
         min_curvature: hold threshold [1/m] or None (``1e-6 / curve.length``).
         flip_threshold: inflection threshold on ``|N_k - N_{k-1}|``.
         jump_angle_rad: jump threshold [rad per step].
+        max_rate_rad_s: rate bound of the spool vector B [rad/s] or None (off).
         params: a complete :class:`FrenetSerretParams` instead of the keyword arguments.
 
     Attributes:
@@ -138,6 +157,8 @@ class FrenetSerretGenerator:
         n_holds: number of steps since reset that held the frame (no curvature).
         n_flips: number of sign reversals of N since reset (inflection points passed).
         n_jumps: number of smoothing transients started since reset (jumps detected).
+        n_fast: steps since reset treated as jumps by the rate criterion (``max_rate_rad_s``).
+        n_limited: steps since reset in which the output B was rate limited.
         last_position: sigma(theta) of the last step [m], 3 floats.
     """
 
@@ -150,6 +171,7 @@ class FrenetSerretGenerator:
         min_curvature: float | None = None,
         flip_threshold: float = math.sqrt(2.0),
         jump_angle_rad: float = 0.05,
+        max_rate_rad_s: float | None = None,
         params: FrenetSerretParams | None = None,
     ) -> None:
         check_curve(curve)
@@ -160,6 +182,7 @@ class FrenetSerretGenerator:
                 min_curvature=min_curvature,
                 flip_threshold=flip_threshold,
                 jump_angle_rad=jump_angle_rad,
+                max_rate_rad_s=max_rate_rad_s,
             )
         elif not isinstance(params, FrenetSerretParams):
             raise InvalidInputError(
@@ -173,6 +196,12 @@ class FrenetSerretGenerator:
         self._flip_sq = params.flip_threshold**2
         self._cos_half_jump = math.cos(0.5 * params.jump_angle_rad)
         self._half_kdt = 0.5 * params.k_q * params.dt
+        self._limit = params.max_rate_rad_s is not None
+        self._max_step_angle = (
+            min(params.max_rate_rad_s * params.dt, math.pi) if self._limit else math.pi
+        )
+        self._chord2_max = 4.0 * math.sin(0.5 * self._max_step_angle) ** 2
+        self._flat = curve_flat_derivatives(curve)
         self._reset_state()
 
     def _reset_state(self) -> None:
@@ -187,10 +216,12 @@ class FrenetSerretGenerator:
         self.n_holds = 0
         self.n_flips = 0
         self.n_jumps = 0
+        self.n_fast = 0
+        self.n_limited = 0
         self.last_position = (0.0, 0.0, 0.0)
 
     # -- raw frame -------------------------------------------------------------------------------
-    def _normal(self, s1: list[float], s2: list[float]) -> tuple[float, ...] | None:
+    def _normal(self, s1: Any, s2: Any) -> tuple[float, ...] | None:
         """Unit tangent and Eq. (4.6) normal, or None for N if the curvature vanishes."""
         n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
         # c = sigma' x sigma''
@@ -220,14 +251,14 @@ class FrenetSerretGenerator:
             return default_normal(tx, ty, tz)
         return (nx / s, ny / s, nz / s)
 
-    def _raw_step(self, theta: float) -> tuple[float, ...]:
-        """Raw frame with the hold and flip repairs; updates N history. Row-major 9 floats."""
-        d = self.curve.derivatives(theta).tolist()
-        self.last_position = (d[0][0], d[0][1], d[0][2])
-        s1 = d[1]
+    def _raw_step(self, d: tuple[float, ...]) -> tuple[float, ...]:
+        """Raw frame with the hold and flip repairs from the 12 curve derivatives ``d``;
+        updates the N history. Row-major 9 floats."""
+        self.last_position = (d[0], d[1], d[2])
+        s1 = d[3:6]
         n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
         tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1  # Eq. (4.2a)
-        N = self._normal(s1, d[2])
+        N = self._normal(s1, d[6:9])
         if N is None:
             # repair 1: curvature vanishes -> hold the previous frame
             nx, ny, nz = self._orthonormalise(*self._N, tx, ty, tz)
@@ -259,24 +290,24 @@ class FrenetSerretGenerator:
         """
         th0 = check_theta(theta0)
         self._reset_state()
-        d = self.curve.derivatives(th0).tolist()
-        s1 = d[1]
+        d = self._flat(th0)
+        s1 = d[3:6]
         n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
         if not n1 > 0.0:
             raise InvalidInputError(f"curve is singular at theta = {th0} (sigma' = 0)")
         tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1
-        N = self._normal(s1, d[2])
+        N = self._normal(s1, d[6:9])
         if N is None:
             # straight start: look ahead for the first point with curvature
             for th in np.linspace(th0, 1.0, self.params.lookahead_samples)[1:].tolist():
-                dd = self.curve.derivatives(th).tolist()
-                N = self._normal(dd[1], dd[2])
+                dd = self._flat(th)
+                N = self._normal(dd[3:6], dd[6:9])
                 if N is not None:
                     break
         if N is None:
             N = default_normal(tx, ty, tz)
         self._N = self._orthonormalise(*N, tx, ty, tz)
-        R = self._raw_step(th0)
+        R = self._raw_step(self._flat(th0))
         self.n_holds = 0
         self.n_flips = 0
         self._q = quat_from_matrix_f(*R)
@@ -297,7 +328,28 @@ class FrenetSerretGenerator:
             raise InvalidInputError("FrenetSerretGenerator.step called before reset(theta0)")
         if not (0.0 <= theta <= 1.0):
             check_theta(theta)
-        R = self._raw_step(theta)
+        return self._advance(self._raw_step(self._flat(theta)))
+
+    def step_at_tuple(self, theta: float, derivs: Any) -> tuple[float, ...]:
+        """Hot path: like :meth:`step_tuple` but from given curve derivatives at theta.
+
+        Same numbers as ``step_tuple(theta)`` (and the same state update); no validation.
+
+        Args:
+            theta: path parameter theta* in [0, 1] of this sample.
+            derivs: sigma to sigma''' at theta [m] (4 rows): a C-contiguous float64 array
+                of shape (4, 3) (e.g. ``ProjectionState.derivs``) or the same 12 floats as a
+                row-major tuple (``ProjectionState.derivs_flat``).
+
+        Returns:
+            The frame (columns T, N, B) as 9 floats, row-major.
+        """
+        d = derivs if type(derivs) is tuple else read12(derivs)
+        return self._advance(self._raw_step(d))
+
+    def _advance(self, R: tuple[float, ...]) -> tuple[float, ...]:
+        """Repair 3 and the rate limit on the raw frame R of this step; the output frame."""
+        Rp = self._R_raw
         self._R_raw = R
         q = quat_from_matrix_f(*R)
         qp = self._q
@@ -306,10 +358,19 @@ class FrenetSerretGenerator:
             q = (-q[0], -q[1], -q[2], -q[3])
             dot = -dot
         self._q = q
-        if dot < self._cos_half_jump:
+        jump = dot < self._cos_half_jump
+        if jump:
+            self.n_jumps += 1
+        elif self._limit:
+            # rate criterion: the raw spool vector B (third column) turned faster than
+            # max_rate_rad_s in this step (chord |B_k - B_{k-1}| > 2 sin(max_rate dt / 2))
+            ex, ey, ez = R[2] - Rp[2], R[5] - Rp[5], R[8] - Rp[8]
+            if ex * ex + ey * ey + ez * ez > self._chord2_max:
+                jump = True
+                self.n_fast += 1
+        if jump:
             # repair 3: a jump of the osculating plane. Keep the output where it was:
             # Q_out = E_new (x) q = E (x) q_prev  ->  E_new = E (x) q_prev (x) q^{-1}
-            self.n_jumps += 1
             w, x, y, z = self._E
             e = quat_multiply_f(w, x, y, z, *qp)
             self._E = quat_multiply_f(*e, q[0], -q[1], -q[2], -q[3])
@@ -337,9 +398,33 @@ class FrenetSerretGenerator:
             self._active = False
             self._R = R
             return R
-        self._E = (w, x, y, z)
         qo = quat_multiply_f(w, x, y, z, *q)
+        if self._limit:
+            # rate limit of the output spool vector: B_out may turn by at most max_rate dt per
+            # step. If the candidate turns further, rotate it back about B_prev x B_cand (a
+            # rotation orthogonal to B: the rotation about B is left as it is) onto the circle
+            # of angle max_rate dt around B_prev; the error E keeps the difference and is
+            # integrated away by (4.9)-(4.11) in the following steps.
+            Rq = self._R
+            px, py, pz = Rq[2], Rq[5], Rq[8]
+            ow, ox, oy, oz = qo  # third column of quat_to_matrix_f(qo): the candidate B
+            cx = 2.0 * (ox * oz + ow * oy)
+            cy = 2.0 * (oy * oz - ow * ox)
+            cz = 1.0 - 2.0 * (ox * ox + oy * oy)
+            ex, ey, ez = cx - px, cy - py, cz - pz
+            if ex * ex + ey * ey + ez * ez > self._chord2_max:
+                ax, ay, az = py * cz - pz * cy, pz * cx - px * cz, px * cy - py * cx
+                sn = math.sqrt(ax * ax + ay * ay + az * az)
+                if sn < 1e-12:  # candidate opposite to B_prev: turn about the previous T
+                    ax, ay, az, sn = Rq[0], Rq[3], Rq[6], 1.0
+                excess = math.atan2(sn, px * cx + py * cy + pz * cz) - self._max_step_angle
+                hs = -math.sin(0.5 * excess) / sn
+                r = (math.cos(0.5 * excess), hs * ax, hs * ay, hs * az)
+                w, x, y, z = quat_multiply_f(*r, w, x, y, z)
+                qo = quat_multiply_f(w, x, y, z, *q)
+                self.n_limited += 1
         Ro = quat_to_matrix_f(*qo)
+        self._E = (w, x, y, z)
         self._R = Ro
         return Ro
 
@@ -388,6 +473,7 @@ def frenet_serret(
     min_curvature: float | None = None,
     flip_threshold: float = math.sqrt(2.0),
     jump_angle_rad: float = 0.05,
+    max_rate_rad_s: float | None = None,
     params: FrenetSerretParams | None = None,
 ) -> np.ndarray:
     """Repaired Frenet-Serret frames over a sample array (batch form).
@@ -400,7 +486,7 @@ def frenet_serret(
     Args:
         curve: a Curve on [0, 1].
         thetas: path parameters in [0, 1], shape (M,), non-decreasing.
-        k_q, dt, min_curvature, flip_threshold, jump_angle_rad, params: as for
+        k_q, dt, min_curvature, flip_threshold, jump_angle_rad, max_rate_rad_s, params: as for
             :class:`FrenetSerretGenerator`.
 
     Returns:
@@ -414,6 +500,7 @@ def frenet_serret(
         min_curvature=min_curvature,
         flip_threshold=flip_threshold,
         jump_angle_rad=jump_angle_rad,
+        max_rate_rad_s=max_rate_rad_s,
         params=params,
     )
     out = np.empty((th.size, 9))

@@ -28,7 +28,15 @@ from typing import Any
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.frames._common import check_curve, check_theta, check_thetas, default_normal
+from ropewind.frames._common import PACK9 as _PACK9
+from ropewind.frames._common import (
+    check_curve,
+    check_theta,
+    check_thetas,
+    curve_flat_derivatives,
+    default_normal,
+)
+from ropewind.frames._common import read12 as _read12
 
 __all__ = ["pt_discrete_update", "ParallelTransportFrame", "parallel_transport"]
 
@@ -192,6 +200,7 @@ class ParallelTransportFrame:
         self._t = ts
         self._r = rs
         self._thetas = th.tolist()
+        self._flat = curve_flat_derivatives(curve)
         self._scale = float(n - 1)
         self._last = n - 1
         #: last evaluated point sigma(theta) [m], 3 floats (hot path read-back, e.g. for the spool)
@@ -213,12 +222,12 @@ class ParallelTransportFrame:
         return np.stack((t, r, b), axis=2)
 
     # -- evaluation ------------------------------------------------------------------------------
-    def _eval(self, theta: float) -> tuple[list[list[float]], tuple[float, ...]]:
-        """Curve derivatives at theta and the frame as 9 floats (row-major)."""
-        d = self.curve.derivatives(theta).tolist()
-        p, s1 = d[0], d[1]
-        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
-        tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1  # Eq. (3.11)
+    def _frame_at(self, theta: float, d: tuple[float, ...]) -> tuple[float, ...]:
+        """The frame as 9 floats (row-major) from the 12 curve derivatives ``d`` at theta."""
+        p = (d[0], d[1], d[2])
+        s1x, s1y, s1z = d[3], d[4], d[5]
+        n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
+        tx, ty, tz = s1x / n1, s1y / n1, s1z / n1  # Eq. (3.11)
         i = int(theta * self._scale)
         if i >= self._last:
             i = self._last - 1
@@ -230,8 +239,13 @@ class ParallelTransportFrame:
             rx, ry, rz = _double_reflection(self._x[i], self._t[i], self._r[i], p, (tx, ty, tz))
         # Eq. (3.19): e_pitch = e_par x e_perp
         bx, by, bz = ty * rz - tz * ry, tz * rx - tx * rz, tx * ry - ty * rx
-        self.last_position = (p[0], p[1], p[2])
-        return d, (tx, rx, bx, ty, ry, by, tz, rz, bz)
+        self.last_position = p
+        return (tx, rx, bx, ty, ry, by, tz, rz, bz)
+
+    def _eval(self, theta: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Curve derivatives at theta (12 floats) and the frame as 9 floats (row-major)."""
+        d = self._flat(theta)
+        return d, self._frame_at(theta, d)
 
     def frame_tuple(self, theta: float) -> tuple[float, ...]:
         """Hot-path frame at theta as 9 floats, row-major ``R[0,0], R[0,1], ..., R[2,2]``.
@@ -284,20 +298,49 @@ class ParallelTransportFrame:
         self, theta: float
     ) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Like :meth:`frame_and_derivative` but as two 9-float row-major tuples (no arrays)."""
-        d, R = self._eval(theta)
+        d = self._flat(theta)
+        return self._fd_at(theta, d)
+
+    def _fd_at(
+        self, theta: float, d: tuple[float, ...]
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        R = self._frame_at(theta, d)
         tx, rx, bx, ty, ry, by, tz, rz, bz = R
-        s1, s2 = d[1], d[2]
-        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
-        ts2 = tx * s2[0] + ty * s2[1] + tz * s2[2]
+        s1x, s1y, s1z, s2x, s2y, s2z = d[3:9]
+        n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
+        ts2 = tx * s2x + ty * s2y + tz * s2z
         # e_par' = (sigma'' - (e_par^T sigma'') e_par) / |sigma'|
-        dtx = (s2[0] - ts2 * tx) / n1
-        dty = (s2[1] - ts2 * ty) / n1
-        dtz = (s2[2] - ts2 * tz) / n1
+        dtx = (s2x - ts2 * tx) / n1
+        dty = (s2y - ts2 * ty) / n1
+        dtz = (s2z - ts2 * tz) / n1
         kr = -(dtx * rx + dty * ry + dtz * rz)  # Eq. (3.16), i = perp
         kb = -(dtx * bx + dty * by + dtz * bz)  # Eq. (3.16), i = pitch
         # Eq. (3.12): e_i' = kappa_i e_par
         dR = (dtx, kr * tx, kb * tx, dty, kr * ty, kb * ty, dtz, kr * tz, kb * tz)
         return R, dR
+
+    def frame_and_derivative_at(
+        self, theta: float, derivs: Any, R_out: np.ndarray, dR_out: np.ndarray
+    ) -> None:
+        """Hot path: frame and derivative at theta from given curve derivatives, into buffers.
+
+        Same numbers as :meth:`frame_and_derivative` (theta), but the curve is not evaluated:
+        ``derivs`` are sigma, sigma', sigma'', sigma''' at theta, e.g. the ``derivs`` of the
+        :class:`~ropewind.path.projection.ProjectionState` of the same step. No validation.
+
+        Args:
+            theta: path parameter in [0, 1] at which ``derivs`` were evaluated.
+            derivs: curve derivatives [m], C-contiguous float64 array of shape (4, 3) (rows
+                sigma, sigma', sigma'', sigma''') or the same 12 floats as a row-major tuple
+                (``ProjectionState.derivs_flat``, skips reading the array).
+            R_out: output, C-contiguous float64 array (3, 3): columns (e∥, e⊥, e⋔).
+            dR_out: output, C-contiguous float64 array (3, 3): their theta-derivatives
+                [1 per unit theta].
+        """
+        d = derivs if type(derivs) is tuple else _read12(derivs)
+        R, dR = self._fd_at(theta, d)
+        _PACK9(R_out, 0, *R)
+        _PACK9(dR_out, 0, *dR)
 
     def frames(self, thetas: Any) -> np.ndarray:
         """Frames at several parameters.

@@ -10,6 +10,7 @@ from ropewind.path.curve import Curve, Helix, Line
 from ropewind.path.projection import (
     ArcLengthAccumulator,
     ProjectionResult,
+    ProjectionState,
     Projector,
     arc_length_increment,
     dtheta_star_dt,
@@ -24,6 +25,7 @@ __all__ = [
     "QuarticSpline",
     "Projector",
     "ProjectionResult",
+    "ProjectionState",
     "project",
     "arc_length_increment",
     "ArcLengthAccumulator",

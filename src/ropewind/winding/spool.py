@@ -42,7 +42,7 @@ import numpy as np
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelTransportFrame
-from ropewind.frames._common import check_theta, check_thetas
+from ropewind.frames._common import PACK3, check_theta, check_thetas, read12
 from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES
 
 __all__ = [
@@ -329,7 +329,12 @@ class SpoolOrientation:
         dt: sampling time [s]; ignored for ``"pt"``.
         n_samples: PT samples; ignored for ``"fs"``.
         e_perp0: PT initial normal, shape (3,), or None; ignored for ``"fs"``.
-        fs_params: complete FS parameters instead of ``k_q`` and ``dt``.
+        max_rate_rad_s: rate bound of the FS spool vector [rad/s] (``FrenetSerretParams.
+            max_rate_rad_s``: fast turns of the osculating plane are smoothed like jumps and B
+            never turns faster than this), or None for the thesis' unbounded frame; ignored for
+            ``"pt"``. Default 1 rad/s: below the wrist joint speed limits (2-3.6 rad/s), above
+            the B rates of smooth winding at the nominal speed.
+        fs_params: complete FS parameters instead of ``k_q``, ``dt`` and ``max_rate_rad_s``.
 
     Attributes:
         inclination_rad: alpha [rad].
@@ -346,6 +351,7 @@ class SpoolOrientation:
         *,
         n_samples: int = DEFAULT_N_SAMPLES,
         e_perp0: Any = None,
+        max_rate_rad_s: float | None = 1.0,
         fs_params: FrenetSerretParams | None = None,
     ) -> None:
         if frame not in ("fs", "pt"):
@@ -360,13 +366,24 @@ class SpoolOrientation:
         self._fs: FrenetSerretGenerator | None = None
         self._pt: ParallelTransportFrame | None = None
         if frame == "fs":
-            self._fs = FrenetSerretGenerator(curve, k_q, dt, params=fs_params)
+            if fs_params is None:
+                fs_params = FrenetSerretParams(k_q=k_q, dt=dt, max_rate_rad_s=max_rate_rad_s)
+            self._fs = FrenetSerretGenerator(curve, params=fs_params)
         else:
             self._pt = ParallelTransportFrame(curve, n_samples=n_samples, e_perp0=e_perp0)
         self._B = (0.0, 0.0, -1.0)
         self._Bd = (0.0, 0.0, -1.0)
         self._p = (0.0, 0.0, 0.0)
         self._ready = False
+        self._Bd_out = np.zeros(3)
+        # B_d rate limit (FS only, see _limit_rate): per-step angle, last (r_x, r_y, phi)
+        self._limit = frame == "fs" and self._fs.params.max_rate_rad_s is not None
+        self._max_step_angle = (
+            self._fs.params.max_rate_rad_s * self._fs.params.dt if self._limit else math.pi
+        )
+        self._rphi = (1.0, 0.0, 0.0)
+        self.n_limited = 0
+        self._er_out = np.zeros(3)
 
     def reset(self, theta0: float) -> np.ndarray:
         """Start at theta0 (resets the FS generator).
@@ -385,14 +402,51 @@ class SpoolOrientation:
             R = self._pt.frame_tuple(th)
             p = self._pt.last_position
         self._ready = True
-        return np.array(self._finish(R, p))
+        self.n_limited = 0
+        return np.array(self._finish(R, p, limit=False))
 
-    def _finish(self, R: Any, p: tuple[float, float, float]) -> tuple[float, float, float]:
+    def _finish(
+        self, R: Any, p: tuple[float, float, float], limit: bool = True
+    ) -> tuple[float, float, float]:
         bx, by, bz = R[2], R[5], R[8]  # third column: B (4.2c) or e_pitch (4.12c)
         self._B = (bx, by, bz)
         self._p = p
-        self._Bd = _modify_f(bx, by, bz, p[0], p[1], self._tan_a)
-        return self._Bd
+        Bd = _modify_f(bx, by, bz, p[0], p[1], self._tan_a)
+        if self._limit:
+            Bd = self._limit_rate(Bd, p, limit)
+        self._Bd = Bd
+        return Bd
+
+    def _limit_rate(
+        self, Bd: tuple[float, float, float], p: tuple[float, float, float], limit: bool
+    ) -> tuple[float, float, float]:
+        """Rate limit of B_d (FS only): at most ``max_rate_rad_s * dt`` of rotation per step.
+
+        After §4.5.3, B_d = cos(phi) r - sin(phi) z with r = r(p) and the elevation phi in
+        [alpha, pi/2]: phi is its only degree of freedom. The limit acts on phi, so B_d stays
+        exactly in the r-z plane of the current point (Eq. 4.19 needs B_d orthogonal to kappa)
+        and in the allowed range. The turn of r itself (path driven, ~v / |p_xy|) is counted:
+        |dphi| <= sqrt(delta_max² - (cos(phi) dpsi)²).
+        """
+        rho = math.hypot(p[0], p[1])
+        rx, ry = p[0] / rho, p[1] / rho
+        dr = math.hypot(Bd[0], Bd[1])  # = cos(phi) >= 0
+        phi = math.atan2(-Bd[2], dr)
+        prx, pry, phi_prev = self._rphi
+        self._rphi = (rx, ry, phi)
+        if not limit:
+            return Bd
+        dphi = phi - phi_prev
+        dpsi = math.atan2(abs(prx * ry - pry * rx), prx * rx + pry * ry)
+        c = math.cos(phi_prev) * dpsi
+        allowed = math.sqrt(max(self._max_step_angle**2 - c * c, 0.0))
+        if abs(dphi) <= allowed:
+            return Bd
+        phi = phi_prev + math.copysign(allowed, dphi)
+        self._rphi = (rx, ry, phi)
+        self.n_limited += 1
+        cp = math.cos(phi)
+        return (cp * rx, cp * ry, -math.sin(phi))
 
     def step_tuple(self, theta_star: float) -> tuple[float, float, float]:
         """Hot-path step: B_d at theta* as 3 floats (no arrays)."""
@@ -420,6 +474,53 @@ class SpoolOrientation:
                 lies on the base z axis.
         """
         return np.array(self.step_tuple(theta_star))
+
+    def step_at(self, theta_star: float, derivs: Any) -> np.ndarray:
+        """Hot path: :meth:`step` from given curve derivatives at theta* (no curve evaluation).
+
+        Same result and state update as ``step(theta_star)``: ``p = sigma(theta*)`` is taken
+        from ``derivs[0]``; the FS frame from sigma', sigma'' (the PT frame from sigma'). No
+        validation (except that p on the base z axis still raises), no allocation.
+
+        Args:
+            theta_star: path parameter theta* in [0, 1] at which ``derivs`` were evaluated.
+            derivs: curve derivatives at theta* [m]: C-contiguous float64 array of shape (4, 3)
+                (rows sigma, sigma', sigma'', sigma'''; e.g. ``ProjectionState.derivs``), or the
+                same 12 floats as a row-major tuple (``ProjectionState.derivs_flat``).
+
+        Returns:
+            B_d, shape (3,): a buffer owned by this object, overwritten by the next call.
+        """
+        d = derivs if type(derivs) is tuple else read12(derivs)
+        if self._fs is not None:
+            R = self._fs.step_at_tuple(theta_star, d)
+        else:
+            R = self._pt._frame_at(theta_star, d)
+        Bd = self._finish(R, (d[0], d[1], d[2]))
+        out = self._Bd_out
+        PACK3(out, 0, *Bd)
+        return out
+
+    def axis_error_at(self, B: Any) -> np.ndarray:
+        """Hot path: spool axis error e_r between the current axis B and the last B_d.
+
+        Same numbers as ``spool_axis_error(B, self.spool_axis_desired)`` (Eq. 4.20 with the
+        sign of :func:`spool_axis_error`), without validation and allocation.
+
+        Args:
+            B: current spool axis (z of the TCP, e.g. ``R_base_tcp[:, 2]``), float64 array of
+                shape (3,), nonzero (normalised here); need not be contiguous.
+
+        Returns:
+            e_r, shape (3,): a buffer owned by this object, overwritten by the next call.
+        """
+        bx, by, bz = B.tolist()
+        n = math.sqrt(bx * bx + by * by + bz * bz)
+        dx, dy, dz = self._Bd
+        m = math.sqrt(dx * dx + dy * dy + dz * dz)
+        out = self._er_out
+        PACK3(out, 0, *_axis_error_f(bx / n, by / n, bz / n, dx / m, dy / m, dz / m))
+        return out
 
     @property
     def spool_axis_raw(self) -> np.ndarray:
