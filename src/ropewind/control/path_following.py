@@ -18,12 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ropewind.control._tfl_kernel import out_layout, tfl_law
 from ropewind.control.poles import pd_gains
 from ropewind.control.reference import JointReference
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
 from ropewind.path import Projector
-from ropewind.winding.spool import SpoolOrientation, spool_axis_error
+from ropewind.winding.spool import SpoolOrientation
 
 __all__ = ["PathFollowingGains", "PathFollowingController"]
 
@@ -77,7 +78,7 @@ class PathFollowingController:
 
     After :meth:`step`, these attributes hold the step's signals: ``theta_star``, ``alpha``,
     ``feasible``, ``eta`` (η₁, η₂), ``xi`` (ξ₁..ξ₄), ``distance`` [m], ``spool_axis`` (B),
-    ``spool_axis_desired`` (B_d), ``e_r``, ``omega``, ``v`` (virtual input), ``drift``
+    ``spool_axis_desired`` (B_d), ``e_r``, ``v`` (virtual input), ``drift``
     (Ĵ̇q̇), ``task_jacobian`` (Ĵ), ``tau``.
     """
 
@@ -122,26 +123,31 @@ class PathFollowingController:
         self._a_eta = pd_gains(gains.pole_tangential)
         self._a_xi = pd_gains(gains.pole_transversal)
         self._a_r = pd_gains(gains.pole_rotational)
-        self._k0 = gains.nullspace_k0
-        self._k1 = gains.nullspace_k1
         n = robot.dof
-        self._Jh = np.zeros((m, n))  # Ĵ = L J (3.41)
+        self._params = np.array(
+            [*self._a_eta, *self._a_xi, *self._a_r, gains.nullspace_k0, gains.nullspace_k1,
+             *self.added_inertia]
+        )  # fmt: skip
+        ref = self.reference or JointReference(
+            np.array([0.0, 1.0]), np.vstack([q_ref, q_ref]), float("nan"), float("nan"), 0.0
+        )
+        table = np.zeros((2, ref.q.shape[0], n))  # q_ref rows and dq_ref/dϑ per interval
+        table[0] = ref.q
+        table[1, :-1] = ref.slopes
+        self._ref = table
+        # Kernel buffers: G = PT frame, its derivative, e_r; one flat output (out_layout).
+        self._G = np.zeros((7, 3))
+        self._F, self._dF, self.e_r = self._G[0:3], self._G[3:6], self._G[6]
+        self._out = np.zeros(sum(sl.stop - sl.start for sl in out_layout(m, n).values()))
+        lay = out_layout(m, n)
+        self._Jh = self._out[lay["Jh"]].reshape(m, n)  # Ĵ = L J (3.41)
         self.task_jacobian = self._Jh
-        self._qref = q_ref.copy()
-        self._dqref_dth = np.zeros(n)
-        self._e_loc = np.zeros(3)
-        self._E = np.zeros((3, 3))  # E of (3.42)
-        self._rhs = np.zeros(m)
-        self.v = np.zeros(m)  # virtual input (3.51)
-        self.drift = np.zeros(m)  # Ĵ̇q̇
-        self._uN = np.zeros(n)
-        self._ddq = np.zeros(n)
-        self._Mfull = np.zeros((n, n))
-        self.tau = np.zeros(n)
+        self.v = self._out[lay["v"]]  # virtual input (3.51)
+        self.drift = self._out[lay["drift"]]  # Ĵ̇q̇
+        self.xi = self._out[lay["xi"]]
+        self.tau = self._out[lay["tau"]]
+        self._scal = self._out[lay["scal"]]
         self.eta = np.zeros(2)
-        self.xi = np.zeros(4)
-        self.omega = np.zeros(3)
-        self.e_r = np.zeros(3)
         self.spool_axis = np.zeros(3)
         self.spool_axis_desired = np.zeros(3)
         self.theta_star = 0.0
@@ -181,9 +187,9 @@ class PathFollowingController:
         acceleration level).
 
         Args:
-            q: measured joint angles [rad], shape (7,).
-            dq: measured joint velocities [rad/s], shape (7,).
-            tau_ext: estimated external joint torques τ̂_ext [N m], shape (7,).
+            q: measured joint angles [rad], float64 shape (7,) (not validated: hot path).
+            dq: measured joint velocities [rad/s], float64 shape (7,).
+            tau_ext: estimated external joint torques τ̂_ext [N m], float64 shape (7,).
             eta1_d: desired arc length η₁ᵈ [m].
             eta2_d: desired path speed η₂ᵈ [m/s].
             eta1_dd: desired path acceleration η̈₁ᵈ [m/s²] (feed-forward of 3.57).
@@ -192,140 +198,33 @@ class PathFollowingController:
             The torque command [N m], shape (7,), a buffer owned by the controller.
         """
         ws = self.ws
-        ws.update(q, dq)
-        J = ws.J
-        Jv = J[:3]
-        y = ws.p
-        ydot = Jv @ dq
-        omega = J[3:] @ dq
-        self.omega[:] = omega
+        ws.update(q, dq)  # one Pinocchio pass: M, n, J, J̇q̇, pose
 
-        # Orthogonal projection, Newton warm-started from the previous ϑ* (4.23).
+        # Orthogonal projection, Newton warm-started from the previous ϑ* (4.23); one
+        # derivative evaluation at ϑ* is shared by the projection, the frame and the spool.
         th_prev = self.theta_star
-        res = self.projector.project(y, th_prev)
-        th = res.theta_star
-        self.theta_star = th
-        self.feasible = res.feasible
-        alpha = res.alpha
-        self.alpha = alpha
-        beta = 1.0 / (1.0 - alpha) if alpha < 1.0 else 1e6  # Eq. (3.30), guarded
+        ps = self.projector.step(ws.p, th_prev)
+        th = ps.theta_star
+        D = ps.derivs
+        self.pt.frame_and_derivative_at(th, D, self._F, self._dF)
 
-        D = self.curve.derivatives(th)
-        s0, s1, s2, s3 = D[0], D[1], D[2], D[3]
-        F, dF = self.pt.frame_and_derivative(th)
-        e_par, e_perp, e_pit = F[:, 0], F[:, 1], F[:, 2]
-        de_par, de_perp, de_pit = dF[:, 0], dF[:, 1], dF[:, 2]
-
-        d = y - s0
-        n1sq = float(s1 @ s1)
-        n1 = math.sqrt(n1sq)
-        ypar = float(e_par @ ydot)
-        thdot = beta * ypar / n1  # Eq. (3.31)
-
-        # Coordinates (3.25), (3.32)-(3.36). η₁ by the incremental update (4.27) with the
-        # trapezoidal rule instead of the thesis' rectangle rule: second-order accurate, and it
-        # reuses ‖σ′‖ already evaluated (the exact arc length costs ~40 µs).
-        eta1 = self.eta[0] + 0.5 * (th - th_prev) * (n1 + self._n1_prev)
-        self._n1_prev = n1
-        eta2 = beta * ypar
-        xi1 = float(e_perp @ d)
-        xi3 = float(e_pit @ d)
-        xi2 = float(e_perp @ ydot)
-        xi4 = float(e_pit @ ydot)
-        self.eta[0] = eta1
-        self.eta[1] = eta2
-        xi = self.xi
-        xi[0] = xi1
-        xi[1] = xi2
-        xi[2] = xi3
-        xi[3] = xi4
-        self.distance = math.sqrt(float(d @ d))
-
-        # L̇ [ẏ; ω] (docs/path_following.md): β̇ = β² α̇ with α̇ from σ‴.
-        ddot = ydot - s1 * thdot
-        alpha_dot = (
-            float(ddot @ s2) + float(d @ s3) * thdot - 2.0 * alpha * float(s1 @ s2) * thdot
-        ) / n1sq
-        beta_dot = beta * beta * alpha_dot
-        drift_eta = beta_dot * ypar + beta * thdot * float(de_par @ ydot)
-        drift_xi1 = thdot * float(de_perp @ ydot)
-        drift_xi3 = thdot * float(de_pit @ ydot)
-
-        # Ĵ = L J (3.41)-(3.42).
-        E = self._E
-        E[0] = e_par
-        E[0] *= beta
-        E[1] = e_perp
-        E[2] = e_pit
-        Jh = self._Jh
-        np.dot(E, Jv, out=Jh[:3])
-        Rt = ws.R
-        if self.m == 5:
-            # Rotation about the spool axis left free: the rotational rows are the x and y
-            # components of ω in the TCP frame, (Rᵀ J_ω)[0:2]; d/dt(Rᵀω) = Rᵀω̇ exactly, so
-            # their drift is (Rᵀ J̇_ω q̇)[0:2] (docs/path_following.md).
-            np.dot(Rt[:, :2].T, J[3:], out=Jh[3:])
-        else:
-            Jh[3:] = J[3:]
-
-        # Spool axis and its error (4.20); B is the third column of R_base_tcp.
+        # Desired spool axis and the error (4.20); B is the third column of R_base_tcp.
         B = ws.R[:, 2]
-        B_d = self.spool.step(th)
+        self.spool_axis_desired[:] = self.spool.step_at(th, D)
         self.spool_axis[:] = B
-        self.spool_axis_desired[:] = B_d
-        self.e_r[:] = spool_axis_error(B, B_d)
+        self.e_r[:] = self.spool.axis_error_at(B)  # sign convention of (3.59)
 
-        # Virtual inputs (3.57), (3.59).
-        a0e, a1e = self._a_eta
-        a0x, a1x = self._a_xi
-        a0r, a1r = self._a_r
-        v = self.v
-        v[0] = eta1_dd - a1e * (eta2 - eta2_d) - a0e * (eta1 - eta1_d)
-        v[1] = -a1x * xi2 - a0x * xi1
-        v[2] = -a1x * xi4 - a0x * xi3
-        e_loc = self._e_loc
-        np.multiply(self.e_r, -a0r, out=e_loc)
-        e_loc -= a1r * omega
-        if self.m == 5:
-            np.dot(Rt[:, :2].T, e_loc, out=v[3:])
-        else:
-            v[3:] = e_loc
-
-        # Drift Ĵ̇q̇ = L̇[ẏ; ω] + L J̇q̇.
-        dJdq = ws.dJdq
-        drift = self.drift
-        drift[0] = drift_eta + beta * float(e_par @ dJdq[:3])
-        drift[1] = drift_xi1 + float(e_perp @ dJdq[:3])
-        drift[2] = drift_xi3 + float(e_pit @ dJdq[:3])
-        if self.m == 5:
-            np.dot(Rt[:, :2].T, dJdq[3:], out=drift[3:])
-        else:
-            drift[3:] = dJdq[3:]
-        rhs = self._rhs
-        np.subtract(v, drift, out=rhs)
-
-        # Null-space acceleration u_N = −K₁q̇ − K₀(q − q_ref) (3.53, at acceleration level).
-        # With a planned reference q_ref(ϑ*) the damping acts on q̇ − (dq_ref/dϑ) ϑ̇*.
-        uN = self._uN
-        qref = self._qref
-        if self.reference is not None:
-            self.reference.evaluate(th, qref, self._dqref_dth)
-            self._dqref_dth *= thdot
-        np.subtract(q, qref, out=uN)
-        uN *= -self._k0
-        uN -= self._k1 * (dq - self._dqref_dth)
-        rhs -= Jh @ uN
-
-        # q̈_c = u_N + Ĵᵀ (Ĵ Ĵᵀ)⁻¹ (v − Ĵ̇q̇ − Ĵ u_N): one m×m solve, no pseudo-inverse (3.52).
-        lam = np.linalg.solve(Jh @ Jh.T, rhs)
-        ddq = self._ddq
-        np.dot(Jh.T, lam, out=ddq)
-        ddq += uN
-
-        # τ = (M + B̃) q̈_c + n − τ̂_ext (3.49, 2.61).
-        tau = self.tau
-        np.dot(ws.M, ddq, out=tau)
-        tau += self.added_inertia * ddq
-        tau += ws.nle
-        tau -= tau_ext
-        return tau
+        tfl_law(
+            ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, D, self._G, self._ref,
+            self._params, th, th_prev, ps.alpha, self.eta[0], self._n1_prev,
+            eta1_d, eta2_d, eta1_dd, self.m, self._out,
+        )  # fmt: skip
+        sc = self._scal
+        self.theta_star = th
+        self.alpha = ps.alpha
+        self.feasible = ps.feasible
+        self.eta[0] = sc[0]
+        self.eta[1] = sc[1]
+        self.distance = sc[2]
+        self._n1_prev = sc[4]
+        return self.tau

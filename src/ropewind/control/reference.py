@@ -41,6 +41,7 @@ class JointReference:
         psi: arm angle ψ of the plan [rad].
         min_margin_rad: smallest distance of any joint (1..6) to its limits along the plan [rad].
         score: the selection score (normalised margin, penalised near singularities).
+        slopes: dq/dϑ on each interval, shape (M − 1, 7) (derived).
     """
 
     theta: np.ndarray
@@ -55,7 +56,7 @@ class JointReference:
         # Slopes dq/dϑ per interval, for the feed-forward q̇_ref = (dq/dϑ) ϑ̇*.
         slopes = np.diff(self.q, axis=0) / np.diff(self.theta)[:, None]
         slopes.setflags(write=False)
-        object.__setattr__(self, "_slopes", slopes)
+        object.__setattr__(self, "slopes", slopes)
         object.__setattr__(self, "_n", self.theta.size - 1)
 
     def evaluate(self, theta: float, q_out: np.ndarray, dq_dtheta_out: np.ndarray) -> None:
@@ -67,7 +68,7 @@ class JointReference:
             i = n - 1
         elif i < 0:
             i = 0
-        s = self._slopes[i]
+        s = self.slopes[i]
         np.multiply(s, theta - self.theta[i], out=q_out)
         q_out += self.q[i]
         dq_dtheta_out[:] = s

@@ -37,6 +37,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 import scipy.linalg
 
 from ropewind.exceptions import InvalidInputError
@@ -184,12 +185,9 @@ class SetpointFilter:
 
         # Preallocated buffers, layout (3, n_channels): rows y, ẏ, ÿ.
         self._x = np.zeros((3, self.n_channels))
-        self._tmp = np.zeros((3, self.n_channels))
-        self._tmp2 = np.zeros((3, self.n_channels))
         self._r = np.zeros(self.n_channels)  # rate-limiter output (filter input)
-        self._du = np.zeros(self.n_channels)
+        self._u = np.zeros(self.n_channels)
         self._du_max = self.rate_limit * dt_f  # max input change per step
-        self._bcol = self.b_d[:, None]
 
     # ------------------------------------------------------------------ state
     @property
@@ -239,13 +237,9 @@ class SetpointFilter:
             filter's internal state buffer (no allocation) and are overwritten by the next call to
             :meth:`step` or :meth:`reset`; copy them to keep them.
         """
-        du = self._du
-        np.subtract(u_target, self._r, out=du)
-        np.clip(du, -self._du_max, self._du_max, out=du)  # rate limiter |ṙ| ≤ u̇_max
-        self._r += du
-        np.matmul(self.A_d, self._x, out=self._tmp)  # x[k+1] = A_d x[k] + b_d r[k]
-        np.multiply(self._bcol, self._r, out=self._tmp2)
-        np.add(self._tmp, self._tmp2, out=self._x)
+        u = self._u
+        u[:] = u_target
+        _step_kernel(self.A_d, self.b_d, self._du_max, self._r, self._x, u)
         x = self._x
         return x[0], x[1], x[2]
 
@@ -285,10 +279,25 @@ class SetpointFilter:
         x = np.zeros((3, self.n_channels))
         x[0] = u0a
         r = u0a.copy()
+        u1c = np.ascontiguousarray(u1a, dtype=float)
         out[0] = x
         for i in range(n_steps):
-            r += np.clip(u1a - r, -self._du_max, self._du_max)
-            x = self.A_d @ x + self._bcol * r
+            _step_kernel(self.A_d, self.b_d, self._du_max, r, x, u1c)
             out[i + 1] = x
         sel = out[k]
         return sel[:, 0, :].copy(), sel[:, 1, :].copy(), sel[:, 2, :].copy()
+
+
+@njit(cache=True, nogil=True)
+def _step_kernel(A_d, b_d, du_max, r, x, u):  # pragma: no cover - compiled
+    """One step of every channel: rate limiter |ṙ| ≤ u̇_max, then x ← A_d x + b_d r (ZOH)."""
+    for c in range(r.shape[0]):
+        du = u[c] - r[c]
+        if du > du_max[c]:
+            du = du_max[c]
+        elif du < -du_max[c]:
+            du = -du_max[c]
+        r[c] += du
+        x0, x1, x2 = x[0, c], x[1, c], x[2, c]
+        for i in range(3):
+            x[i, c] = A_d[i, 0] * x0 + A_d[i, 1] * x1 + A_d[i, 2] * x2 + b_d[i] * r[c]

@@ -38,14 +38,9 @@ __all__ = ["SimulationResult", "simulate", "SIGNALS", "load_result"]
 
 #: Logged signals and their widths (one row per control step). Units: SI (s, rad, N m, m).
 SIGNALS: dict[str, int] = {
+    # Scalars first, contiguous, so that a step writes them in one assignment.
     "t": 1,
     "phase": 1,  # 0 computed torque, 1 path following (hold), 2 traversal
-    "q": 7,
-    "dq": 7,
-    "tau": 7,
-    "tau_ext": 7,  # true external torque on the arm (plant)
-    "tau_ext_hat": 7,  # the controller's estimate
-    "y_t": 3,
     "theta_star": 1,
     "alpha": 1,
     "eta1": 1,
@@ -53,16 +48,23 @@ SIGNALS: dict[str, int] = {
     "eta1_d": 1,
     "eta2_d": 1,
     "eta1_dd": 1,
-    "xi": 4,
     "d": 1,
+    "tau_m": 1,
+    "tau_m_d": 1,
+    "step_us": 1,
+    "q": 7,
+    "dq": 7,
+    "tau": 7,
+    "tau_ext": 7,  # true external torque on the arm (plant)
+    "tau_ext_hat": 7,  # the controller's estimate
+    "y_t": 3,
+    "xi": 4,
     "B": 3,
     "B_d": 3,
     "e_r": 3,
-    "tau_m": 1,
-    "tau_m_d": 1,
     "rope_force": 3,
-    "step_us": 1,
 }
+_N_SCALARS = 13  # the leading width-1 signals above
 
 SETTLE_S = 1.5  # run this long after η₁ᵈ reached the path length [s]
 JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approach [rad/s]
@@ -163,6 +165,7 @@ def run(
         added_inertia=added,
         pt_frame=pt,
     )
+    eta_target = np.zeros(1)
     eta_filter = SetpointFilter(
         1, dt, rate_limit=mo.v_max_m_s, pole=sc.controller.setpoint_filter_pole
     )
@@ -193,6 +196,7 @@ def run(
         "path_length_m": length,
     }
     writer = LogWriter(log_path, SIGNALS, meta)
+    nan_scalars = np.full(_N_SCALARS, np.nan)
     offs = {}
     c = 0
     for k, w in SIGNALS.items():
@@ -236,7 +240,7 @@ def run(
             # Rope and spool motor (Eq. 4.1): the rope pulls the TCP towards the anchor.
             motor_cmd = tau_m_d if t >= mo.t_spool_on_s else 0.0
             tau_m = motor.step(motor_cmd)
-            ws_plant.update(q, dq)
+            ws_plant.update_kinematics(q)
             tension = tau_m / r_a
             to_anchor = anchor - ws_plant.p
             dist = math.sqrt(float(to_anchor @ to_anchor))
@@ -261,50 +265,40 @@ def run(
                     pf_started = True
                 target = length if t >= mo.t_traversal_s else hold
                 phase = 2.0 if t >= mo.t_traversal_s else 1.0
-                y, dy, ddy = eta_filter.step(np.array([target]))
+                eta_target[0] = target
+                y, dy, ddy = eta_filter.step(eta_target)
                 eta1_d, eta2_d, eta1_dd = float(y[0]), float(dy[0]), float(ddy[0])
                 tau = pf.step(q, dq, tau_ext_hat, eta1_d, eta2_d, eta1_dd)
             step_us = (time.perf_counter() - t0) * 1e6
 
             row = writer.row
-            row[offs["t"]] = t
-            row[offs["phase"]] = phase
+            if pf_started:
+                row[:_N_SCALARS] = (
+                    t, phase, pf.theta_star, pf.alpha, pf.eta[0], pf.eta[1], eta1_d, eta2_d,
+                    eta1_dd, pf.distance, tau_m, motor_cmd, step_us,
+                )  # fmt: skip
+                row[offs["xi"]] = pf.xi
+                row[offs["B"]] = pf.spool_axis
+                row[offs["B_d"]] = pf.spool_axis_desired
+                row[offs["e_r"]] = pf.e_r
+            else:
+                row[:_N_SCALARS] = nan_scalars
+                row[0] = t
+                row[1] = phase
+                row[offs["tau_m"]] = tau_m
+                row[offs["tau_m_d"]] = motor_cmd
+                row[offs["step_us"]] = step_us
+                row[offs["xi"]] = np.nan
+                row[offs["B"]] = ws_plant.R[:, 2]
+                row[offs["B_d"]] = np.nan
+                row[offs["e_r"]] = np.nan
             row[offs["q"]] = q
             row[offs["dq"]] = dq
             row[offs["tau"]] = tau
             row[offs["tau_ext"]] = tau_ext
             row[offs["tau_ext_hat"]] = tau_ext_hat
             row[offs["y_t"]] = ws_plant.p
-            row[offs["tau_m"]] = tau_m
-            row[offs["tau_m_d"]] = motor_cmd
             row[offs["rope_force"]] = rope_force
-            row[offs["step_us"]] = step_us
-            if pf_started:
-                row[offs["theta_star"]] = pf.theta_star
-                row[offs["alpha"]] = pf.alpha
-                row[offs["eta1"]] = pf.eta[0]
-                row[offs["eta2"]] = pf.eta[1]
-                row[offs["eta1_d"]] = eta1_d
-                row[offs["eta2_d"]] = eta2_d
-                row[offs["eta1_dd"]] = eta1_dd
-                row[offs["xi"]] = pf.xi
-                row[offs["d"]] = pf.distance
-                row[offs["B"]] = pf.spool_axis
-                row[offs["B_d"]] = pf.spool_axis_desired
-                row[offs["e_r"]] = pf.e_r
-            else:
-                row[offs["theta_star"]] = np.nan
-                row[offs["alpha"]] = np.nan
-                row[offs["eta1"]] = np.nan
-                row[offs["eta2"]] = np.nan
-                row[offs["eta1_d"]] = np.nan
-                row[offs["eta2_d"]] = np.nan
-                row[offs["eta1_dd"]] = np.nan
-                row[offs["xi"]] = np.nan
-                row[offs["d"]] = np.nan
-                row[offs["B"]] = ws_plant.R[:, 2]
-                row[offs["B_d"]] = np.nan
-                row[offs["e_r"]] = np.nan
             writer.commit()
 
             if pf_started:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 __all__ = ["RigidPlant", "FlexiblePlant"]
 
@@ -35,6 +36,7 @@ class RigidPlant:
         self.dq = np.zeros(n)
         self.ddq = np.zeros(n)
         self._u = np.zeros(n)
+        self._stages = tuple(np.zeros(n) for _ in range(6))
 
     def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
         """Set the state: joint angles [rad] and velocities [rad/s], shape (7,)."""
@@ -48,23 +50,34 @@ class RigidPlant:
         fd = self._fd
         h = self.dt / self.substeps
         q, dq = self.q, self.dq
-        for _ in range(self.substeps):
-            k1v = fd(q, dq, u)
-            k1q = dq
-            q2 = q + 0.5 * h * k1q
-            v2 = dq + 0.5 * h * k1v
-            k2v = fd(q2, v2, u)
-            q3 = q + 0.5 * h * v2
-            v3 = dq + 0.5 * h * k2v
-            k3v = fd(q3, v3, u)
-            q4 = q + h * v3
-            v4 = dq + h * k3v
-            k4v = fd(q4, v4, u)
-            q = q + (h / 6.0) * (k1q + 2.0 * v2 + 2.0 * v3 + v4)
-            dq = dq + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-        self.q[:] = q
-        self.dq[:] = dq
-        self.ddq[:] = k4v
+        q2, v2, q3, v3, q4, v4 = self._stages
+        for _ in range(self.substeps):  # classical RK4; the glue is compiled (_rk4_*)
+            k1 = fd(q, dq, u)
+            _rk4_stage(q, dq, dq, k1, 0.5 * h, q2, v2)
+            k2 = fd(q2, v2, u)
+            _rk4_stage(q, dq, v2, k2, 0.5 * h, q3, v3)
+            k3 = fd(q3, v3, u)
+            _rk4_stage(q, dq, v3, k3, h, q4, v4)
+            k4 = fd(q4, v4, u)
+            _rk4_final(q, dq, v2, v3, v4, k1, k2, k3, k4, h)
+        self.ddq[:] = k4
+
+
+@njit(cache=True, nogil=True)
+def _rk4_stage(q, dq, kq, kv, c, out_q, out_v):  # pragma: no cover - compiled
+    """out = (q + c kq, dq + c kv)."""
+    for i in range(q.shape[0]):
+        out_q[i] = q[i] + c * kq[i]
+        out_v[i] = dq[i] + c * kv[i]
+
+
+@njit(cache=True, nogil=True)
+def _rk4_final(q, dq, v2, v3, v4, k1, k2, k3, k4, h):  # pragma: no cover - compiled
+    """The RK4 update of (q, dq) in place; the velocity stages are the position slopes."""
+    w = h / 6.0
+    for i in range(q.shape[0]):
+        q[i] += w * (dq[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+        dq[i] += w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
 class FlexiblePlant:
