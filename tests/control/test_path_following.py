@@ -101,3 +101,47 @@ def test_invalid_arguments():
         PathFollowingController(robot, curve, ctrl.spool, PathFollowingGains(), np.zeros(6))
     with pytest.raises(ValueError):
         PathFollowingGains(pole_tangential=1.0)
+
+
+def test_orientation_feedforward_removes_the_lag(rng):
+    """Against a spool axis that turns at a constant rate, the thesis' regulator (3.59) lags
+    by about 2(a₁/a₀)|ω_d|; with the ω_d feed-forward the lag vanishes. Checked on the task
+    space double integrator ω̇ = v_r that the linearisation (3.50) produces."""
+    from ropewind.control.poles import pd_gains
+    from ropewind.winding.spool import spool_axis_error
+
+    a0, a1 = pd_gains(-4.0)
+    w = 0.5  # rad/s about x
+    dt = 1e-3
+
+    def run(feedforward: bool) -> float:
+        B = np.array([0.0, 0.0, -1.0])
+        om = np.zeros(3)
+        for k in range(8000):
+            ang = w * k * dt
+            Bd = np.array([0.0, np.sin(ang), -np.cos(ang)])
+            om_d = np.array([w, 0.0, 0.0]) if feedforward else np.zeros(3)
+            e = spool_axis_error(B, Bd)
+            om = om + dt * (-a0 * e - a1 * (om - om_d))
+            th = np.linalg.norm(om) * dt
+            if th > 0:
+                ax = om / np.linalg.norm(om)
+                B = B * np.cos(th) + np.cross(ax, B) * np.sin(th) + ax * (ax @ B) * (1 - np.cos(th))
+        return float(np.degrees(np.arccos(np.clip(B @ Bd, -1.0, 1.0))))
+
+    lag_thesis = run(False)
+    lag_ff = run(True)
+    assert lag_thesis > 20.0  # ≈ 2 a1/a0 w = 2·(8/16)·0.5 rad = 29°
+    assert lag_ff < 0.5
+
+
+def test_feedforward_angular_velocity_is_finite_difference_of_B_d(rng):
+    robot, curve, ctrl, q_ref = _setup("pt", "free")
+    q, dq = _state_near_path(robot, curve, q_ref, rng)
+    ctrl.reset(q, dq)
+    ctrl.step(q, dq, np.zeros(7), 0.0, 0.0, 0.0)
+    B0 = ctrl.spool_axis_desired.copy()
+    q2 = q + 1e-3 * dq
+    ctrl.step(q2, dq, np.zeros(7), 0.0, 0.0, 0.0)
+    B1 = ctrl.spool_axis_desired.copy()
+    np.testing.assert_allclose(ctrl.omega_d, np.cross(B1, (B1 - B0) / 1e-3), atol=1e-12)

@@ -29,10 +29,28 @@ def out_layout(m: int, n: int = 7) -> dict[str, slice]:
 
 @njit(cache=True, fastmath=False, nogil=True)
 def tfl_law(
-    M, nle, J, dJdq, T, q, dq, tau_ext,  # robot model terms (RobotWorkspace) and state
-    D, G,  # σ..σ‴ at ϑ* (4, 3); G (7, 3): rows 0-2 PT frame, 3-5 its ϑ-derivative, 6 e_r
-    ref, params,  # reference table (2, K, 7): q_ref rows, dq_ref/dϑ; params (15,)
-    th, th_prev, alpha, eta1_prev, n1_prev, eta1_d, eta2_d, eta1_dd, m,
+    M,
+    nle,
+    J,
+    dJdq,
+    T,
+    q,
+    dq,
+    tau_ext,  # robot model terms (RobotWorkspace) and state
+    D,
+    G,  # σ..σ‴ at ϑ* (4, 3); G (8, 3): rows 0-2 PT frame, 3-5 its ϑ-derivative, 6 e_r,
+    # 7 ω_d (desired angular velocity feed-forward, zeros for the thesis law 3.59)
+    ref,
+    params,  # reference table (2, K, 7): q_ref rows, dq_ref/dϑ; params (15,)
+    th,
+    th_prev,
+    alpha,
+    eta1_prev,
+    n1_prev,
+    eta1_d,
+    eta2_d,
+    eta1_dd,
+    m,
     out,  # flat outputs, see out_layout()
 ):
     """Evaluate Eq. (3.25)-(3.63) as in ``docs/path_following.md``; see the module docstring.
@@ -48,6 +66,7 @@ def tfl_law(
     F = G[0:3]
     dF = G[3:6]
     e_r = G[6]
+    omega_d = G[7]
     gains = params
     added = params[8:]
     ref_q = ref[0]
@@ -139,7 +158,14 @@ def tfl_law(
 
     # Virtual inputs (3.57), (3.59) and the drift Ĵ̇q̇ = L̇[ẏ; ω] + L J̇q̇.
     a0e, a1e, a0x, a1x, a0r, a1r, k0, k1 = (
-        gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6], gains[7]
+        gains[0],
+        gains[1],
+        gains[2],
+        gains[3],
+        gains[4],
+        gains[5],
+        gains[6],
+        gains[7],
     )
     v[0] = eta1_dd - a1e * (eta2 - eta2_d) - a0e * (eta1 - eta1_d)
     v[1] = -a1x * xi2 - a0x * xi1
@@ -157,13 +183,13 @@ def tfl_law(
             vr = 0.0
             dr = 0.0
             for i in range(3):
-                vr += R[i, k] * (-a0r * e_r[i] - a1r * omega[i])
+                vr += R[i, k] * (-a0r * e_r[i] - a1r * (omega[i] - omega_d[i]))
                 dr += R[i, k] * dJdq[3 + i]
             v[3 + k] = vr
             drift[3 + k] = dr
     else:
         for k in range(3):
-            v[3 + k] = -a0r * e_r[k] - a1r * omega[k]
+            v[3 + k] = -a0r * e_r[k] - a1r * (omega[k] - omega_d[k])
             drift[3 + k] = dJdq[3 + k]
 
     # Null-space acceleration u_N = −K₁(q̇ − q̇_ref) − K₀(q − q_ref(ϑ*)) (3.53, see docs).

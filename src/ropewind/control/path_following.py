@@ -75,6 +75,12 @@ class PathFollowingController:
             components of ω normal to the spool axis, so the rotation about the spool axis
             (joint 7) is in the null space; ``"damped"``: the thesis' three rows (3.38), the
             rotation about the axis has damping but no stiffness.
+        orientation_feedforward: add the desired angular velocity ω_d = B_d × Ḃ_d to the
+            D-action of (3.59): v_r = −a₀e_r − a₁(ω − ω_d). The thesis' law (False) is a
+            regulator: against a moving B_d its error lags by ≈ 2(a₁/a₀)·|ω_d| (tens of
+            degrees on the default path), enough for the rope to miss a rod. Ḃ_d is the
+            backward difference of B_d over one step.
+        dt: control period [s] (for Ḃ_d).
 
     After :meth:`step`, these attributes hold the step's signals: ``theta_star``, ``alpha``,
     ``feasible``, ``eta`` (η₁, η₂), ``xi`` (ξ₁..ξ₄), ``distance`` [m], ``spool_axis`` (B),
@@ -92,6 +98,8 @@ class PathFollowingController:
         added_inertia: np.ndarray | None = None,
         pt_frame: ParallelTransportFrame | None = None,
         spool_rotation: str = "free",
+        orientation_feedforward: bool = True,
+        dt: float = 0.001,
     ) -> None:
         if spool_rotation not in ("free", "damped"):
             raise InvalidInputError(
@@ -105,7 +113,11 @@ class PathFollowingController:
         q_ref = np.array(q_ref, dtype=float)
         if q_ref.shape != (robot.dof,) or not np.all(np.isfinite(q_ref)):
             raise InvalidInputError(f"q_ref must be a finite array of shape ({robot.dof},)")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
         self.spool_rotation = spool_rotation
+        self.orientation_feedforward = bool(orientation_feedforward)
+        self.dt = float(dt)
         m = 5 if spool_rotation == "free" else 6
         self.m = m
         self.robot = robot
@@ -136,8 +148,10 @@ class PathFollowingController:
         table[1, :-1] = ref.slopes
         self._ref = table
         # Kernel buffers: G = PT frame, its derivative, e_r; one flat output (out_layout).
-        self._G = np.zeros((7, 3))
+        self._G = np.zeros((8, 3))
         self._F, self._dF, self.e_r = self._G[0:3], self._G[3:6], self._G[6]
+        self.omega_d = self._G[7]  # desired angular velocity (feed-forward), base frame
+        self._B_d_prev = np.zeros(3)
         self._out = np.zeros(sum(sl.stop - sl.start for sl in out_layout(m, n).values()))
         lay = out_layout(m, n)
         self._Jh = self._out[lay["Jh"]].reshape(m, n)  # Ĵ = L J (3.41)
@@ -168,7 +182,8 @@ class PathFollowingController:
         self.theta_star = res.theta_star
         self.alpha = res.alpha
         self.feasible = res.feasible
-        self.spool.reset(res.theta_star)
+        self._B_d_prev[:] = self.spool.reset(res.theta_star)
+        self.omega_d[:] = 0.0
         # η₁ starts exact (3.25); each step adds the trapezoidal increment (see step()).
         self.eta[0] = self.curve.arc_length(res.theta_star)
         s1 = self.curve.derivatives(res.theta_star)[1]
@@ -210,7 +225,12 @@ class PathFollowingController:
 
         # Desired spool axis and the error (4.20); B is the third column of R_base_tcp.
         B = ws.R[:, 2]
-        self.spool_axis_desired[:] = self.spool.step_at(th, D)
+        B_d = self.spool.step_at(th, D)
+        if self.orientation_feedforward:
+            # ω_d = B_d × Ḃ_d, the smallest angular velocity that turns the axis with B_d.
+            _cross_rate(self._B_d_prev, B_d, 1.0 / self.dt, self.omega_d)
+            self._B_d_prev[:] = B_d
+        self.spool_axis_desired[:] = B_d
         self.spool_axis[:] = B
         self.e_r[:] = self.spool.axis_error_at(B)  # sign convention of (3.59)
 
@@ -228,3 +248,13 @@ class PathFollowingController:
         self.distance = sc[2]
         self._n1_prev = sc[4]
         return self.tau
+
+
+def _cross_rate(b_prev: np.ndarray, b: np.ndarray, inv_dt: float, out: np.ndarray) -> None:
+    """out = b × (b − b_prev)/dt, with plain floats (3-vectors; cheaper than np.cross)."""
+    dx = (b[0] - b_prev[0]) * inv_dt
+    dy = (b[1] - b_prev[1]) * inv_dt
+    dz = (b[2] - b_prev[2]) * inv_dt
+    out[0] = b[1] * dz - b[2] * dy
+    out[1] = b[2] * dx - b[0] * dz
+    out[2] = b[0] * dy - b[1] * dx

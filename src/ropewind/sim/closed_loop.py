@@ -164,6 +164,8 @@ def run(
         q_ref=setup.reference,
         added_inertia=added,
         pt_frame=pt,
+        orientation_feedforward=sc.controller.orientation_feedforward,
+        dt=dt,
     )
     eta_target = np.zeros(1)
     eta_filter = SetpointFilter(

@@ -100,6 +100,7 @@ SCHEMA: dict[str, tuple[str, ...]] = {
         "nullspace_k0",
         "nullspace_k1",
         "setpoint_filter_pole",
+        "orientation_feedforward",
     ),
     "sim": ("dt_s",),
 }
@@ -313,6 +314,8 @@ class ControllerConfig:
         nullspace_k0: null-space stiffness on the joint error [1/s²], ≥ 0.
         nullspace_k1: null-space damping [1/s], ≥ 0.
         setpoint_filter_pole: triple pole of the setpoint filter (Eq. 4.21) [rad/s], < 0.
+        orientation_feedforward: feed the desired angular velocity of the spool axis forward
+            in the orientation law (3.59) (True, default), or use the thesis' law (False).
         defaulted_poles: names (``"tangential"``, ...) of the poles not given by the user and
             taken from thesis Table A.5 (simulation column of the chosen frame).
     """
@@ -323,6 +326,7 @@ class ControllerConfig:
     nullspace_k0: float = DEFAULT_NULLSPACE_K0
     nullspace_k1: float = DEFAULT_NULLSPACE_K1
     setpoint_filter_pole: float = DEFAULT_FILTER_POLE
+    orientation_feedforward: bool = True
     defaulted_poles: frozenset[str] = frozenset()
 
     @property
@@ -442,6 +446,7 @@ class Scenario(_ArrayEq):
             nullspace_k0=c.nullspace_k0,
             nullspace_k1=c.nullspace_k1,
             setpoint_filter_pole=c.setpoint_filter_pole,
+            orientation_feedforward=c.orientation_feedforward,
         )
         return {
             "name": self.name,
@@ -659,6 +664,15 @@ class _Parser:
             close = difflib.get_close_matches(value.lower(), allowed, n=1, cutoff=0.5)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise self.error(key, f"unknown value {_short(value)}{hint} Allowed: {names}")
+        return value
+
+    def boolean(self, tbl: Mapping[str, Any], name: str, prefix: str, default: bool) -> bool:
+        value = tbl.get(name, default)
+        if not isinstance(value, bool):
+            raise self.error(
+                f"{prefix}.{name}",
+                f"must be true or false, got {_type_name(value)} {_short(value)}",
+            )
         return value
 
     def string(self, value: Any, key: str) -> str:
@@ -932,6 +946,7 @@ class _Parser:
             nullspace_k0=k0,
             nullspace_k1=k1,
             setpoint_filter_pole=fp,
+            orientation_feedforward=self.boolean(t, "orientation_feedforward", "controller", True),
             defaulted_poles=frozenset(defaulted),
         )
 

@@ -25,8 +25,9 @@ from ropewind.winding.spool import SpoolOrientation, desired_rotation
 __all__ = ["WindingSetup", "build_setup", "build_path", "plan_reference"]
 
 #: The initial configuration is the start configuration moved by this much per joint [rad],
-#: so that the computed-torque approach of the first 2 s has visible work to do.
-INITIAL_JOINT_OFFSET_RAD = np.array([0.15, -0.10, 0.10, 0.15, -0.10, 0.10, 0.10])
+#: towards the middle of each joint's range, so that the computed-torque approach of the first
+#: 2 s has visible work to do without starting near a limit.
+INITIAL_JOINT_OFFSET_RAD = np.array([0.15, 0.10, 0.10, 0.15, 0.10, 0.10, 0.10])
 REFERENCE_SAMPLES = 301  # samples of the planned null-space reference along ϑ
 
 
@@ -121,7 +122,8 @@ def build_setup(scenario) -> WindingSetup:
     psi = reference.psi
     q_start = np.array(robot.ik(T, psi, q_ref=reference(0.0)))
     q_start[6] = reference.q[0, 6]  # joint 7 turns about the spool axis: free (reference.py)
-    q_init = np.clip(q_start + INITIAL_JOINT_OFFSET_RAD, robot.q_min + 0.05, robot.q_max - 0.05)
+    towards_middle = np.sign(0.5 * (robot.q_min + robot.q_max) - q_start)
+    q_init = q_start + towards_middle * INITIAL_JOINT_OFFSET_RAD
     if sc.robot.plant == "flexible":
         # The controller uses the reduced model (2.60) of the simulated flexible plant; the
         # thesis' B̃ = I (B̃₂₂ = 0) was identified on the real KUKA and is robot.reduced_inertia.
