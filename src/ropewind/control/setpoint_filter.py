@@ -37,8 +37,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 import scipy.linalg
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 
