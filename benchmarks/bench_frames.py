@@ -18,7 +18,7 @@ import numpy as np
 
 from ropewind.frames import FrenetSerretGenerator, ParallelTransportFrame
 from ropewind.winding import SpoolOrientation, modify_spool_vector, spool_axis_error
-from ropewind.winding.spool import _axis_error_f, _modify_f
+from ropewind.winding.spool import axis_error_kernel, modify_kernel
 
 
 class _Helix:
@@ -97,8 +97,8 @@ def main() -> None:
         return spool_axis_error(Bq, Bd)
 
     def mod_err_floats(th: float) -> object:
-        d = _modify_f(bl[0], bl[1], bl[2], pl[0], pl[1], tan_a)
-        return _axis_error_f(bql[0], bql[1], bql[2], d[0], d[1], d[2])
+        _, dx, dy, dz = modify_kernel(bl[0], bl[1], bl[2], pl[0], pl[1], tan_a)
+        return axis_error_kernel(bql[0], bql[1], bql[2], dx, dy, dz)
 
     rows = [("curve.derivatives(theta) [reference, path layer]", curve.derivatives)]
     rows += [
@@ -109,6 +109,10 @@ def main() -> None:
     fs.reset(0.0)
     so_fs.reset(0.0)
     so_pt.reset(0.0)
+    for f in (fs_step, fs_step_np, so_fs_step, so_pt_step, mod_err_public, mod_err_floats):
+        f(0.0)  # compile or load the kernels before timing
+    fs.reset(0.0)
+    so_fs.reset(0.0)
     results = [(label, _median_us(f, thetas)) for label, f in rows]
     for label, f in [
         ("FS generator step_tuple(theta)", fs_step),
@@ -118,7 +122,7 @@ def main() -> None:
         results.append((label, _median_us(f, thetas, repeat=1)))
     results += [
         ("spool modification + axis error (public, arrays)", _median_us(mod_err_public, thetas)),
-        ("spool modification + axis error (float kernels)", _median_us(mod_err_floats, thetas)),
+        ("spool modification + axis error (compiled kernels)", _median_us(mod_err_floats, thetas)),
     ]
     so_fs.reset(0.0)
     results.append(

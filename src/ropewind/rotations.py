@@ -11,8 +11,9 @@ Two forms of each operation:
 
 * array functions (``quat_multiply``, ``quat_from_matrix``, ...) for ordinary use: they take
   array-likes, check shapes and return NumPy arrays;
-* ``*_f`` kernels on plain Python floats (tuples) for the 1 kHz hot paths, where the overhead of
-  creating a NumPy array (~1 us) is larger than the arithmetic. They do not validate.
+* ``*_f`` kernels on floats (tuples), compiled with numba (``cache=True``): the only
+  implementation of each operation. The array functions call them, and so do the compiled hot
+  paths of the frame and spool layers (inlined there). They do not validate.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 
@@ -40,8 +42,9 @@ Quat = tuple[float, float, float, float]
 
 
 # ---------------------------------------------------------------------------------------------
-# float kernels (hot path)
+# float kernels (compiled; hot path)
 # ---------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True)
 def quat_multiply_f(
     w1: float, x1: float, y1: float, z1: float, w2: float, x2: float, y2: float, z2: float
 ) -> Quat:
@@ -57,6 +60,7 @@ def quat_multiply_f(
     )
 
 
+@njit(cache=True, nogil=True)
 def quat_from_matrix_f(
     r00: float,
     r01: float,
@@ -102,6 +106,7 @@ def quat_from_matrix_f(
     return (w / n, x / n, y / n, z / n)
 
 
+@njit(cache=True, nogil=True)
 def quat_to_matrix_f(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
     """Rotation matrix (row-major, 9 floats) of a unit quaternion ``(w, x, y, z)``."""
     xx, yy, zz = x * x, y * y, z * z

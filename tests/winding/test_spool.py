@@ -347,3 +347,57 @@ def test_fs_spool_vector_rate_is_bounded_on_the_shipped_path(shipped_path) -> No
     # the thesis frame (no bound) turns far faster there
     s0 = SpoolOrientation(S, frame="fs", dt=dt, max_rate_rad_s=None).run(th)
     assert _step_angles(s0.spool_axis_desired).max() > 10.0 * dt
+
+
+@pytest.mark.parametrize("frame", ["fs", "pt"])
+def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
+    shipped_path, frame: str
+) -> None:
+    """The controller's hot path (Projector.step -> step_at with the projection's derivative
+    buffer -> axis_error_at with a strided B) against the public batch API over the same theta*
+    (FS: the same history) and against the kernels' source run by the interpreter."""
+    from ropewind.path import Projector
+    from ropewind.winding.spool import (
+        _SP_SIZE,
+        spool_axis_error_kernel,
+        spool_step_fs_kernel,
+        spool_step_pt_kernel,
+    )
+
+    S = shipped_path
+    dth = 0.07e-3 / S.length
+    P = Projector(S)
+    offset = np.array([0.0, 0.003, -0.002])
+    st = P.step(S(0.0) + offset, None)
+    hot = SpoolOrientation(S, frame=frame)
+    hot.reset(st.theta_star)
+    twin = SpoolOrientation(S, frame=frame)  # stepped by the interpreted kernel source
+    twin.reset(st.theta_star)
+    sp = twin._sp
+    assert sp.shape == (_SP_SIZE,)
+    Rtcp = np.array([[1.0, 0.0, 0.1], [0.0, 1.0, 0.2], [0.0, 0.0, -0.97]])
+    B = Rtcp[:, 2]  # strided view, like R_base_tcp[:, 2]
+    thetas, Bd_hot, er_hot = [st.theta_star], [hot.spool_axis_desired], []
+    for t in np.arange(0.0, 1.0, dth).tolist():
+        st = P.step(S(t) + offset, st.theta_star)
+        th = st.theta_star
+        Bd = hot.step_at(th, st.derivs)
+        er = hot.axis_error_at(B)
+        if frame == "fs":
+            assert spool_step_fs_kernel.py_func(twin._fs.state, sp, st.derivs)
+        else:
+            assert spool_step_pt_kernel.py_func(twin._pt.kernel_table, sp, th, st.derivs)
+        spool_axis_error_kernel.py_func(B, sp)
+        np.testing.assert_allclose(twin._Bd_out, Bd, atol=TOL, rtol=0)
+        np.testing.assert_allclose(twin._er_out, er, atol=TOL, rtol=0)
+        thetas.append(th)
+        Bd_hot.append(Bd.copy())
+        er_hot.append(er.copy())
+    if frame == "fs":
+        assert hot._fs.n_jumps > 0 and hot._fs.n_limited > 0 and hot.n_limited > 0
+    th = np.array(thetas)
+    assert np.all(np.diff(th) >= 0.0)  # run() takes non-decreasing theta*: the whole path
+    s = SpoolOrientation(S, frame=frame).run(th)
+    np.testing.assert_allclose(np.array(Bd_hot), s.spool_axis_desired, atol=TOL, rtol=0)
+    err_ref = np.array([spool_axis_error(B, bd) for bd in s.spool_axis_desired[1:]])
+    np.testing.assert_allclose(np.array(er_hot), err_ref, atol=TOL, rtol=0)

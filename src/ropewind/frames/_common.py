@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-import struct
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 
@@ -15,39 +14,16 @@ from ropewind.exceptions import InvalidInputError
 #: default normal is built from the world x axis instead of z.
 VERTICAL_TANGENT_SIN = 0.1
 
-#: 9 floats into a C-contiguous (3, 3) float64 buffer (hot-path output of the ``*_at`` methods)
-PACK9 = struct.Struct("9d").pack_into
-#: 3 floats into a C-contiguous (3,) float64 buffer
-PACK3 = struct.Struct("3d").pack_into
-_UNPACK12 = struct.Struct("12d").unpack_from
 
+def as_derivs(derivs: Any) -> np.ndarray:
+    """Curve derivatives (rows sigma to sigma(3)) as a float64 array of shape (4, 3).
 
-def read12(derivs: Any) -> tuple[float, ...]:
-    """The 12 curve derivatives of a (4, 3) float64 array as a row-major tuple of floats.
-
-    Fast for a C-contiguous float64 array (one buffer read); anything else array-like is
-    converted through NumPy.
+    For the inputs of the compiled kernels: a float64 ndarray is passed through (any memory
+    layout), anything else (a 12-float tuple, a list, another dtype) is converted.
     """
-    try:
-        return _UNPACK12(derivs)
-    except (TypeError, ValueError, BufferError, struct.error):
-        return tuple(np.ravel(np.asarray(derivs, dtype=float)).tolist())
-
-
-def curve_flat_derivatives(curve: Any) -> Callable[[float], tuple[float, ...]]:
-    """The fastest available ``theta -> 12 floats`` of a curve (rows sigma to sigma''').
-
-    Uses the private ``_derivs_flat`` of a QuarticSpline when present, else
-    ``curve.derivatives``.
-    """
-    flat = getattr(curve, "_derivs_flat", None)
-    if flat is not None:
-        return flat
-
-    def flat_generic(theta: float, _d: Any = curve.derivatives) -> tuple[float, ...]:
-        return tuple(np.ravel(_d(theta)).tolist())
-
-    return flat_generic
+    if type(derivs) is np.ndarray and derivs.dtype == np.float64 and derivs.shape == (4, 3):
+        return derivs
+    return np.asarray(derivs, dtype=float).reshape(4, 3)
 
 
 def check_curve(curve: Any) -> None:
@@ -110,6 +86,7 @@ def check_thetas(thetas: Any) -> np.ndarray:
     return a
 
 
+@njit(cache=True, nogil=True)
 def default_normal(tx: float, ty: float, tz: float) -> tuple[float, float, float]:
     """The deterministic default first normal for a unit tangent ``t``.
 

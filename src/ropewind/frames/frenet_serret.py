@@ -55,15 +55,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames._common import (
+    as_derivs,
     check_curve,
     check_theta,
     check_thetas,
-    curve_flat_derivatives,
     default_normal,
-    read12,
 )
 from ropewind.rotations import quat_from_matrix_f, quat_multiply_f, quat_to_matrix_f
 
@@ -72,6 +72,188 @@ __all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret"]
 #: Below this error-quaternion vector norm the smoothing transient is over (angle < 2e-10 rad)
 #: and the output snaps to the raw frame.
 _SMOOTHING_DONE = 1e-10
+
+# ---------------------------------------------------------------------------------------------
+# compiled kernels: the generator step (raw frame, hold, flip, smoothing, rate limit)
+# ---------------------------------------------------------------------------------------------
+# State of a FrenetSerretGenerator: one float64 array of FS_STATE_SIZE entries.
+# parameters (set once): min curvature, flip threshold², cos(jump/2), k_q dt / 2, rate limit on,
+# largest B turn per step [rad], its chord² 4 sin²(angle/2)
+_KMIN, _FLIP_SQ, _COS_HALF_JUMP, _HALF_KDT, _LIMIT, _MAX_ANGLE, _CHORD2 = range(7)
+_N = 7  # 3: N of the last step (hold / flip history)
+_SIGN = 10  # sign applied to the Eq. (4.6) normal (flipped at inflection points)
+_Q = 11  # 4: quaternion of the last raw frame (sign continuous)
+_E = 15  # 4: error quaternion output (x) raw^-1 of the smoothing
+_ACTIVE = 19  # 1.0 while smoothing
+_R = 20  # 9: output frame, row-major
+_RRAW = 29  # 9: raw frame (hold and flip repairs), row-major
+_READY = 38  # 1.0 after reset
+_NHOLDS, _NFLIPS, _NJUMPS, _NFAST, _NLIMITED = 39, 40, 41, 42, 43  # counters since reset
+_POS = 44  # 3: sigma(theta) of the last step
+FS_STATE_SIZE = 47
+FS_FRAME = _R  # offset of the output frame in the state (for the compiled spool step)
+
+
+@njit(cache=True, nogil=True)
+def fs_normal(s1x, s1y, s1z, s2x, s2y, s2z, kmin):  # pragma: no cover - compiled
+    """Eq. (4.6) principal normal from sigma', sigma'': ``(ok, N_x, N_y, N_z)``; ``ok`` is
+    False (N undefined) if the curvature ``|sigma' x sigma''| / |sigma'|^3 < kmin``."""
+    n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
+    # c = sigma' x sigma''
+    cx = s1y * s2z - s1z * s2y
+    cy = s1z * s2x - s1x * s2z
+    cz = s1x * s2y - s1y * s2x
+    nc = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if nc < kmin * n1 * n1 * n1:
+        return (False, 0.0, 0.0, 0.0)
+    # Eq. (4.6): N = sigma' x (sigma'' x sigma') / (|sigma'| |sigma'' x sigma'|)
+    #              = (sigma' x sigma'') x sigma' / (|sigma'| |sigma' x sigma''|)
+    k = 1.0 / (nc * n1)
+    return (True, (cy * s1z - cz * s1y) * k, (cz * s1x - cx * s1z) * k, (cx * s1y - cy * s1x) * k)
+
+
+@njit(cache=True, nogil=True)
+def fs_orthonormalise(nx, ny, nz, tx, ty, tz):  # pragma: no cover - compiled
+    """N made orthogonal to the unit tangent t and normalised (default normal if ~parallel)."""
+    d = nx * tx + ny * ty + nz * tz
+    nx, ny, nz = nx - d * tx, ny - d * ty, nz - d * tz
+    s = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if s < 1e-9:
+        return default_normal(tx, ty, tz)
+    return (nx / s, ny / s, nz / s)
+
+
+@njit(cache=True, nogil=True)
+def _fs_raw_step(st, d):  # pragma: no cover - compiled
+    """Raw frame with the hold and flip repairs from the curve derivatives d (4, 3); updates
+    the N history. Returns the frame row-major (9 floats)."""
+    st[_POS], st[_POS + 1], st[_POS + 2] = d[0, 0], d[0, 1], d[0, 2]
+    s1x, s1y, s1z = d[1, 0], d[1, 1], d[1, 2]
+    n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
+    tx, ty, tz = s1x / n1, s1y / n1, s1z / n1  # Eq. (4.2a)
+    ok, mx, my, mz = fs_normal(s1x, s1y, s1z, d[2, 0], d[2, 1], d[2, 2], st[_KMIN])
+    if not ok:
+        # repair 1: curvature vanishes -> hold the previous frame
+        nx, ny, nz = fs_orthonormalise(st[_N], st[_N + 1], st[_N + 2], tx, ty, tz)
+        st[_NHOLDS] += 1.0
+    else:
+        sg = st[_SIGN]
+        nx, ny, nz = sg * mx, sg * my, sg * mz
+        ex, ey, ez = nx - st[_N], ny - st[_N + 1], nz - st[_N + 2]
+        if ex * ex + ey * ey + ez * ez > st[_FLIP_SQ]:
+            # repair 2: inflection point -> reverse N (and keep it reversed afterwards)
+            nx, ny, nz = -nx, -ny, -nz
+            st[_SIGN] = -sg
+            st[_NFLIPS] += 1.0
+    st[_N], st[_N + 1], st[_N + 2] = nx, ny, nz
+    # Eq. (4.2c): B = T x N
+    bx, by, bz = ty * nz - tz * ny, tz * nx - tx * nz, tx * ny - ty * nx
+    return (tx, nx, bx, ty, ny, by, tz, nz, bz)
+
+
+@njit(cache=True, nogil=True)
+def _fs_store(st, k, R):  # pragma: no cover - compiled
+    for i in range(9):
+        st[k + i] = R[i]
+
+
+@njit(cache=True, nogil=True)
+def fs_start(st, d):  # pragma: no cover - compiled
+    """Initial frame of a reset (N history already set): no transient, counters cleared."""
+    R = _fs_raw_step(st, d)
+    st[_NHOLDS] = 0.0
+    st[_NFLIPS] = 0.0
+    st[_Q], st[_Q + 1], st[_Q + 2], st[_Q + 3] = quat_from_matrix_f(
+        R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8]
+    )
+    _fs_store(st, _R, R)
+    _fs_store(st, _RRAW, R)
+    st[_READY] = 1.0
+
+
+@njit(cache=True, nogil=True)
+def fs_step(st, d):  # pragma: no cover - compiled
+    """One generator step from the curve derivatives d (4, 3) at theta*: the output frame
+    into ``st[_R:_R + 9]`` (row-major). Repairs 1-3 and the rate limit (module docstring)."""
+    R = _fs_raw_step(st, d)
+    # change of the raw spool vector B (third column) in this step, for the rate criterion
+    ex, ey, ez = R[2] - st[_RRAW + 2], R[5] - st[_RRAW + 5], R[8] - st[_RRAW + 8]
+    _fs_store(st, _RRAW, R)
+    q0, q1, q2, q3 = quat_from_matrix_f(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8])
+    p0, p1, p2, p3 = st[_Q], st[_Q + 1], st[_Q + 2], st[_Q + 3]
+    dot = q0 * p0 + q1 * p1 + q2 * p2 + q3 * p3
+    if dot < 0.0:  # sign continuity: q and -q are the same rotation
+        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+        dot = -dot
+    st[_Q], st[_Q + 1], st[_Q + 2], st[_Q + 3] = q0, q1, q2, q3
+    limit = st[_LIMIT] != 0.0
+    jump = dot < st[_COS_HALF_JUMP]
+    if jump:
+        st[_NJUMPS] += 1.0
+    elif limit:
+        # rate criterion: the raw spool vector B turned faster than max_rate_rad_s in this step
+        # (chord |B_k - B_{k-1}| > 2 sin(max_rate dt / 2))
+        if ex * ex + ey * ey + ez * ez > st[_CHORD2]:
+            jump = True
+            st[_NFAST] += 1.0
+    if jump:
+        # repair 3: a jump of the osculating plane. Keep the output where it was:
+        # Q_out = E_new (x) q = E (x) q_prev  ->  E_new = E (x) q_prev (x) q^{-1}
+        e0, e1, e2, e3 = quat_multiply_f(st[_E], st[_E + 1], st[_E + 2], st[_E + 3], p0, p1, p2, p3)
+        st[_E], st[_E + 1], st[_E + 2], st[_E + 3] = quat_multiply_f(
+            e0, e1, e2, e3, q0, -q1, -q2, -q3
+        )
+        st[_ACTIVE] = 1.0
+    if st[_ACTIVE] == 0.0:
+        _fs_store(st, _R, R)
+        return
+    # Eq. (4.7): Delta Q = Q_a (x) Q_b^{-1} with Q_a = E (x) q (output), Q_b = q (raw): = E
+    w, x, y, z = st[_E], st[_E + 1], st[_E + 2], st[_E + 3]
+    if w < 0.0:  # shortest way round
+        w, x, y, z = -w, -x, -y, -z
+    # Eq. (4.9) with the sign FIXED: omega = -k_q Delta eps (the printed + diverges).
+    # Eq. (4.10): Qdot = 1/2 {0, omega} (x) Q; in terms of E (feed-forward of the raw
+    # rotation removed): Edot = 1/2 {0, omega} (x) E = 1/2 k_q {|eps|^2, -w eps}.
+    # Eq. (4.11): E_k = E_{k-1} + T_s Edot, then normalise.
+    h = st[_HALF_KDT]
+    ee = x * x + y * y + z * z
+    f = 1.0 - h * w
+    w = w + h * ee
+    x, y, z = x * f, y * f, z * f
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    if x * x + y * y + z * z < _SMOOTHING_DONE * _SMOOTHING_DONE:
+        st[_E], st[_E + 1], st[_E + 2], st[_E + 3] = 1.0, 0.0, 0.0, 0.0
+        st[_ACTIVE] = 0.0
+        _fs_store(st, _R, R)
+        return
+    ow, ox, oy, oz = quat_multiply_f(w, x, y, z, q0, q1, q2, q3)
+    if limit:
+        # rate limit of the output spool vector: B_out may turn by at most max_rate dt per
+        # step. If the candidate turns further, rotate it back about B_prev x B_cand (a
+        # rotation orthogonal to B: the rotation about B is left as it is) onto the circle
+        # of angle max_rate dt around B_prev; the error E keeps the difference and is
+        # integrated away by (4.9)-(4.11) in the following steps.
+        px, py, pz = st[_R + 2], st[_R + 5], st[_R + 8]
+        # third column of quat_to_matrix_f(qo): the candidate B
+        cx = 2.0 * (ox * oz + ow * oy)
+        cy = 2.0 * (oy * oz - ow * ox)
+        cz = 1.0 - 2.0 * (ox * ox + oy * oy)
+        ex, ey, ez = cx - px, cy - py, cz - pz
+        if ex * ex + ey * ey + ez * ez > st[_CHORD2]:
+            ax, ay, az = py * cz - pz * cy, pz * cx - px * cz, px * cy - py * cx
+            sn = math.sqrt(ax * ax + ay * ay + az * az)
+            if sn < 1e-12:  # candidate opposite to B_prev: turn about the previous T
+                ax, ay, az, sn = st[_R], st[_R + 3], st[_R + 6], 1.0
+            excess = math.atan2(sn, px * cx + py * cy + pz * cz) - st[_MAX_ANGLE]
+            hs = -math.sin(0.5 * excess) / sn
+            w, x, y, z = quat_multiply_f(
+                math.cos(0.5 * excess), hs * ax, hs * ay, hs * az, w, x, y, z
+            )
+            ow, ox, oy, oz = quat_multiply_f(w, x, y, z, q0, q1, q2, q3)
+            st[_NLIMITED] += 1.0
+    _fs_store(st, _R, quat_to_matrix_f(ow, ox, oy, oz))
+    st[_E], st[_E + 1], st[_E + 2], st[_E + 3] = w, x, y, z
 
 
 @dataclass(frozen=True)
@@ -135,6 +317,11 @@ class FrenetSerretParams:
             )
 
 
+def _counter(k: int, doc: str) -> property:
+    """Read-only int view of the counter at index k of the generator state."""
+    return property(lambda self: int(self._st[k]), doc=doc)
+
+
 class FrenetSerretGenerator:
     """Stateful repaired Frenet-Serret frame (T, N, B), stepped along theta*.
 
@@ -190,93 +377,51 @@ class FrenetSerretGenerator:
             )
         self.params = params
         self.curve = curve
-        self._kmin = (
+        kmin = (
             params.min_curvature if params.min_curvature is not None else 1e-6 / float(curve.length)
         )
-        self._flip_sq = params.flip_threshold**2
-        self._cos_half_jump = math.cos(0.5 * params.jump_angle_rad)
-        self._half_kdt = 0.5 * params.k_q * params.dt
-        self._limit = params.max_rate_rad_s is not None
-        self._max_step_angle = (
-            min(params.max_rate_rad_s * params.dt, math.pi) if self._limit else math.pi
-        )
-        self._chord2_max = 4.0 * math.sin(0.5 * self._max_step_angle) ** 2
-        self._flat = curve_flat_derivatives(curve)
+        limit = params.max_rate_rad_s is not None
+        max_step_angle = min(params.max_rate_rad_s * params.dt, math.pi) if limit else math.pi
+        st = np.zeros(FS_STATE_SIZE)
+        st[_KMIN] = kmin
+        st[_FLIP_SQ] = params.flip_threshold**2
+        st[_COS_HALF_JUMP] = math.cos(0.5 * params.jump_angle_rad)
+        st[_HALF_KDT] = 0.5 * params.k_q * params.dt
+        st[_LIMIT] = 1.0 if limit else 0.0
+        st[_MAX_ANGLE] = max_step_angle
+        st[_CHORD2] = 4.0 * math.sin(0.5 * max_step_angle) ** 2
+        self._kmin = kmin
+        self._st = st
         self._reset_state()
 
     def _reset_state(self) -> None:
-        self._N = (0.0, 0.0, 0.0)
-        self._sign = 1.0
-        self._q = (1.0, 0.0, 0.0, 0.0)
-        self._E = (1.0, 0.0, 0.0, 0.0)
-        self._active = False
-        self._R: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-        self._R_raw = self._R
-        self._ready = False
-        self.n_holds = 0
-        self.n_flips = 0
-        self.n_jumps = 0
-        self.n_fast = 0
-        self.n_limited = 0
-        self.last_position = (0.0, 0.0, 0.0)
+        st = self._st
+        st[_N:] = 0.0
+        st[_SIGN] = 1.0
+        st[_Q] = 1.0
+        st[_E] = 1.0
+        st[_R : _R + 9 : 4] = 1.0  # identity
+        st[_RRAW : _RRAW + 9 : 4] = 1.0
 
-    # -- raw frame -------------------------------------------------------------------------------
-    def _normal(self, s1: Any, s2: Any) -> tuple[float, ...] | None:
-        """Unit tangent and Eq. (4.6) normal, or None for N if the curvature vanishes."""
-        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
-        # c = sigma' x sigma''
-        cx = s1[1] * s2[2] - s1[2] * s2[1]
-        cy = s1[2] * s2[0] - s1[0] * s2[2]
-        cz = s1[0] * s2[1] - s1[1] * s2[0]
-        nc = math.sqrt(cx * cx + cy * cy + cz * cz)
-        if nc < self._kmin * n1 * n1 * n1:  # kappa = |sigma' x sigma''| / |sigma'|^3 too small
-            return None
-        # Eq. (4.6): N = sigma' x (sigma'' x sigma') / (|sigma'| |sigma'' x sigma'|)
-        #              = (sigma' x sigma'') x sigma' / (|sigma'| |sigma' x sigma''|)
-        k = 1.0 / (nc * n1)
-        return (
-            (cy * s1[2] - cz * s1[1]) * k,
-            (cz * s1[0] - cx * s1[2]) * k,
-            (cx * s1[1] - cy * s1[0]) * k,
-        )
+    @property
+    def state(self) -> np.ndarray:
+        """The generator state, float64 array (``FS_STATE_SIZE``,) updated in place by the
+        compiled :func:`fs_step` (layout: the ``_`` constants of this module)."""
+        return self._st
 
-    @staticmethod
-    def _orthonormalise(
-        nx: float, ny: float, nz: float, tx: float, ty: float, tz: float
-    ) -> tuple[float, float, float]:
-        d = nx * tx + ny * ty + nz * tz
-        nx, ny, nz = nx - d * tx, ny - d * ty, nz - d * tz
-        s = math.sqrt(nx * nx + ny * ny + nz * nz)
-        if s < 1e-9:
-            return default_normal(tx, ty, tz)
-        return (nx / s, ny / s, nz / s)
+    n_holds = _counter(_NHOLDS, "Steps since reset that held the frame (no curvature).")
+    n_flips = _counter(_NFLIPS, "Sign reversals of N since reset (inflection points passed).")
+    n_jumps = _counter(_NJUMPS, "Smoothing transients started since reset (jumps detected).")
+    n_fast = _counter(_NFAST, "Steps since reset treated as jumps by the rate criterion.")
+    n_limited = _counter(_NLIMITED, "Steps since reset in which the output B was rate limited.")
 
-    def _raw_step(self, d: tuple[float, ...]) -> tuple[float, ...]:
-        """Raw frame with the hold and flip repairs from the 12 curve derivatives ``d``;
-        updates the N history. Row-major 9 floats."""
-        self.last_position = (d[0], d[1], d[2])
-        s1 = d[3:6]
-        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
-        tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1  # Eq. (4.2a)
-        N = self._normal(s1, d[6:9])
-        if N is None:
-            # repair 1: curvature vanishes -> hold the previous frame
-            nx, ny, nz = self._orthonormalise(*self._N, tx, ty, tz)
-            self.n_holds += 1
-        else:
-            sg = self._sign
-            nx, ny, nz = sg * N[0], sg * N[1], sg * N[2]
-            px, py, pz = self._N
-            ex, ey, ez = nx - px, ny - py, nz - pz
-            if ex * ex + ey * ey + ez * ez > self._flip_sq:
-                # repair 2: inflection point -> reverse N (and keep it reversed afterwards)
-                nx, ny, nz = -nx, -ny, -nz
-                self._sign = -sg
-                self.n_flips += 1
-        self._N = (nx, ny, nz)
-        # Eq. (4.2c): B = T x N
-        bx, by, bz = ty * nz - tz * ny, tz * nx - tx * nz, tx * ny - ty * nx
-        return (tx, nx, bx, ty, ny, by, tz, nz, bz)
+    @property
+    def last_position(self) -> tuple[float, float, float]:
+        """sigma(theta) of the last step [m], 3 floats."""
+        return tuple(self._st[_POS : _POS + 3].tolist())
+
+    def _derivs(self, theta: float) -> np.ndarray:
+        return as_derivs(self.curve.derivatives(theta))
 
     # -- public ----------------------------------------------------------------------------------
     def reset(self, theta0: float) -> np.ndarray:
@@ -290,33 +435,28 @@ class FrenetSerretGenerator:
         """
         th0 = check_theta(theta0)
         self._reset_state()
-        d = self._flat(th0)
-        s1 = d[3:6]
-        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
+        d = self._derivs(th0)
+        s1x, s1y, s1z = d[1].tolist()
+        n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
         if not n1 > 0.0:
             raise InvalidInputError(f"curve is singular at theta = {th0} (sigma' = 0)")
-        tx, ty, tz = s1[0] / n1, s1[1] / n1, s1[2] / n1
-        N = self._normal(s1, d[6:9])
-        if N is None:
+        tx, ty, tz = s1x / n1, s1y / n1, s1z / n1
+        ok, *N = fs_normal(*d[1].tolist(), *d[2].tolist(), self._kmin)
+        if not ok:
             # straight start: look ahead for the first point with curvature
             for th in np.linspace(th0, 1.0, self.params.lookahead_samples)[1:].tolist():
-                dd = self._flat(th)
-                N = self._normal(dd[3:6], dd[6:9])
-                if N is not None:
+                dd = self._derivs(th)
+                ok, *N = fs_normal(*dd[1].tolist(), *dd[2].tolist(), self._kmin)
+                if ok:
                     break
-        if N is None:
+        if not ok:
             N = default_normal(tx, ty, tz)
-        self._N = self._orthonormalise(*N, tx, ty, tz)
-        R = self._raw_step(self._flat(th0))
-        self.n_holds = 0
-        self.n_flips = 0
-        self._q = quat_from_matrix_f(*R)
-        self._R = self._R_raw = R
-        self._ready = True
-        return np.array(R).reshape(3, 3)
+        self._st[_N : _N + 3] = fs_orthonormalise(*N, tx, ty, tz)
+        fs_start(self._st, d)
+        return self.frame
 
     def step_tuple(self, theta: float) -> tuple[float, ...]:
-        """Hot-path step: the repaired frame at theta as 9 floats, row-major (no arrays).
+        """Step: the repaired frame at theta as 9 floats, row-major.
 
         Args:
             theta: path parameter theta* in [0, 1] of this sample.
@@ -324,109 +464,29 @@ class FrenetSerretGenerator:
         Returns:
             ``R[0,0], R[0,1], ..., R[2,2]`` of the frame (columns T, N, B).
         """
-        if not self._ready:
+        if self._st[_READY] == 0.0:
             raise InvalidInputError("FrenetSerretGenerator.step called before reset(theta0)")
+        theta = float(theta)
         if not (0.0 <= theta <= 1.0):
             check_theta(theta)
-        return self._advance(self._raw_step(self._flat(theta)))
+        fs_step(self._st, self._derivs(theta))
+        return tuple(self._st[_R : _R + 9].tolist())
 
     def step_at_tuple(self, theta: float, derivs: Any) -> tuple[float, ...]:
-        """Hot path: like :meth:`step_tuple` but from given curve derivatives at theta.
+        """Like :meth:`step_tuple` but from given curve derivatives at theta.
 
         Same numbers as ``step_tuple(theta)`` (and the same state update); no validation.
 
         Args:
             theta: path parameter theta* in [0, 1] of this sample.
-            derivs: sigma to sigma''' at theta [m] (4 rows): a C-contiguous float64 array
-                of shape (4, 3) (e.g. ``ProjectionState.derivs``) or the same 12 floats as a
-                row-major tuple (``ProjectionState.derivs_flat``).
+            derivs: sigma to sigma''' at theta [m] (4 rows): a float64 array of shape (4, 3)
+                (e.g. ``ProjectionState.derivs``) or the same 12 floats as a row-major tuple.
 
         Returns:
             The frame (columns T, N, B) as 9 floats, row-major.
         """
-        d = derivs if type(derivs) is tuple else read12(derivs)
-        return self._advance(self._raw_step(d))
-
-    def _advance(self, R: tuple[float, ...]) -> tuple[float, ...]:
-        """Repair 3 and the rate limit on the raw frame R of this step; the output frame."""
-        Rp = self._R_raw
-        self._R_raw = R
-        q = quat_from_matrix_f(*R)
-        qp = self._q
-        dot = q[0] * qp[0] + q[1] * qp[1] + q[2] * qp[2] + q[3] * qp[3]
-        if dot < 0.0:  # sign continuity: q and -q are the same rotation
-            q = (-q[0], -q[1], -q[2], -q[3])
-            dot = -dot
-        self._q = q
-        jump = dot < self._cos_half_jump
-        if jump:
-            self.n_jumps += 1
-        elif self._limit:
-            # rate criterion: the raw spool vector B (third column) turned faster than
-            # max_rate_rad_s in this step (chord |B_k - B_{k-1}| > 2 sin(max_rate dt / 2))
-            ex, ey, ez = R[2] - Rp[2], R[5] - Rp[5], R[8] - Rp[8]
-            if ex * ex + ey * ey + ez * ez > self._chord2_max:
-                jump = True
-                self.n_fast += 1
-        if jump:
-            # repair 3: a jump of the osculating plane. Keep the output where it was:
-            # Q_out = E_new (x) q = E (x) q_prev  ->  E_new = E (x) q_prev (x) q^{-1}
-            w, x, y, z = self._E
-            e = quat_multiply_f(w, x, y, z, *qp)
-            self._E = quat_multiply_f(*e, q[0], -q[1], -q[2], -q[3])
-            self._active = True
-        if not self._active:
-            self._R = R
-            return R
-        # Eq. (4.7): Delta Q = Q_a (x) Q_b^{-1} with Q_a = E (x) q (output), Q_b = q (raw): = E
-        w, x, y, z = self._E
-        if w < 0.0:  # shortest way round
-            w, x, y, z = -w, -x, -y, -z
-        # Eq. (4.9) with the sign FIXED: omega = -k_q Delta eps (the printed + diverges).
-        # Eq. (4.10): Qdot = 1/2 {0, omega} (x) Q; in terms of E (feed-forward of the raw
-        # rotation removed): Edot = 1/2 {0, omega} (x) E = 1/2 k_q {|eps|^2, -w eps}.
-        # Eq. (4.11): E_k = E_{k-1} + T_s Edot, then normalise.
-        h = self._half_kdt
-        ee = x * x + y * y + z * z
-        f = 1.0 - h * w
-        w = w + h * ee
-        x, y, z = x * f, y * f, z * f
-        n = math.sqrt(w * w + x * x + y * y + z * z)
-        w, x, y, z = w / n, x / n, y / n, z / n
-        if x * x + y * y + z * z < _SMOOTHING_DONE * _SMOOTHING_DONE:
-            self._E = (1.0, 0.0, 0.0, 0.0)
-            self._active = False
-            self._R = R
-            return R
-        qo = quat_multiply_f(w, x, y, z, *q)
-        if self._limit:
-            # rate limit of the output spool vector: B_out may turn by at most max_rate dt per
-            # step. If the candidate turns further, rotate it back about B_prev x B_cand (a
-            # rotation orthogonal to B: the rotation about B is left as it is) onto the circle
-            # of angle max_rate dt around B_prev; the error E keeps the difference and is
-            # integrated away by (4.9)-(4.11) in the following steps.
-            Rq = self._R
-            px, py, pz = Rq[2], Rq[5], Rq[8]
-            ow, ox, oy, oz = qo  # third column of quat_to_matrix_f(qo): the candidate B
-            cx = 2.0 * (ox * oz + ow * oy)
-            cy = 2.0 * (oy * oz - ow * ox)
-            cz = 1.0 - 2.0 * (ox * ox + oy * oy)
-            ex, ey, ez = cx - px, cy - py, cz - pz
-            if ex * ex + ey * ey + ez * ez > self._chord2_max:
-                ax, ay, az = py * cz - pz * cy, pz * cx - px * cz, px * cy - py * cx
-                sn = math.sqrt(ax * ax + ay * ay + az * az)
-                if sn < 1e-12:  # candidate opposite to B_prev: turn about the previous T
-                    ax, ay, az, sn = Rq[0], Rq[3], Rq[6], 1.0
-                excess = math.atan2(sn, px * cx + py * cy + pz * cz) - self._max_step_angle
-                hs = -math.sin(0.5 * excess) / sn
-                r = (math.cos(0.5 * excess), hs * ax, hs * ay, hs * az)
-                w, x, y, z = quat_multiply_f(*r, w, x, y, z)
-                qo = quat_multiply_f(w, x, y, z, *q)
-                self.n_limited += 1
-        Ro = quat_to_matrix_f(*qo)
-        self._E = (w, x, y, z)
-        self._R = Ro
-        return Ro
+        fs_step(self._st, as_derivs(derivs))
+        return tuple(self._st[_R : _R + 9].tolist())
 
     def step(self, theta: float) -> np.ndarray:
         """Advance one sample and return the repaired frame at theta.
@@ -445,22 +505,22 @@ class FrenetSerretGenerator:
     @property
     def frame(self) -> np.ndarray:
         """The last output frame, shape (3, 3), columns (T, N, B)."""
-        return np.array(self._R).reshape(3, 3)
+        return self._st[_R : _R + 9].reshape(3, 3).copy()
 
     @property
     def raw_frame(self) -> np.ndarray:
         """The last raw frame (hold and flip repairs, no smoothing), shape (3, 3)."""
-        return np.array(self._R_raw).reshape(3, 3)
+        return self._st[_RRAW : _RRAW + 9].reshape(3, 3).copy()
 
     @property
     def smoothing(self) -> bool:
         """True while a jump is being smoothed (output differs from the raw frame)."""
-        return self._active
+        return bool(self._st[_ACTIVE] != 0.0)
 
     @property
     def smoothing_angle(self) -> float:
         """Rotation angle [rad] between the output and the raw frame (0 when not smoothing)."""
-        w, x, y, z = self._E
+        w, x, y, z = self._st[_E : _E + 4].tolist()
         return 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
 
 

@@ -18,6 +18,10 @@ Two ways to compute it:
   to the exact point and tangent at theta: continuous in theta (the step lands exactly on the next
   sample's precomputed normal), error O(h^4) like the samples (local error of one step is
   O(h^5)), cost: one curve evaluation + ~60 float operations.
+
+The arithmetic is compiled with numba (``cache=True``): :func:`_double_reflection` (used by the
+precomputation and the evaluation), :func:`pt_frame_kernel` (the frame at theta from the curve
+derivatives there) and :func:`pt_frame_and_derivative_kernel`. Every public method calls them.
 """
 
 from __future__ import annotations
@@ -26,17 +30,16 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.frames._common import PACK9 as _PACK9
 from ropewind.frames._common import (
+    as_derivs,
     check_curve,
     check_theta,
     check_thetas,
-    curve_flat_derivatives,
     default_normal,
 )
-from ropewind.frames._common import read12 as _read12
 
 __all__ = ["pt_discrete_update", "ParallelTransportFrame", "parallel_transport"]
 
@@ -94,30 +97,34 @@ def pt_discrete_update(e_perp_prev: Any, e_par: Any) -> np.ndarray:
     return v / nv
 
 
-def _double_reflection(
-    x0: tuple[float, float, float],
-    t0: tuple[float, float, float],
-    r0: tuple[float, float, float],
-    x1: tuple[float, float, float],
-    t1: tuple[float, float, float],
-) -> tuple[float, float, float]:
+# ---------------------------------------------------------------------------------------------
+# compiled kernels
+# ---------------------------------------------------------------------------------------------
+# Table of a ParallelTransportFrame (float64, shape (n_samples + 1, 10)): row i < n_samples =
+# sample i: (x (3), e_par (3), e_perp (3), theta_i); the last row is scratch: its first three
+# entries hold the last evaluated point sigma(theta) (``last_position``).
+_X, _T, _RN, _TH = 0, 3, 6, 9
+
+
+@njit(cache=True, nogil=True)
+def _double_reflection(  # pragma: no cover - compiled
+    x0x, x0y, x0z, t0x, t0y, t0z, rx, ry, rz, x1x, x1y, x1z, t1x, t1y, t1z
+):
     """One double-reflection step (Wang et al. 2008, Algorithm "double reflection").
 
-    Transports the unit normal ``r0`` at point ``x0`` with unit tangent ``t0`` to the point ``x1``
-    with unit tangent ``t1``. Plain float math (hot path). The result is re-orthogonalised against
-    ``t1`` and normalised (exact in exact arithmetic; removes rounding drift).
+    Transports the unit normal ``r`` at point ``x0`` with unit tangent ``t0`` to the point ``x1``
+    with unit tangent ``t1``. The result is re-orthogonalised against ``t1`` and normalised
+    (exact in exact arithmetic; removes rounding drift).
     """
-    v1x, v1y, v1z = x1[0] - x0[0], x1[1] - x0[1], x1[2] - x0[2]
+    v1x, v1y, v1z = x1x - x0x, x1y - x0y, x1z - x0z
     c1 = v1x * v1x + v1y * v1y + v1z * v1z
-    rx, ry, rz = r0
-    t1x, t1y, t1z = t1
     if c1 > _MIN_CHORD_SQ:
         # first reflection, in the bisecting plane of x0 and x1
         k = 2.0 / c1
         a = k * (v1x * rx + v1y * ry + v1z * rz)
         rx, ry, rz = rx - a * v1x, ry - a * v1y, rz - a * v1z
-        b = k * (v1x * t0[0] + v1y * t0[1] + v1z * t0[2])
-        tlx, tly, tlz = t0[0] - b * v1x, t0[1] - b * v1y, t0[2] - b * v1z
+        b = k * (v1x * t0x + v1y * t0y + v1z * t0z)
+        tlx, tly, tlz = t0x - b * v1x, t0y - b * v1y, t0z - b * v1z
         # second reflection, mapping the reflected tangent onto t1
         v2x, v2y, v2z = t1x - tlx, t1y - tly, t1z - tlz
         c2 = v2x * v2x + v2y * v2y + v2z * v2z
@@ -129,6 +136,70 @@ def _double_reflection(
     rx, ry, rz = rx - d * t1x, ry - d * t1y, rz - d * t1z
     n = math.sqrt(rx * rx + ry * ry + rz * rz)
     return (rx / n, ry / n, rz / n)
+
+
+@njit(cache=True, nogil=True)
+def _pt_transport(tab):  # pragma: no cover - compiled
+    """Transport the normal of sample 0 along all samples of the table (setup)."""
+    for i in range(tab.shape[0] - 2):
+        r = tab[i]
+        q = tab[i + 1]
+        q[_RN], q[_RN + 1], q[_RN + 2] = _double_reflection(
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], q[0], q[1], q[2], q[3], q[4], q[5]
+        )
+
+
+@njit(cache=True, nogil=True)
+def pt_frame_kernel(tab, theta, d, R):  # pragma: no cover - compiled
+    """The frame at theta into ``R`` (3, 3) (columns e_par, e_perp, e_pitch) from the curve
+    derivatives ``d`` (4, 3) at theta: one double-reflection step from the sample at or left of
+    theta (uniform grid, no search). Also stores sigma(theta) in the scratch row."""
+    n = tab.shape[0] - 1  # number of samples
+    px, py, pz = d[0, 0], d[0, 1], d[0, 2]
+    s1x, s1y, s1z = d[1, 0], d[1, 1], d[1, 2]
+    n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
+    tx, ty, tz = s1x / n1, s1y / n1, s1z / n1  # Eq. (3.11)
+    i = int(theta * (n - 1))
+    if i >= n - 1:
+        i = n - 2
+    if theta == tab[i + 1, _TH]:
+        i += 1
+    r = tab[i]
+    if theta == r[_TH]:
+        x0x, x0y, x0z = px, py, pz
+    else:
+        x0x, x0y, x0z = r[0], r[1], r[2]
+    rx, ry, rz = _double_reflection(
+        x0x, x0y, x0z, r[3], r[4], r[5], r[6], r[7], r[8], px, py, pz, tx, ty, tz
+    )
+    # Eq. (3.19): e_pitch = e_par x e_perp
+    R[0, 0], R[0, 1], R[0, 2] = tx, rx, ty * rz - tz * ry
+    R[1, 0], R[1, 1], R[1, 2] = ty, ry, tz * rx - tx * rz
+    R[2, 0], R[2, 1], R[2, 2] = tz, rz, tx * ry - ty * rx
+    tab[n, 0], tab[n, 1], tab[n, 2] = px, py, pz
+
+
+@njit(cache=True, nogil=True)
+def pt_frame_and_derivative_kernel(tab, theta, d, R, dR):  # pragma: no cover - compiled
+    """:func:`pt_frame_kernel` and the theta-derivative of the frame into ``dR`` (3, 3).
+
+    ``e_par' = (sigma'' - (e_par^T sigma'') e_par)/|sigma'|`` and ``e_i' = kappa_i e_par`` with
+    ``kappa_i = -(e_par')^T e_i`` (Eq. 3.12, 3.16).
+    """
+    pt_frame_kernel(tab, theta, d, R)
+    s1x, s1y, s1z = d[1, 0], d[1, 1], d[1, 2]
+    n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
+    tx, ty, tz = R[0, 0], R[1, 0], R[2, 0]
+    ts2 = tx * d[2, 0] + ty * d[2, 1] + tz * d[2, 2]
+    dtx = (d[2, 0] - ts2 * tx) / n1
+    dty = (d[2, 1] - ts2 * ty) / n1
+    dtz = (d[2, 2] - ts2 * tz) / n1
+    kr = -(dtx * R[0, 1] + dty * R[1, 1] + dtz * R[2, 1])  # Eq. (3.16), i = perp
+    kb = -(dtx * R[0, 2] + dty * R[1, 2] + dtz * R[2, 2])  # Eq. (3.16), i = pitch
+    # Eq. (3.12): e_i' = kappa_i e_par
+    dR[0, 0], dR[0, 1], dR[0, 2] = dtx, kr * tx, kb * tx
+    dR[1, 0], dR[1, 1], dR[1, 2] = dty, kr * ty, kb * ty
+    dR[2, 0], dR[2, 1], dR[2, 2] = dtz, kr * tz, kb * tz
 
 
 class ParallelTransportFrame:
@@ -190,21 +261,26 @@ class ParallelTransportFrame:
                     "component in the normal plane"
                 )
             r = tuple((v / nv).tolist())
-        xs = [tuple(row) for row in X.tolist()]
-        ts = [tuple(row) for row in T.tolist()]
-        rs = [r]
-        for i in range(n - 1):
-            r = _double_reflection(xs[i], ts[i], r, xs[i + 1], ts[i + 1])
-            rs.append(r)
-        self._x = xs
-        self._t = ts
-        self._r = rs
+        tab = np.zeros((n + 1, 10))
+        tab[:n, _X : _X + 3] = X
+        tab[:n, _T : _T + 3] = T
+        tab[0, _RN : _RN + 3] = r
+        tab[:n, _TH] = th
+        tab[n, :3] = X[0]
+        _pt_transport(tab)
+        self._tab = tab
         self._thetas = th.tolist()
-        self._flat = curve_flat_derivatives(curve)
-        self._scale = float(n - 1)
-        self._last = n - 1
-        #: last evaluated point sigma(theta) [m], 3 floats (hot path read-back, e.g. for the spool)
-        self.last_position: tuple[float, float, float] = xs[0]
+
+    @property
+    def last_position(self) -> tuple[float, float, float]:
+        """Last evaluated point sigma(theta) [m], 3 floats."""
+        return tuple(self._tab[-1, :3].tolist())
+
+    @property
+    def kernel_table(self) -> np.ndarray:
+        """Table of the compiled kernels, shape (n_samples + 1, 10): per sample the point, the
+        tangent e∥, the normal e⊥ and theta; the last row is scratch (``last_position``)."""
+        return self._tab
 
     # -- sample data ---------------------------------------------------------------------------
     @property
@@ -216,49 +292,31 @@ class ParallelTransportFrame:
     def sample_frames(self) -> np.ndarray:
         """Precomputed frames at :attr:`sample_thetas`, shape (n_samples, 3, 3), columns
         (e∥, e⊥, e⋔)."""
-        t = np.array(self._t)
-        r = np.array(self._r)
+        t = self._tab[:-1, _T : _T + 3]
+        r = self._tab[:-1, _RN : _RN + 3]
         b = np.cross(t, r)  # Eq. (3.19)
         return np.stack((t, r, b), axis=2)
 
     # -- evaluation ------------------------------------------------------------------------------
-    def _frame_at(self, theta: float, d: tuple[float, ...]) -> tuple[float, ...]:
-        """The frame as 9 floats (row-major) from the 12 curve derivatives ``d`` at theta."""
-        p = (d[0], d[1], d[2])
-        s1x, s1y, s1z = d[3], d[4], d[5]
-        n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
-        tx, ty, tz = s1x / n1, s1y / n1, s1z / n1  # Eq. (3.11)
-        i = int(theta * self._scale)
-        if i >= self._last:
-            i = self._last - 1
-        if theta == self._thetas[i + 1]:
-            i += 1
-        if theta == self._thetas[i]:
-            rx, ry, rz = _double_reflection(p, self._t[i], self._r[i], p, (tx, ty, tz))
-        else:
-            rx, ry, rz = _double_reflection(self._x[i], self._t[i], self._r[i], p, (tx, ty, tz))
-        # Eq. (3.19): e_pitch = e_par x e_perp
-        bx, by, bz = ty * rz - tz * ry, tz * rx - tx * rz, tx * ry - ty * rx
-        self.last_position = p
-        return (tx, rx, bx, ty, ry, by, tz, rz, bz)
-
-    def _eval(self, theta: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """Curve derivatives at theta (12 floats) and the frame as 9 floats (row-major)."""
-        d = self._flat(theta)
-        return d, self._frame_at(theta, d)
+    def _frame(self, theta: float) -> np.ndarray:
+        """The frame at theta (evaluates the curve), shape (3, 3)."""
+        R = np.empty((3, 3))
+        pt_frame_kernel(self._tab, theta, as_derivs(self.curve.derivatives(theta)), R)
+        return R
 
     def frame_tuple(self, theta: float) -> tuple[float, ...]:
-        """Hot-path frame at theta as 9 floats, row-major ``R[0,0], R[0,1], ..., R[2,2]``.
+        """The frame at theta as 9 floats, row-major ``R[0,0], R[0,1], ..., R[2,2]``.
 
         Args:
             theta: path parameter in [0, 1].
 
         Returns:
-            The frame (columns e∥, e⊥, e⋔), row-major, no array allocated.
+            The frame (columns e∥, e⊥, e⋔), row-major.
         """
+        theta = float(theta)
         if not (0.0 <= theta <= 1.0):
             check_theta(theta)
-        return self._eval(theta)[1]
+        return tuple(self._frame(theta).ravel().tolist())
 
     def frame(self, theta: float) -> np.ndarray:
         """Parallel transport frame at theta.
@@ -272,10 +330,10 @@ class ParallelTransportFrame:
         Raises:
             InvalidInputError: if theta is outside [0, 1] or not finite.
         """
-        return np.array(self.frame_tuple(check_theta(theta))).reshape(3, 3)
+        return self._frame(check_theta(theta))
 
     def frame_and_derivative(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
-        """Frame and its derivative with respect to theta (hot path for the controller).
+        """Frame and its derivative with respect to theta.
 
         The derivative uses the exact curve derivatives: ``e_par' = (sigma'' - (e_par^T sigma'')
         e_par)/|sigma'|`` and ``e_i' = kappa_i e_par`` with ``kappa_i = -(e_par')^T e_i``
@@ -289,35 +347,20 @@ class ParallelTransportFrame:
             ``(R, dR_dtheta)``, both shape (3, 3): columns (e∥, e⊥, e⋔) and their derivatives
             [1 per unit theta].
         """
+        theta = float(theta)
         if not (0.0 <= theta <= 1.0):
             check_theta(theta)
-        R, dR = self.frame_and_derivative_tuple(theta)
-        return np.array(R).reshape(3, 3), np.array(dR).reshape(3, 3)
+        R, dR = np.empty((3, 3)), np.empty((3, 3))
+        d = as_derivs(self.curve.derivatives(theta))
+        pt_frame_and_derivative_kernel(self._tab, theta, d, R, dR)
+        return R, dR
 
     def frame_and_derivative_tuple(
         self, theta: float
     ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """Like :meth:`frame_and_derivative` but as two 9-float row-major tuples (no arrays)."""
-        d = self._flat(theta)
-        return self._fd_at(theta, d)
-
-    def _fd_at(
-        self, theta: float, d: tuple[float, ...]
-    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        R = self._frame_at(theta, d)
-        tx, rx, bx, ty, ry, by, tz, rz, bz = R
-        s1x, s1y, s1z, s2x, s2y, s2z = d[3:9]
-        n1 = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)
-        ts2 = tx * s2x + ty * s2y + tz * s2z
-        # e_par' = (sigma'' - (e_par^T sigma'') e_par) / |sigma'|
-        dtx = (s2x - ts2 * tx) / n1
-        dty = (s2y - ts2 * ty) / n1
-        dtz = (s2z - ts2 * tz) / n1
-        kr = -(dtx * rx + dty * ry + dtz * rz)  # Eq. (3.16), i = perp
-        kb = -(dtx * bx + dty * by + dtz * bz)  # Eq. (3.16), i = pitch
-        # Eq. (3.12): e_i' = kappa_i e_par
-        dR = (dtx, kr * tx, kb * tx, dty, kr * ty, kb * ty, dtz, kr * tz, kb * tz)
-        return R, dR
+        """Like :meth:`frame_and_derivative` but as two 9-float row-major tuples."""
+        R, dR = self.frame_and_derivative(theta)
+        return tuple(R.ravel().tolist()), tuple(dR.ravel().tolist())
 
     def frame_and_derivative_at(
         self, theta: float, derivs: Any, R_out: np.ndarray, dR_out: np.ndarray
@@ -326,21 +369,19 @@ class ParallelTransportFrame:
 
         Same numbers as :meth:`frame_and_derivative` (theta), but the curve is not evaluated:
         ``derivs`` are sigma, sigma', sigma'', sigma''' at theta, e.g. the ``derivs`` of the
-        :class:`~ropewind.path.projection.ProjectionState` of the same step. No validation.
+        :class:`~ropewind.path.projection.ProjectionState` of the same step. No validation; one
+        compiled call (:func:`pt_frame_and_derivative_kernel`).
 
         Args:
             theta: path parameter in [0, 1] at which ``derivs`` were evaluated.
-            derivs: curve derivatives [m], C-contiguous float64 array of shape (4, 3) (rows
-                sigma, sigma', sigma'', sigma''') or the same 12 floats as a row-major tuple
-                (``ProjectionState.derivs_flat``, skips reading the array).
-            R_out: output, C-contiguous float64 array (3, 3): columns (e∥, e⊥, e⋔).
-            dR_out: output, C-contiguous float64 array (3, 3): their theta-derivatives
-                [1 per unit theta].
+            derivs: curve derivatives [m], float64 array of shape (4, 3) (rows sigma, sigma',
+                sigma'', sigma''') or the same 12 floats as a row-major tuple.
+            R_out: output, float64 array (3, 3): columns (e∥, e⊥, e⋔).
+            dR_out: output, float64 array (3, 3): their theta-derivatives [1 per unit theta].
         """
-        d = derivs if type(derivs) is tuple else _read12(derivs)
-        R, dR = self._fd_at(theta, d)
-        _PACK9(R_out, 0, *R)
-        _PACK9(dR_out, 0, *dR)
+        if type(derivs) is not np.ndarray:
+            derivs = as_derivs(derivs)
+        pt_frame_and_derivative_kernel(self._tab, theta, derivs, R_out, dR_out)
 
     def frames(self, thetas: Any) -> np.ndarray:
         """Frames at several parameters.
@@ -352,10 +393,11 @@ class ParallelTransportFrame:
             Rotation matrices, shape (M, 3, 3), columns (e∥, e⊥, e⋔).
         """
         th = check_thetas(thetas)
-        out = np.empty((th.size, 9))
+        out = np.empty((th.size, 3, 3))
+        derivatives, tab = self.curve.derivatives, self._tab
         for k, t in enumerate(th.tolist()):
-            out[k] = self._eval(t)[1]
-        return out.reshape(-1, 3, 3)
+            pt_frame_kernel(tab, t, as_derivs(derivatives(t)), out[k])
+        return out
 
 
 def parallel_transport(

@@ -226,8 +226,7 @@ class ProjectionState:
             :meth:`~ropewind.frames.ParallelTransportFrame.frame_and_derivative_at` and
             :meth:`~ropewind.winding.spool.SpoolOrientation.step_at` instead of re-evaluating
             the curve.
-        derivs_flat: the same 12 numbers as a row-major tuple of floats (a new tuple each call;
-            accepted by the same methods, which then skip reading the array).
+        derivs_flat: the same 12 numbers as a row-major tuple of floats (computed on access).
     """
 
     __slots__ = (
@@ -240,10 +239,9 @@ class ProjectionState:
         "at_end",
         "converged",
         "derivs",
-        "derivs_flat",
     )
 
-    def __init__(self) -> None:
+    def __init__(self, derivs: np.ndarray | None = None) -> None:
         self.theta_star = 0.0
         self.alpha = 0.0
         self.beta = 1.0
@@ -252,8 +250,12 @@ class ProjectionState:
         self.iterations = 0
         self.at_end = False
         self.converged = False
-        self.derivs = np.zeros((4, 3))
-        self.derivs_flat: tuple[float, ...] = (0.0,) * 12
+        self.derivs = np.zeros((4, 3)) if derivs is None else derivs
+
+    @property
+    def derivs_flat(self) -> tuple[float, ...]:
+        """``derivs`` as 12 floats, row-major (a new tuple each access)."""
+        return tuple(self.derivs.ravel().tolist())
 
     def __repr__(self) -> str:
         return (
@@ -278,8 +280,10 @@ class Projector:
     2-3 curve evaluations.
 
     Args:
-        curve: the path (uses ``curve.derivatives``; a ``_derivs_flat`` method returning the
-            same 12 numbers as a tuple of floats is used when present, as a faster path).
+        curve: the path (uses ``curve.derivatives``). For a
+            :class:`~ropewind.path.spline.QuarticSpline` the whole iteration is one compiled call
+            (:func:`_project_spline`); for any other curve the same compiled iteration is driven
+            from Python, one ``curve.derivatives`` call per evaluation.
         tol: termination tolerance epsilon of Eq. (4.24) on |theta_i - theta_{i-1}| [-].
         max_iter: maximum Newton iterations per call.
         n_global: number of evenly spread parameter samples for the global initialisation
@@ -319,14 +323,10 @@ class Projector:
         if not alpha_max <= 1.0:
             raise InvalidInputError(f"alpha_max must be <= 1, got {alpha_max!r}")
         self.alpha_max = float(alpha_max)
-        flat = getattr(curve, "_derivs_flat", None)
-        if flat is None:
-
-            def flat(theta: float, _d=curve.derivatives) -> tuple[float, ...]:
-                return tuple(np.ravel(_d(theta)).tolist())
-
-        self._derivs = flat
-        self._state = ProjectionState()
+        self._table = curve.kernel_table if isinstance(curve, QuarticSpline) else None
+        self._w = self._work()  # the step's work array; holds the state's derivs buffer
+        self._wp = self._work()  # the work array of project()
+        self._state = ProjectionState(self._w[_D : _D + 12].reshape(4, 3))
         self._theta_samples = np.linspace(0.0, 1.0, self.n_global)
         self._samples = np.array(curve(self._theta_samples))
         self._samples.setflags(write=False)
@@ -364,11 +364,10 @@ class Projector:
         Raises:
             ProjectionError: only with ``strict=True``, if alpha >= 1 or no convergence.
         """
-        y0, y1, y2 = float(y[0]), float(y[1]), float(y[2])
-        th, f, alpha, it, converged, at_end, _ = self._solve(y0, y1, y2, theta_prev, y)
-        beta = 1.0 / (1.0 - alpha) if alpha != 1.0 else math.inf  # Eq. (3.30)
-        feasible = converged and alpha < self.alpha_max  # Eq. (3.24)
-        result = ProjectionResult(th, alpha, beta, math.sqrt(f), feasible, it, at_end, converged)
+        y = np.asarray(y, dtype=float)
+        r = self._solve(y, theta_prev, self._wp)
+        th, alpha, beta, dist, it, at_end, converged, feasible = r
+        result = ProjectionResult(th, alpha, beta, dist, feasible, it, at_end, converged)
         if strict and not result.feasible:
             why = (
                 "the Newton iteration did not converge"
@@ -379,7 +378,7 @@ class Projector:
             raise ProjectionError(
                 f"projection onto the path is not unique: {why} (theta = {result.theta_star:.9g},"
                 f" distance {result.distance:.6g} m)",
-                position=(y0, y1, y2),
+                position=(float(y[0]), float(y[1]), float(y[2])),
                 theta=result.theta_star,
                 alpha=result.alpha,
             )
@@ -400,83 +399,59 @@ class Projector:
         Returns:
             The projector's :class:`ProjectionState` (the same object every call).
         """
-        y0, y1, y2 = y.tolist()
-        th, f, alpha, it, converged, at_end, d = self._solve(y0, y1, y2, theta_prev, y)
         st = self._state
-        st.theta_star = th
-        st.alpha = alpha
-        st.beta = 1.0 / (1.0 - alpha) if alpha != 1.0 else math.inf  # Eq. (3.30)
-        st.distance = math.sqrt(f)
-        st.feasible = converged and alpha < self.alpha_max  # Eq. (3.24)
-        st.iterations = it
-        st.at_end = at_end
-        st.converged = converged
-        st.derivs_flat = d
-        _PACK12(st.derivs, 0, *d)
+        if self._table is not None and theta_prev is not None:
+            r = _project_spline(self._table, y, theta_prev, self._w)
+        else:
+            r = self._solve(np.asarray(y, dtype=float), theta_prev, self._w)
+        (
+            st.theta_star,
+            st.alpha,
+            st.beta,
+            st.distance,
+            st.iterations,
+            st.at_end,
+            st.converged,
+            st.feasible,
+        ) = r
         return st
 
-    def _solve(
-        self, y0: float, y1: float, y2: float, theta_prev: float | None, y: np.ndarray
-    ) -> tuple[float, float, float, int, bool, bool, tuple[float, ...]]:
-        if theta_prev is None:  # global initialisation over evenly spread samples, §4.6.2
-            runs = [self._newton(y0, y1, y2, th0) for th0 in self.global_start(np.asarray(y))]
-            # smallest distance; among equal distances prefer a feasible one
-            return min(runs, key=lambda r: (r[1], not (r[4] and r[2] < self.alpha_max)))
-        return self._newton(y0, y1, y2, float(theta_prev))
+    def _work(self) -> np.ndarray:
+        w = np.zeros(W_SIZE)
+        w[_TOL] = self.tol
+        w[_MAXSTEP] = self.max_step
+        w[_MAXITER] = self.max_iter
+        w[_AMAX] = self.alpha_max
+        return w
 
-    def _newton(
-        self, y0: float, y1: float, y2: float, theta: float
-    ) -> tuple[float, float, float, int, bool, bool, tuple[float, ...]]:
-        """Safeguarded Newton iteration; returns (theta, f, alpha, iterations, converged,
-        at_end, derivatives at theta as 12 floats)."""
-        derivs = self._derivs
-        tol, max_step, max_iter = self.tol, self.max_step, self.max_iter
-        theta = 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
-        d = derivs(theta)
-        s0, s1, s2, a0, a1, a2, b0, b1, b2 = d[:9]
-        r0, r1, r2 = y0 - s0, y1 - s1, y2 - s2
-        f = r0 * r0 + r1 * r1 + r2 * r2
-        converged = False
-        it = 0
-        while True:
-            g = -2.0 * (r0 * a0 + r1 * a1 + r2 * a2)  # Eq. (4.25)
-            sp2 = a0 * a0 + a1 * a1 + a2 * a2
-            rs2 = r0 * b0 + r1 * b1 + r2 * b2
-            hss = 2.0 * sp2 - 2.0 * rs2  # Eq. (4.26)
-            if hss > 0.0:
-                step = -g / hss  # Eq. (4.23)
-            else:  # f'' <= 0: Newton would go uphill; bounded descent step instead
-                step = -math.copysign(max_step, g)
-            if step > max_step:
-                step = max_step
-            elif step < -max_step:
-                step = -max_step
-            new = theta + step
-            new = 0.0 if new < 0.0 else (1.0 if new > 1.0 else new)
-            if -tol < new - theta < tol and (0.0 < new < 1.0 or new == theta):
-                # Eq. (4.24): stop at this iterate, whose derivatives are at hand (a tiny step
-                # onto a bound is still taken, so that a clamped theta* is exactly 0 or 1)
-                converged = True
-                break
-            if it >= max_iter:
-                break
-            it += 1
-            for _ in range(40):  # backtrack while the step increases f
-                dn = derivs(new)
-                q0, q1, q2 = y0 - dn[0], y1 - dn[1], y2 - dn[2]
-                fn = q0 * q0 + q1 * q1 + q2 * q2
-                if fn <= f * (1.0 + 1e-13) + 1e-300:
-                    break
-                step *= 0.5
-                new = theta + step
-                new = 0.0 if new < 0.0 else (1.0 if new > 1.0 else new)
-            theta, d, f, r0, r1, r2 = new, dn, fn, q0, q1, q2
-            a0, a1, a2, b0, b1, b2 = dn[3:9]
-        at_end = (theta <= 0.0 and g > 0.0) or (theta >= 1.0 and g < 0.0)
-        if at_end:
-            converged = True  # the constrained minimiser is the end point
-        alpha = rs2 / sp2  # Eq. (3.23)
-        return theta, f, alpha, it, converged, at_end, d
+    def _run(self, y: np.ndarray, theta: float, w: np.ndarray) -> tuple:
+        """One Newton iteration from theta in the work array w; :func:`_newton_result`."""
+        if self._table is not None:
+            return _project_spline(self._table, y, theta, w)
+        derivatives = self.curve.derivatives
+        dn = w[_DN : _DN + 12].reshape(4, 3)
+        th = _newton_begin(w, theta)
+        while True:  # the compiled iteration, driven with the curve evaluated in Python
+            dn[:] = derivatives(th)
+            if not _newton_next(w, y):
+                return _newton_result(w)
+            th = float(w[_REQ])
+
+    def _solve(self, y: np.ndarray, theta_prev: float | None, w: np.ndarray) -> tuple:
+        """Warm-started or (theta_prev None) global projection into w; :func:`_newton_result`."""
+        if theta_prev is not None:
+            return self._run(y, float(theta_prev), w)
+        # global initialisation over evenly spread samples, §4.6.2: Newton from every local
+        # minimum; smallest distance, among equal distances prefer a feasible one
+        best, best_key, best_w = None, None, w
+        for th0 in self.global_start(y):
+            wk = w.copy()
+            r = self._run(y, th0, wk)
+            key = (float(wk[_F]), not r[7])
+            if best_key is None or key < best_key:
+                best, best_key, best_w = r, key, wk
+        w[:] = best_w
+        return best
 
 
 def project(curve: Curve, y: np.ndarray, theta_prev: float | None = None) -> ProjectionResult:

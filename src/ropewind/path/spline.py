@@ -67,6 +67,7 @@ _FACT = (1.0, 1.0, 2.0, 6.0, 24.0)
 #: columns of a row of the kernel table: b_s, then per coordinate the 11 Horner coefficients
 TABLE_COLUMNS = 34
 
+
 # ---------------------------------------------------------------------------------------------
 # compiled kernels: the only evaluation of the spline polynomials
 # ---------------------------------------------------------------------------------------------

@@ -39,11 +39,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelTransportFrame
-from ropewind.frames._common import PACK3, check_theta, check_thetas, read12
-from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES
+from ropewind.frames._common import as_derivs, check_theta, check_thetas
+from ropewind.frames.frenet_serret import FS_FRAME, fs_step
+from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES, pt_frame_kernel
 
 __all__ = [
     "P_AXIS_TOL",
@@ -93,30 +95,40 @@ def _unit3(v: Any, name: str) -> tuple[float, float, float]:
 
 
 # ---------------------------------------------------------------------------------------------
-# float kernels (hot path)
+# compiled kernels: the only implementation of (4.13)-(4.18), (4.20) and the B_d rate limit
 # ---------------------------------------------------------------------------------------------
-def _radial_f(px: float, py: float) -> tuple[float, float]:
-    """(r_x, r_y) of Eq. (4.13); r_z = 0. Raises for p on the z axis."""
+# State of a SpoolOrientation: one float64 array of _SP_SIZE entries.
+_TAN_A, _LIM, _MAXA = 0, 1, 2  # tan(alpha), B_d rate limit on, largest B_d turn per step [rad]
+_RPHI = 3  # 3: (r_x, r_y, phi) of the last step (rate limit)
+_NLIM = 6  # steps since reset with a rate-limited B_d
+_B, _BD, _P = 7, 10, 13  # 3 each: raw spool vector, B_d and sigma(theta*) of the last step
+_BD_OUT, _ER_OUT = 16, 19  # 3 each: output buffers of step_at / axis_error_at
+_SP_SIZE = 22
+
+
+@njit(cache=True, nogil=True)
+def radial_kernel(px, py):  # pragma: no cover - compiled
+    """(rho, r_x, r_y) of Eq. (4.13), rho = |(p_x, p_y)|; r_z = 0. r is undefined (and the
+    caller raises) if rho < P_AXIS_TOL."""
     rho = math.sqrt(px * px + py * py)
     if not rho >= P_AXIS_TOL:
-        raise InvalidInputError(
-            f"point p = ({px:.6g}, {py:.6g}, .) [m] lies on the base z axis (distance "
-            f"{rho:.3g} m < {P_AXIS_TOL:g} m): the radial vector r of Eq. (4.13) is undefined"
-        )
-    return px / rho, py / rho
+        return rho, 0.0, 0.0
+    return rho, px / rho, py / rho
 
 
-def _modify_f(
-    bx: float, by: float, bz: float, px: float, py: float, tan_alpha: float
-) -> tuple[float, float, float]:
-    """Modified unit spool vector B_d (§4.5.3) from a unit B and the point p (floats)."""
-    rx, ry = _radial_f(px, py)  # Eq. (4.13)
+@njit(cache=True, nogil=True)
+def modify_kernel(bx, by, bz, px, py, tan_alpha):  # pragma: no cover - compiled
+    """Modified unit spool vector B_d (§4.5.3) from a unit B and the point p:
+    ``(ok, B_d)``; ok is False (B_d undefined) if p lies on the base z axis."""
+    rho, rx, ry = radial_kernel(px, py)  # Eq. (4.13)
+    if not rho >= P_AXIS_TOL:
+        return False, 0.0, 0.0, -1.0
     # Eq. (4.15): kappa = z x r = (-r_y, r_x, 0); Eq. (4.16a) removes the kappa component, leaving
     # B_p = b_r r + b_z z  (r, z, kappa orthonormal)
     br = bx * rx + by * ry
     n = math.sqrt(br * br + bz * bz)
     if n < PROJECTION_TOL:
-        return (0.0, 0.0, -1.0)  # B parallel to kappa: documented fallback -z
+        return True, 0.0, 0.0, -1.0  # B parallel to kappa: documented fallback -z
     br, bz = br / n, bz / n  # Eq. (4.16b)
     if bz > 0.0:
         bz = -bz  # range between -z and r: reverse a positive z-component
@@ -128,13 +140,12 @@ def _modify_f(
         br, bz = br / n, bz / n
     if br < 0.0:
         br = -br  # Eq. (4.18a): B_r = B - 2 r r^T B (reflection through the kappa-z plane)
-    return (br * rx, br * ry, bz)
+    return True, br * rx, br * ry, bz
 
 
-def _axis_error_f(
-    bx: float, by: float, bz: float, dx: float, dy: float, dz: float
-) -> tuple[float, float, float]:
-    """Spool axis error e_r for unit B (current) and B_d (desired), floats. See
+@njit(cache=True, nogil=True)
+def axis_error_kernel(bx, by, bz, dx, dy, dz):  # pragma: no cover - compiled
+    """Spool axis error e_r for unit B (current) and B_d (desired). See
     :func:`spool_axis_error`."""
     c = bx * dx + by * dy + bz * dz
     # B_d x B  (the thesis' B x B_d with the sign reversed, see spool_axis_error)
@@ -162,6 +173,100 @@ def _axis_error_f(
         ux, uy, uz = by, -bx, 0.0  # B x e_z
     s = math.sqrt(ux * ux + uy * uy + uz * uz)
     return (ux / s, uy / s, uz / s)
+
+
+@njit(cache=True, nogil=True)
+def _limit_rate(sp, dx, dy, dz, px, py, limit):  # pragma: no cover - compiled
+    """Rate limit of B_d (FS only): at most ``max_rate_rad_s * dt`` of rotation per step.
+
+    After §4.5.3, B_d = cos(phi) r - sin(phi) z with r = r(p) and the elevation phi in
+    [alpha, pi/2]: phi is its only degree of freedom. The limit acts on phi, so B_d stays
+    exactly in the r-z plane of the current point (Eq. 4.19 needs B_d orthogonal to kappa)
+    and in the allowed range. The turn of r itself (path driven, ~v / |p_xy|) is counted:
+    |dphi| <= sqrt(delta_max² - (cos(phi) dpsi)²). ``limit`` False: only record phi (reset).
+    """
+    rho = math.hypot(px, py)
+    rx, ry = px / rho, py / rho
+    dr = math.hypot(dx, dy)  # = cos(phi) >= 0
+    phi = math.atan2(-dz, dr)
+    prx, pry, phi_prev = sp[_RPHI], sp[_RPHI + 1], sp[_RPHI + 2]
+    sp[_RPHI], sp[_RPHI + 1], sp[_RPHI + 2] = rx, ry, phi
+    if not limit:
+        return dx, dy, dz
+    dphi = phi - phi_prev
+    dpsi = math.atan2(abs(prx * ry - pry * rx), prx * rx + pry * ry)
+    c = math.cos(phi_prev) * dpsi
+    allowed = math.sqrt(max(sp[_MAXA] * sp[_MAXA] - c * c, 0.0))
+    if abs(dphi) <= allowed:
+        return dx, dy, dz
+    phi = phi_prev + math.copysign(allowed, dphi)
+    sp[_RPHI + 2] = phi
+    sp[_NLIM] += 1.0
+    cp = math.cos(phi)
+    return cp * rx, cp * ry, -math.sin(phi)
+
+
+@njit(cache=True, nogil=True)
+def spool_finish_kernel(sp, bx, by, bz, px, py, pz, limit):  # pragma: no cover - compiled
+    """B_d from the frame's spool vector B and the path point p (§4.5.3, then the rate limit);
+    records B, p, B_d in the state. False: p on the base z axis (the caller raises)."""
+    sp[_B], sp[_B + 1], sp[_B + 2] = bx, by, bz
+    sp[_P], sp[_P + 1], sp[_P + 2] = px, py, pz
+    ok, dx, dy, dz = modify_kernel(bx, by, bz, px, py, sp[_TAN_A])
+    if not ok:
+        return False
+    if sp[_LIM] != 0.0:
+        dx, dy, dz = _limit_rate(sp, dx, dy, dz, px, py, limit)
+    sp[_BD], sp[_BD + 1], sp[_BD + 2] = dx, dy, dz
+    sp[_BD_OUT], sp[_BD_OUT + 1], sp[_BD_OUT + 2] = dx, dy, dz
+    return True
+
+
+@njit(cache=True, nogil=True)
+def spool_step_fs_kernel(fs_state, sp, d):  # pragma: no cover - compiled
+    """Hot path, FS frame: generator step (:func:`~ropewind.frames.frenet_serret.fs_step`) and
+    B_d, from the curve derivatives d (4, 3) at theta*."""
+    fs_step(fs_state, d)
+    k = FS_FRAME
+    return spool_finish_kernel(
+        sp, fs_state[k + 2], fs_state[k + 5], fs_state[k + 8], d[0, 0], d[0, 1], d[0, 2], True
+    )
+
+
+@njit(cache=True, nogil=True)
+def spool_step_pt_kernel(pt_tab, sp, theta, d):  # pragma: no cover - compiled
+    """Hot path, PT frame: the frame at theta (:func:`~ropewind.frames.parallel_transport.
+    pt_frame_kernel`) and B_d, from the curve derivatives d (4, 3) at theta*."""
+    R = np.empty((3, 3))
+    pt_frame_kernel(pt_tab, theta, d, R)
+    return spool_finish_kernel(sp, R[0, 2], R[1, 2], R[2, 2], d[0, 0], d[0, 1], d[0, 2], True)
+
+
+@njit(cache=True, nogil=True)
+def spool_axis_error_kernel(B, sp):  # pragma: no cover - compiled
+    """Hot path: e_r between the current axis B (3,) and the last B_d into the state."""
+    bx, by, bz = B[0], B[1], B[2]
+    n = math.sqrt(bx * bx + by * by + bz * bz)
+    dx, dy, dz = sp[_BD], sp[_BD + 1], sp[_BD + 2]
+    m = math.sqrt(dx * dx + dy * dy + dz * dz)
+    e = axis_error_kernel(bx / n, by / n, bz / n, dx / m, dy / m, dz / m)
+    sp[_ER_OUT], sp[_ER_OUT + 1], sp[_ER_OUT + 2] = e
+
+
+def _on_axis_error(px: float, py: float) -> InvalidInputError:
+    rho = math.sqrt(px * px + py * py)
+    return InvalidInputError(
+        f"point p = ({px:.6g}, {py:.6g}, .) [m] lies on the base z axis (distance "
+        f"{rho:.3g} m < {P_AXIS_TOL:g} m): the radial vector r of Eq. (4.13) is undefined"
+    )
+
+
+def _radial(px: float, py: float) -> tuple[float, float]:
+    """(r_x, r_y) of Eq. (4.13); raises for p on the z axis."""
+    rho, rx, ry = radial_kernel(px, py)
+    if not rho >= P_AXIS_TOL:
+        raise _on_axis_error(px, py)
+    return rx, ry
 
 
 # ---------------------------------------------------------------------------------------------
@@ -196,7 +301,7 @@ def radial_vector(p: Any) -> np.ndarray:
         InvalidInputError: if p is within ``P_AXIS_TOL`` of the z axis.
     """
     px, py, _ = _vec3(p, "p")
-    rx, ry = _radial_f(px, py)
+    rx, ry = _radial(px, py)
     return np.array([rx, ry, 0.0])
 
 
@@ -226,7 +331,10 @@ def modify_spool_vector(B: Any, p: Any, inclination_rad: float) -> np.ndarray:
     a = float(inclination_rad)
     if not (0.0 <= a < 0.5 * math.pi):
         raise InvalidInputError(f"inclination_rad must lie in [0, pi/2), got {inclination_rad!r}")
-    return np.array(_modify_f(bx, by, bz, px, py, math.tan(a)))
+    ok, dx, dy, dz = modify_kernel(bx, by, bz, px, py, math.tan(a))
+    if not ok:
+        raise _on_axis_error(px, py)
+    return np.array([dx, dy, dz])
 
 
 def desired_rotation(B_d: Any, p: Any) -> np.ndarray:
@@ -245,7 +353,7 @@ def desired_rotation(B_d: Any, p: Any) -> np.ndarray:
     """
     dx, dy, dz = _vec3(B_d, "B_d")
     px, py, _ = _vec3(p, "p")
-    rx, ry = _radial_f(px, py)
+    rx, ry = _radial(px, py)
     kx, ky = -ry, rx  # Eq. (4.15)
     if abs(math.sqrt(dx * dx + dy * dy + dz * dz) - 1.0) > 1e-6:
         raise InvalidInputError(f"B_d must be a unit vector, got |B_d| = {np.linalg.norm(B_d)}")
@@ -287,7 +395,7 @@ def spool_axis_error(B: Any, B_d: Any) -> np.ndarray:
     """
     bx, by, bz = _unit3(B, "B")
     dx, dy, dz = _unit3(B_d, "B_d")
-    return np.array(_axis_error_f(bx, by, bz, dx, dy, dz))
+    return np.array(axis_error_kernel(bx, by, bz, dx, dy, dz))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -371,19 +479,32 @@ class SpoolOrientation:
             self._fs = FrenetSerretGenerator(curve, params=fs_params)
         else:
             self._pt = ParallelTransportFrame(curve, n_samples=n_samples, e_perp0=e_perp0)
-        self._B = (0.0, 0.0, -1.0)
-        self._Bd = (0.0, 0.0, -1.0)
-        self._p = (0.0, 0.0, 0.0)
         self._ready = False
-        self._Bd_out = np.zeros(3)
+        sp = np.zeros(_SP_SIZE)
+        sp[_TAN_A] = self._tan_a
         # B_d rate limit (FS only, see _limit_rate): per-step angle, last (r_x, r_y, phi)
-        self._limit = frame == "fs" and self._fs.params.max_rate_rad_s is not None
-        self._max_step_angle = (
-            self._fs.params.max_rate_rad_s * self._fs.params.dt if self._limit else math.pi
-        )
-        self._rphi = (1.0, 0.0, 0.0)
-        self.n_limited = 0
-        self._er_out = np.zeros(3)
+        limit = frame == "fs" and self._fs.params.max_rate_rad_s is not None
+        sp[_LIM] = 1.0 if limit else 0.0
+        sp[_MAXA] = self._fs.params.max_rate_rad_s * self._fs.params.dt if limit else math.pi
+        self._sp = sp
+        self._init_state()
+        self._Bd_out = sp[_BD_OUT : _BD_OUT + 3]
+        self._er_out = sp[_ER_OUT : _ER_OUT + 3]
+        self._fs_state = self._fs.state if self._fs is not None else None
+        self._pt_tab = self._pt.kernel_table if self._pt is not None else None
+
+    def _init_state(self) -> None:
+        sp = self._sp
+        sp[_RPHI : _RPHI + 3] = (1.0, 0.0, 0.0)
+        sp[_NLIM] = 0.0
+        sp[_B : _B + 3] = (0.0, 0.0, -1.0)
+        sp[_BD : _BD + 3] = (0.0, 0.0, -1.0)
+        sp[_P : _P + 3] = 0.0
+
+    @property
+    def n_limited(self) -> int:
+        """Steps since reset in which B_d was rate limited (FS with ``max_rate_rad_s``)."""
+        return int(self._sp[_NLIM])
 
     def reset(self, theta0: float) -> np.ndarray:
         """Start at theta0 (resets the FS generator).
@@ -396,69 +517,29 @@ class SpoolOrientation:
         """
         th = check_theta(theta0)
         if self._fs is not None:
-            R = self._fs.reset(th).ravel().tolist()
+            R = self._fs.reset(th)
             p = self._fs.last_position
         else:
-            R = self._pt.frame_tuple(th)
+            R = self._pt.frame(th)
             p = self._pt.last_position
         self._ready = True
-        self.n_limited = 0
-        return np.array(self._finish(R, p, limit=False))
+        self._sp[_NLIM] = 0.0
+        self._finish(R[0, 2], R[1, 2], R[2, 2], p, limit=False)
+        return self._Bd_out.copy()
 
-    def _finish(
-        self, R: Any, p: tuple[float, float, float], limit: bool = True
-    ) -> tuple[float, float, float]:
-        bx, by, bz = R[2], R[5], R[8]  # third column: B (4.2c) or e_pitch (4.12c)
-        self._B = (bx, by, bz)
-        self._p = p
-        Bd = _modify_f(bx, by, bz, p[0], p[1], self._tan_a)
-        if self._limit:
-            Bd = self._limit_rate(Bd, p, limit)
-        self._Bd = Bd
-        return Bd
-
-    def _limit_rate(
-        self, Bd: tuple[float, float, float], p: tuple[float, float, float], limit: bool
-    ) -> tuple[float, float, float]:
-        """Rate limit of B_d (FS only): at most ``max_rate_rad_s * dt`` of rotation per step.
-
-        After §4.5.3, B_d = cos(phi) r - sin(phi) z with r = r(p) and the elevation phi in
-        [alpha, pi/2]: phi is its only degree of freedom. The limit acts on phi, so B_d stays
-        exactly in the r-z plane of the current point (Eq. 4.19 needs B_d orthogonal to kappa)
-        and in the allowed range. The turn of r itself (path driven, ~v / |p_xy|) is counted:
-        |dphi| <= sqrt(delta_max² - (cos(phi) dpsi)²).
-        """
-        rho = math.hypot(p[0], p[1])
-        rx, ry = p[0] / rho, p[1] / rho
-        dr = math.hypot(Bd[0], Bd[1])  # = cos(phi) >= 0
-        phi = math.atan2(-Bd[2], dr)
-        prx, pry, phi_prev = self._rphi
-        self._rphi = (rx, ry, phi)
-        if not limit:
-            return Bd
-        dphi = phi - phi_prev
-        dpsi = math.atan2(abs(prx * ry - pry * rx), prx * rx + pry * ry)
-        c = math.cos(phi_prev) * dpsi
-        allowed = math.sqrt(max(self._max_step_angle**2 - c * c, 0.0))
-        if abs(dphi) <= allowed:
-            return Bd
-        phi = phi_prev + math.copysign(allowed, dphi)
-        self._rphi = (rx, ry, phi)
-        self.n_limited += 1
-        cp = math.cos(phi)
-        return (cp * rx, cp * ry, -math.sin(phi))
+    def _finish(self, bx: float, by: float, bz: float, p: Any, limit: bool) -> None:
+        if not spool_finish_kernel(self._sp, bx, by, bz, p[0], p[1], p[2], limit):
+            raise _on_axis_error(float(p[0]), float(p[1]))
 
     def step_tuple(self, theta_star: float) -> tuple[float, float, float]:
-        """Hot-path step: B_d at theta* as 3 floats (no arrays)."""
+        """Step: B_d at theta* as 3 floats."""
         if not self._ready:
             raise InvalidInputError("SpoolOrientation.step called before reset(theta0)")
-        if self._fs is not None:
-            R = self._fs.step_tuple(theta_star)
-            p = self._fs.last_position
-        else:
-            R = self._pt.frame_tuple(theta_star)
-            p = self._pt.last_position
-        return self._finish(R, p)
+        th = float(theta_star)
+        if not (0.0 <= th <= 1.0):
+            check_theta(th)
+        self.step_at(th, as_derivs(self.curve.derivatives(th)))
+        return tuple(self._Bd_out.tolist())
 
     def step(self, theta_star: float) -> np.ndarray:
         """Advance one controller sample.
@@ -480,32 +561,34 @@ class SpoolOrientation:
 
         Same result and state update as ``step(theta_star)``: ``p = sigma(theta*)`` is taken
         from ``derivs[0]``; the FS frame from sigma', sigma'' (the PT frame from sigma'). No
-        validation (except that p on the base z axis still raises), no allocation.
+        validation (except that p on the base z axis still raises), no allocation; one compiled
+        call (:func:`spool_step_fs_kernel` / :func:`spool_step_pt_kernel`).
 
         Args:
             theta_star: path parameter theta* in [0, 1] at which ``derivs`` were evaluated.
-            derivs: curve derivatives at theta* [m]: C-contiguous float64 array of shape (4, 3)
-                (rows sigma, sigma', sigma'', sigma'''; e.g. ``ProjectionState.derivs``), or the
-                same 12 floats as a row-major tuple (``ProjectionState.derivs_flat``).
+            derivs: curve derivatives at theta* [m]: float64 array of shape (4, 3) (rows sigma,
+                sigma', sigma'', sigma'''; e.g. ``ProjectionState.derivs``), or the same 12
+                floats as a row-major tuple.
 
         Returns:
             B_d, shape (3,): a buffer owned by this object, overwritten by the next call.
         """
-        d = derivs if type(derivs) is tuple else read12(derivs)
-        if self._fs is not None:
-            R = self._fs.step_at_tuple(theta_star, d)
+        if type(derivs) is not np.ndarray:
+            derivs = as_derivs(derivs)
+        if self._fs_state is not None:
+            ok = spool_step_fs_kernel(self._fs_state, self._sp, derivs)
         else:
-            R = self._pt._frame_at(theta_star, d)
-        Bd = self._finish(R, (d[0], d[1], d[2]))
-        out = self._Bd_out
-        PACK3(out, 0, *Bd)
-        return out
+            ok = spool_step_pt_kernel(self._pt_tab, self._sp, theta_star, derivs)
+        if not ok:
+            raise _on_axis_error(float(derivs[0, 0]), float(derivs[0, 1]))
+        return self._Bd_out
 
     def axis_error_at(self, B: Any) -> np.ndarray:
         """Hot path: spool axis error e_r between the current axis B and the last B_d.
 
         Same numbers as ``spool_axis_error(B, self.spool_axis_desired)`` (Eq. 4.20 with the
-        sign of :func:`spool_axis_error`), without validation and allocation.
+        sign of :func:`spool_axis_error`), without validation and allocation (one compiled
+        call, :func:`spool_axis_error_kernel`).
 
         Args:
             B: current spool axis (z of the TCP, e.g. ``R_base_tcp[:, 2]``), float64 array of
@@ -514,32 +597,27 @@ class SpoolOrientation:
         Returns:
             e_r, shape (3,): a buffer owned by this object, overwritten by the next call.
         """
-        bx, by, bz = B.tolist()
-        n = math.sqrt(bx * bx + by * by + bz * bz)
-        dx, dy, dz = self._Bd
-        m = math.sqrt(dx * dx + dy * dy + dz * dz)
-        out = self._er_out
-        PACK3(out, 0, *_axis_error_f(bx / n, by / n, bz / n, dx / m, dy / m, dz / m))
-        return out
+        spool_axis_error_kernel(B, self._sp)
+        return self._er_out
 
     @property
     def spool_axis_raw(self) -> np.ndarray:
         """Raw spool vector B of the last step (third frame column), shape (3,)."""
-        return np.array(self._B)
+        return self._sp[_B : _B + 3].copy()
 
     @property
     def spool_axis_desired(self) -> np.ndarray:
         """B_d of the last step, shape (3,)."""
-        return np.array(self._Bd)
+        return self._sp[_BD : _BD + 3].copy()
 
     @property
     def position(self) -> np.ndarray:
         """sigma(theta*) of the last step [m], shape (3,)."""
-        return np.array(self._p)
+        return self._sp[_P : _P + 3].copy()
 
     def desired_rotation(self) -> np.ndarray:
         """R_d of Eq. (4.19) for the last step, shape (3, 3)."""
-        return desired_rotation(self._Bd, self._p)
+        return desired_rotation(self._sp[_BD : _BD + 3], self._sp[_P : _P + 3])
 
     def run(self, thetas: Any) -> SpoolSamples:
         """Batch form: reset at ``thetas[0]`` and step through the rest.
@@ -557,10 +635,11 @@ class SpoolOrientation:
         B = np.empty((m, 3))
         Bd = np.empty((m, 3))
         Bd[0] = self.reset(float(th[0]))
-        B[0], P[0] = self._B, self._p
+        sp = self._sp
+        B[0], P[0] = sp[_B : _B + 3], sp[_P : _P + 3]
         for k in range(1, m):
             Bd[k] = self.step_tuple(float(th[k]))
-            B[k], P[k] = self._B, self._p
+            B[k], P[k] = sp[_B : _B + 3], sp[_P : _P + 3]
         for a in (th, P, B, Bd):
             a.flags.writeable = False
         return SpoolSamples(theta=th, position=P, spool_axis=B, spool_axis_desired=Bd)
