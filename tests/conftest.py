@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
+
+# MuJoCo picks its GL backend at first import: headless EGL for the offscreen renders.
+if not os.environ.get("MUJOCO_GL"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 SEED = 20181101  # the thesis was submitted in November 2018
 
