@@ -103,6 +103,30 @@ SCHEMA: dict[str, tuple[str, ...]] = {
         "orientation_feedforward",
     ),
     "sim": ("dt_s",),
+    "faults": (
+        "friction_coulomb_Nm",
+        "friction_viscous_Nms_rad",
+        "noise_q_rad",
+        "noise_dq_rad_s",
+        "tau_ext_bias_Nm",
+        "tau_ext_noise_Nm",
+        "mass_scale",
+        "payload_kg",
+        "delay_steps",
+        "rope_break_s",
+        "spool_torque_limit_Nm",
+        "seed",
+    ),
+    "safety": (
+        "max_path_distance_m",
+        "torque_saturation_steps",
+        "joint_velocity_ratio",
+        "joint_position_margin_deg",
+        "min_tension_ratio",
+        "stop_ramp_s",
+        "stop_hold_s",
+        "stop_damping_1_s",
+    ),
 }
 TOP_LEVEL_KEYS = ("name", *SCHEMA)
 _ALL_DOTTED = [f"{t}.{k}" for t, ks in SCHEMA.items() for k in ks]
@@ -352,6 +376,69 @@ class SimConfig:
 
 
 @dataclass(frozen=True, eq=False)
+class FaultsConfig(_ArrayEq):
+    """Faults injected into the simulated robot (``[faults]``); all off by default.
+
+    Attributes:
+        friction_coulomb_Nm: Coulomb friction per joint [N m], shape (7,), ≥ 0 (a scalar in the
+            file applies to every joint); smoothed as F_c·tanh(q̇/0.01 rad/s).
+        friction_viscous_Nms_rad: viscous friction per joint [N m s/rad], shape (7,), ≥ 0.
+        noise_q_rad: standard deviation of white noise on the measured q [rad], ≥ 0.
+        noise_dq_rad_s: standard deviation of white noise on the measured q̇ [rad/s], ≥ 0.
+        tau_ext_bias_Nm: constant bias of the external-torque estimate [N m], shape (7,).
+        tau_ext_noise_Nm: standard deviation of white noise on the estimate [N m], ≥ 0.
+        mass_scale: the plant's link masses and inertias are this multiple of the controller's
+            model [-], in [0.5, 2].
+        payload_kg: an extra point mass at the TCP of the plant only [kg], in [0, 10].
+        delay_steps: control cycles between measurement and torque application, 0–10.
+        rope_break_s: the rope breaks at this time [s] (tension lost), or None.
+        spool_torque_limit_Nm: torque limit of the spool motor [N m], > 0 (thesis: 0.56).
+        seed: seed of the noise generator.
+    """
+
+    friction_coulomb_Nm: np.ndarray = field(default_factory=lambda: _ro(np.zeros(7)))
+    friction_viscous_Nms_rad: np.ndarray = field(default_factory=lambda: _ro(np.zeros(7)))
+    noise_q_rad: float = 0.0
+    noise_dq_rad_s: float = 0.0
+    tau_ext_bias_Nm: np.ndarray = field(default_factory=lambda: _ro(np.zeros(7)))
+    tau_ext_noise_Nm: float = 0.0
+    mass_scale: float = 1.0
+    payload_kg: float = 0.0
+    delay_steps: int = 0
+    rope_break_s: float | None = None
+    spool_torque_limit_Nm: float = EC90_TORQUE_LIMIT_NM
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """The safety supervisor (``[safety]``): when to stop, and how.
+
+    Attributes:
+        max_path_distance_m: stop when the TCP is farther from the path [m] (thesis-scale
+            deviations are < 1 mm; 20 mm means something is wrong), in (0, 0.5].
+        torque_saturation_steps: stop when a torque command exceeds its limit (and is clipped)
+            for this many consecutive cycles, ≥ 1.
+        joint_velocity_ratio: stop when |q̇ᵢ| exceeds this fraction of its limit, in (0, 1].
+        joint_position_margin_deg: stop when a joint comes this close to a limit [deg], ≥ 0.
+        min_tension_ratio: after the spool motor is on, stop when the rope tension falls below
+            this fraction of the set value (rope break, slack rope), in [0, 1].
+        stop_ramp_s: the stop ramps the torque to damped gravity compensation over this [s].
+        stop_hold_s: then holds for this long before the run ends [s].
+        stop_damping_1_s: damping of the hold, τ = g(q) − k·diag(M)·q̇ [1/s], > 0.
+    """
+
+    max_path_distance_m: float = 0.02
+    torque_saturation_steps: int = 50
+    joint_velocity_ratio: float = 0.98
+    joint_position_margin_deg: float = 1.0
+    min_tension_ratio: float = 0.5
+    stop_ramp_s: float = 0.2
+    stop_hold_s: float = 1.0
+    stop_damping_1_s: float = 10.0
+
+
+@dataclass(frozen=True, eq=False)
 class Scenario(_ArrayEq):
     """A validated winding scenario. Build it with :func:`load_scenario` or :meth:`from_dict`.
 
@@ -365,6 +452,8 @@ class Scenario(_ArrayEq):
         motion: timing and speed.
         controller: controller gains.
         sim: simulation settings.
+        faults: injected faults (simulation only).
+        safety: the safety supervisor.
         source_file: the scenario file (absolute), or None for an in-memory scenario.
         base_dir: folder that relative file names were resolved against (absolute), or None
             (then the current working directory was used).
@@ -379,6 +468,8 @@ class Scenario(_ArrayEq):
     motion: MotionConfig = MotionConfig()
     controller: ControllerConfig = ControllerConfig()
     sim: SimConfig = SimConfig()
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
+    safety: SafetyConfig = SafetyConfig()
     source_file: Path | None = None
     base_dir: Path | None = None
 
@@ -472,7 +563,19 @@ class Scenario(_ArrayEq):
             "motion": dataclasses.asdict(self.motion),
             "controller": controller,
             "sim": dataclasses.asdict(self.sim),
+            "faults": self._faults_dict(),
+            "safety": dataclasses.asdict(self.safety),
         }
+
+    def _faults_dict(self) -> dict[str, Any]:
+        f = self.faults
+        out: dict[str, Any] = {}
+        for fl in fields(f):
+            v = getattr(f, fl.name)
+            if v is None:
+                continue  # TOML has no null: an absent rope_break_s means "no break"
+            out[fl.name] = v.tolist() if isinstance(v, np.ndarray) else v
+        return out
 
     def _relative(self, p: Path) -> str:
         if self.base_dir is not None:
@@ -734,6 +837,8 @@ class _Parser:
         motion = self.motion(self.sub(data, "motion"))
         controller = self.controller(self.sub(data, "controller"), orientation.frame)
         sim = self.sim(self.sub(data, "sim"))
+        faults = self.faults(self.sub(data, "faults"))
+        safety = self.safety(self.sub(data, "safety"))
         return Scenario(
             name=name,
             robot=robot,
@@ -744,6 +849,8 @@ class _Parser:
             motion=motion,
             controller=controller,
             sim=sim,
+            faults=faults,
+            safety=safety,
             source_file=self.file,
             base_dir=self.base_dir,
         )
@@ -949,6 +1056,73 @@ class _Parser:
             orientation_feedforward=self.boolean(t, "orientation_feedforward", "controller", True),
             defaulted_poles=frozenset(defaulted),
         )
+
+    def per_joint(self, t: Mapping[str, Any], name: str, unit: str, lo: float | None) -> np.ndarray:
+        """A number for every joint, or one list of 7 numbers (``[faults]``)."""
+        key = f"faults.{name}"
+        value = t.get(name, 0.0)
+        allowed = f"a number or a list of 7 numbers [{unit}]" + ("" if lo is None else " >= 0")
+        vals = value if isinstance(value, list) else [value] * 7
+        if len(vals) != 7:
+            raise self.error(key, f"has {len(vals)} entries; allowed: {allowed}")
+        out = np.array([self.finite(v, key, allowed) for v in vals])
+        if lo is not None and np.any(out < lo):
+            raise self.error(key, f"must not be negative; allowed: {allowed}")
+        return _ro(out)
+
+    def faults(self, t: Mapping[str, Any]) -> FaultsConfig:
+        self.check_keys(t, SCHEMA["faults"], "faults")
+        f = "faults"
+        delay = self.integer(t.get("delay_steps", 0), "faults.delay_steps", "allowed: 0 to 10")
+        if not 0 <= delay <= 10:
+            raise self.error("faults.delay_steps", f"value {delay} out of range; allowed: 0 to 10")
+        seed = self.integer(t.get("seed", 0), "faults.seed", "allowed: an integer >= 0")
+        if seed < 0:
+            raise self.error("faults.seed", "must be >= 0")
+        rb = None
+        if "rope_break_s" in t:
+            rb = self.number(t, "rope_break_s", f, None, "s", 0.0, None)
+        return FaultsConfig(
+            friction_coulomb_Nm=self.per_joint(t, "friction_coulomb_Nm", "N m", 0.0),
+            friction_viscous_Nms_rad=self.per_joint(t, "friction_viscous_Nms_rad", "N m s/rad", 0.0),
+            noise_q_rad=self.number(t, "noise_q_rad", f, 0.0, "rad", 0.0, 0.1),
+            noise_dq_rad_s=self.number(t, "noise_dq_rad_s", f, 0.0, "rad/s", 0.0, 1.0),
+            tau_ext_bias_Nm=self.per_joint(t, "tau_ext_bias_Nm", "N m", None),
+            tau_ext_noise_Nm=self.number(t, "tau_ext_noise_Nm", f, 0.0, "N m", 0.0, 50.0),
+            mass_scale=self.number(t, "mass_scale", f, 1.0, "-", 0.5, 2.0),
+            payload_kg=self.number(t, "payload_kg", f, 0.0, "kg", 0.0, 10.0),
+            delay_steps=delay,
+            rope_break_s=rb,
+            spool_torque_limit_Nm=self.number(
+                t, "spool_torque_limit_Nm", f, EC90_TORQUE_LIMIT_NM, "N m", 0.0, 10.0,
+                lo_open=True,
+            ),
+            seed=seed,
+        )  # fmt: skip
+
+    def safety(self, t: Mapping[str, Any]) -> SafetyConfig:
+        self.check_keys(t, SCHEMA["safety"], "safety")
+        f = "safety"
+        steps = self.integer(
+            t.get("torque_saturation_steps", 50), "safety.torque_saturation_steps",
+            "allowed: an integer >= 1",
+        )  # fmt: skip
+        if steps < 1:
+            raise self.error("safety.torque_saturation_steps", "must be >= 1")
+        return SafetyConfig(
+            max_path_distance_m=self.number(t, "max_path_distance_m", f, 0.02, "m", 0.0, 0.5,
+                                            lo_open=True),
+            torque_saturation_steps=steps,
+            joint_velocity_ratio=self.number(t, "joint_velocity_ratio", f, 0.98, "-", 0.0, 1.0,
+                                             lo_open=True),
+            joint_position_margin_deg=self.number(t, "joint_position_margin_deg", f, 1.0, "deg",
+                                                  0.0, 30.0),
+            min_tension_ratio=self.number(t, "min_tension_ratio", f, 0.5, "-", 0.0, 1.0),
+            stop_ramp_s=self.number(t, "stop_ramp_s", f, 0.2, "s", 0.0, 5.0),
+            stop_hold_s=self.number(t, "stop_hold_s", f, 1.0, "s", 0.0, 60.0),
+            stop_damping_1_s=self.number(t, "stop_damping_1_s", f, 10.0, "1/s", 0.0, 1000.0,
+                                         lo_open=True),
+        )  # fmt: skip
 
     def sim(self, t: Mapping[str, Any]) -> SimConfig:
         self.check_keys(t, SCHEMA["sim"], "sim")

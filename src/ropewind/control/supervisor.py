@@ -1,0 +1,179 @@
+"""Safety supervisor and safe stop, checked inside the 1 kHz control step.
+
+The supervisor stops a run, before the arm or the rope come to harm, when a torque command
+exceeds its limit for too long (it is clipped meanwhile), a joint velocity or position limit is
+near, the TCP is far from the path, the projection left its feasible neighbourhood (Eq. 3.24),
+a state or command is not finite, the rope tension is lost, or the spool motor saturates. A stop
+ramps the torque from the last command to damped gravity compensation, τ = g(q) − k·diag(M)·q̇,
+and holds there (:class:`SafeStop`).
+
+Checks are plain comparisons against limits prepared in the constructor (no allocation in
+:meth:`SafetySupervisor.check`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SafetyLimits", "SafetySupervisor", "SafeStop", "REASONS"]
+
+#: Stop reasons: code -> (machine-readable name, human-readable text).
+REASONS: dict[int, tuple[str, str]] = {
+    0: ("ok", "running"),
+    1: ("non_finite", "a state or torque command is not finite"),
+    2: ("torque_saturation", "a torque command exceeded its limit for too long"),
+    3: ("joint_velocity_limit", "a joint velocity came close to its limit"),
+    4: ("joint_position_limit", "a joint came close to its position limit"),
+    5: ("path_distance", "the TCP left the path by more than the allowed distance"),
+    6: ("projection_infeasible", "the TCP left the feasible neighbourhood of the path (Eq. 3.24)"),
+    7: ("rope_tension_lost", "the rope tension was lost (rope break or slack rope)"),
+    8: ("spool_motor_saturated", "the spool motor saturated: it cannot hold the set tension"),
+    9: ("deadline_missed", "control cycles or state packets were missed beyond the bound"),
+}
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """What the supervisor allows (see ``SafetyConfig`` of the scenario for the meaning)."""
+
+    max_path_distance_m: float = 0.02
+    torque_saturation_steps: int = 50
+    joint_velocity_ratio: float = 0.98
+    joint_position_margin_rad: float = math.radians(1.0)
+    min_tension_ratio: float = 0.5
+
+
+class SafetySupervisor:
+    """Checks one control step against the limits.
+
+    Args:
+        robot: the robot model (limits q_min, q_max, dq_max, tau_max).
+        limits: :class:`SafetyLimits`.
+    """
+
+    def __init__(self, robot, limits: SafetyLimits) -> None:
+        self.limits = limits
+        self._tau_max = np.array(robot.tau_max, dtype=float)
+        self._dq_lim = limits.joint_velocity_ratio * np.array(robot.dq_max, dtype=float)
+        self._q_lo = np.array(robot.q_min, dtype=float) + limits.joint_position_margin_rad
+        self._q_hi = np.array(robot.q_max, dtype=float) - limits.joint_position_margin_rad
+        self.saturated_steps = 0  # consecutive cycles with a clipped torque
+        self.saturation_count = 0  # all clipped cycles of the run
+        self.code = 0
+        self.detail = ""
+
+    def reset(self) -> None:
+        self.saturated_steps = 0
+        self.saturation_count = 0
+        self.code = 0
+        self.detail = ""
+
+    def clip_torque(self, tau: np.ndarray) -> None:
+        """Clip τ in place to ±τ_max and count saturated cycles."""
+        if np.any(np.abs(tau) > self._tau_max):
+            np.clip(tau, -self._tau_max, self._tau_max, out=tau)
+            self.saturated_steps += 1
+            self.saturation_count += 1
+        else:
+            self.saturated_steps = 0
+
+    def check(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        tau: np.ndarray,
+        path_active: bool,
+        distance: float,
+        feasible: bool,
+        tension_ratio: float | None,
+        motor_saturated: bool,
+    ) -> int:
+        """The stop code of this step (0: go on); the reason is in :data:`REASONS`.
+
+        Args:
+            q, dq: measured joint angles [rad] and velocities [rad/s], shape (7,).
+            tau: the (clipped) torque command [N m], shape (7,).
+            path_active: the path follower is on (path checks apply).
+            distance: TCP distance to the path [m].
+            feasible: the projection is in its feasible neighbourhood.
+            tension_ratio: measured / set rope tension, or None while the spool is off.
+            motor_saturated: the spool motor is at its torque limit.
+        """
+        code = 0
+        if not (
+            math.isfinite(float(q @ q)) and math.isfinite(float(dq @ dq))
+            and math.isfinite(float(tau @ tau))
+        ):  # fmt: skip
+            code, self.detail = 1, ""
+        elif self.saturated_steps >= self.limits.torque_saturation_steps:
+            code, self.detail = 2, f"{self.saturated_steps} consecutive cycles"
+        elif np.any(np.abs(dq) > self._dq_lim):
+            j = int(np.argmax(np.abs(dq) / self._dq_lim))
+            code, self.detail = 3, f"joint {j + 1}: |dq| = {abs(dq[j]):.3f} rad/s"
+        elif np.any(q < self._q_lo) or np.any(q > self._q_hi):
+            j = int(np.argmax(np.maximum(self._q_lo - q, q - self._q_hi)))
+            code, self.detail = 4, f"joint {j + 1}: q = {math.degrees(q[j]):.2f} deg"
+        elif path_active and not feasible:
+            code, self.detail = 6, ""
+        elif path_active and distance > self.limits.max_path_distance_m:
+            code, self.detail = (
+                5,
+                (f"{distance * 1e3:.1f} mm > {self.limits.max_path_distance_m * 1e3:.1f} mm"),
+            )
+        elif motor_saturated:
+            code, self.detail = 8, ""
+        elif tension_ratio is not None and tension_ratio < self.limits.min_tension_ratio:
+            code, self.detail = 7, f"tension at {100 * tension_ratio:.0f} % of the set value"
+        self.code = code
+        return code
+
+    @property
+    def reason(self) -> str:
+        """Machine-readable reason of the last non-zero code, with its detail."""
+        name = REASONS[self.code][0]
+        return f"{name}: {self.detail}" if self.detail else name
+
+
+class SafeStop:
+    """Ramp from the last command to damped gravity compensation and hold.
+
+    τ = (1 − s)·τ_last + s·(g(q) − k·diag(M(q))·q̇), s rising linearly from 0 to 1 over
+    ``ramp_s``; diag(M) scales the damping to each joint's inertia.
+
+    Args:
+        robot: the robot model (gravity, mass matrix).
+        ramp_s: ramp time [s] (0: switch at once).
+        damping_1_s: k [1/s].
+        dt: control period [s].
+    """
+
+    def __init__(self, robot, ramp_s: float, damping_1_s: float, dt: float) -> None:
+        self.robot = robot
+        self.ws = robot.workspace()
+        self.ramp_steps = max(1, int(round(ramp_s / dt)))
+        self.k = float(damping_1_s)
+        self._tau_last = np.zeros(robot.dof)
+        self.tau = np.zeros(robot.dof)
+        self._k = 0
+
+    def start(self, tau_last: np.ndarray) -> None:
+        """Begin the stop from the last applied command [N m], shape (7,)."""
+        self._tau_last[:] = tau_last
+        self._k = 0
+
+    def step(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """The stop torque [N m], shape (7,), a buffer owned by this object."""
+        ws = self.ws
+        ws.update(q, dq)
+        self._k += 1
+        s = min(1.0, self._k / self.ramp_steps)
+        tau = self.tau
+        np.multiply(np.diag(ws.M), dq, out=tau)
+        tau *= -self.k
+        tau += self.robot.gravity(q)
+        tau *= s
+        tau += (1.0 - s) * self._tau_last
+        return tau
