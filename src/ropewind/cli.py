@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import textwrap
 from pathlib import Path
@@ -19,7 +20,70 @@ from ropewind.exceptions import RopewindError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
+_EPILOG = """\
+commands:
+  run       simulate FS and PT side by side and write a report folder (report.html, ...)
+  simulate  simulate one winding (or both frames) and write log, figures, summary.json
+  plan      check a teach-in or points CSV before any simulation: points, spline, spool
+            vectors and reachability
+  view      interactive 3D view of a log in the browser
+  demo      FK, IK and dynamics of a sample configuration
 
+exit codes: 0 success, 1 a run that aborted or a check that failed, 2 bad input.
+Errors are one paragraph; --debug shows the traceback. Run 'ropewind COMMAND --help' for the
+options of a command. Units: SI (m, s, N, N m, rad) unless an option says otherwise.
+"""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the layout of descriptions and epilogs (tables), wraps option help at 100 columns."""
+
+    def __init__(self, prog: str) -> None:
+        super().__init__(prog, max_help_position=30, width=100)
+
+    def _fill_text(self, text, width, indent):
+        # wrap lines that are plain prose; keep indented lines (tables) as they are
+        out = []
+        for line in text.splitlines():
+            if line.startswith(" ") or len(line) <= width:
+                out.append(indent + line)
+            else:
+                out.append(textwrap.fill(line, width, initial_indent=indent,
+                                         subsequent_indent=indent))  # fmt: skip
+        return "\n".join(out)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return x
+
+
+def _port(text: str) -> int:
+    try:
+        p = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 < p < 65536:
+        raise argparse.ArgumentTypeError(f"must lie in 1..65535, got {p}")
+    return p
+
+
+def _jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
+
+
+# --------------------------------------------------------------------------- demo
 def _cmd_demo(args: argparse.Namespace) -> int:
     """FK, IK and dynamics of a sample configuration."""
     from ropewind.robot import lwr4
@@ -45,45 +109,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    from ropewind.plotting import save_all
-    from ropewind.sim.closed_loop import simulate
+# --------------------------------------------------------------------------- scenario helpers
+def _load_scenario(path: str | None, plant: str | None = None):
     from ropewind.sim.scenario import default_scenario, load_scenario
 
-    sc = load_scenario(args.scenario) if args.scenario else default_scenario()
-    if args.plant:
-        sc = sc.with_plant(args.plant)
-    out = Path(args.out)
-    if args.frame == "both":
-        frames = ["fs", "pt"]
-    else:
-        frames = [args.frame] if args.frame else [sc.orientation.frame]
-    worst = EXIT_OK
-    summaries = {}
-    for fr in frames:
-        d = out if len(frames) == 1 else out / fr
-        d.mkdir(parents=True, exist_ok=True)
-        res = simulate(sc, frame=fr, log_path=d / "log.rwlog", progress=not args.no_progress)
-        save_all(res, d / "figures", robot=_robot_for(sc), rods=sc.rods)
-        (d / "summary.json").write_text(json.dumps(res.summary, indent=2))
-        summaries[fr] = res.summary
-        s = res.summary
-        print(
-            f"[{fr}] {s['status']}"
-            + (f" ({s['abort_reason']})" if s["status"] != "completed" else "")
-            + f": max d {_fmt(s['max_path_distance_mm'], 3)} mm, max orientation error "
-            f"{_fmt(s['max_orientation_error_deg'], 1)} deg, max |tau|/tau_max "
-            f"{_fmt(s['max_torque_ratio'], 2)}, max |dq|/dq_max "
-            f"{_fmt(s['max_joint_velocity_ratio'], 2)}, realtime x{_fmt(s['realtime_factor'], 1)}"
-            f"; written to {d}"
-        )
-        if s["status"] != "completed":
-            worst = EXIT_FAILED
-    return worst
-
-
-def _fmt(x, digits: int) -> str:
-    return "n/a" if x is None else f"{x:.{digits}f}"
+    sc = load_scenario(path) if path else default_scenario()
+    if plant:
+        sc = sc.with_plant(plant)
+    return sc
 
 
 def _robot_for(sc):
@@ -92,18 +125,476 @@ def _robot_for(sc):
     return lwr4(tool_offset=sc.robot.tool_offset_m)
 
 
+def _fmt(x, digits: int) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}"
+
+
+def _summary_line(fr: str, s: dict) -> str:
+    return (
+        f"[{fr}] {s['status']}"
+        + (f" ({s['abort_reason']})" if s["status"] != "completed" else "")
+        + f": max d {_fmt(s.get('max_path_distance_mm'), 3)} mm, max orientation error "
+        f"{_fmt(s.get('max_orientation_error_deg'), 1)} deg, max |tau|/tau_max "
+        f"{_fmt(s.get('max_torque_ratio'), 2)}, max |dq|/dq_max "
+        f"{_fmt(s.get('max_joint_velocity_ratio'), 2)}, final theta "
+        f"{_fmt(s.get('final_theta'), 4)}, realtime x{_fmt(s.get('realtime_factor'), 1)}"
+    )
+
+
+# --------------------------------------------------------------------------- simulate
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from ropewind.plotting import save_all
+    from ropewind.sim.closed_loop import simulate
+
+    sc = _load_scenario(args.scenario, args.plant)
+    out = Path(args.out)
+    if args.frame == "both":
+        frames = ["fs", "pt"]
+    else:
+        frames = [args.frame] if args.frame else [sc.orientation.frame]
+    worst = EXIT_OK
+    for fr in frames:
+        d = out if len(frames) == 1 else out / fr
+        d.mkdir(parents=True, exist_ok=True)
+        res = simulate(
+            sc,
+            frame=fr,
+            log_path=d / "log.rwlog",
+            progress=not args.no_progress and sys.stderr.isatty(),
+            t_end_s=args.t_end,
+        )
+        save_all(res, d / "figures", robot=_robot_for(sc), rods=sc.rods)
+        (d / "summary.json").write_text(json.dumps(res.summary, indent=2))
+        print(_summary_line(fr, res.summary) + f"; written to {d}")
+        if res.summary["status"] != "completed":
+            worst = EXIT_FAILED
+    return worst
+
+
+# --------------------------------------------------------------------------- run (report)
+def _cmd_run(args: argparse.Namespace) -> int:
+    from ropewind.report import run_report
+
+    sc = _load_scenario(args.scenario, args.plant)
+    out = Path(args.out)
+    progress = None if not args.no_progress else False
+    rep = run_report(
+        sc,
+        out,
+        t_end_s=args.t_end,
+        jobs=args.jobs,
+        progress=progress,
+        animation_frames=args.animation_frames,
+    )
+    for fr, r in rep.runs.items():
+        print(_summary_line(fr, r.summary))
+        failed = [c for c in rep.checks[fr] if c.passed is False]
+        for c in failed:
+            print(
+                f"[{fr}] check failed: {c.limit.label} = {_fmt_value(c.value)} "
+                f"(limit {c.limit.text})"
+            )
+    verdict = "all checks passed" if rep.passed else "SOME CHECKS FAILED"
+    trunc = " (truncated run: quick check only)" if rep.truncated else ""
+    print(f"{verdict}{trunc}; {rep.elapsed_s:.1f} s; report: {rep.html_path}")
+    return EXIT_OK if rep.passed else EXIT_FAILED
+
+
+def _fmt_value(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+# --------------------------------------------------------------------------- plan
+def _csv_kind(path: Path) -> str:
+    """'teach' (header t,x,y,z) or 'points' (header x,y,z), from the first data line."""
+    from ropewind.exceptions import InvalidInputError
+
+    try:
+        with path.open(encoding="utf-8") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if not line or line.startswith("#"):
+                    continue
+                header = line.replace(" ", "").lower()
+                if header == "t,x,y,z":
+                    return "teach"
+                if header == "x,y,z":
+                    return "points"
+                raise InvalidInputError(
+                    f"{path}: unknown CSV header {line!r}; expected 't,x,y,z' (a teach-in "
+                    "recording: time [s] and TCP position [m]) or 'x,y,z' (path points [m])"
+                )
+    except FileNotFoundError:
+        raise InvalidInputError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: cannot read the file: {exc}") from None
+    raise InvalidInputError(f"{path}: the file is empty; expected a header t,x,y,z or x,y,z")
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from ropewind.exceptions import UnreachableError
+    from ropewind.path import QuarticSpline
+    from ropewind.path import teach as teach_mod
+    from ropewind.plotting import _save, fig_plan
+    from ropewind.sim.setup import REFERENCE_SAMPLES, plan_reference
+    from ropewind.winding.spool import spool_orientation_samples
+
+    src = Path(args.csv)
+    kind = _csv_kind(src)
+    sc = _load_scenario(args.scenario)
+    if args.frame:
+        sc = sc.with_frame(args.frame)
+    tol = args.tolerance if args.tolerance is not None else sc.path.select_tolerance_m
+    if kind == "teach":
+        rec = teach_mod.load_teach_csv(src)
+        sel = teach_mod.select_points(rec, tolerance=tol)
+        pts = np.asarray(sel.points)
+        how = (
+            f"teach-in recording: {rec.n_samples} samples over {rec.duration:.1f} s at "
+            f"{rec.sample_rate:.0f} Hz -> {len(pts)} points selected (tolerance {tol * 1e3:.1f} "
+            f"mm, spline within {sel.max_deviation * 1e3:.2f} mm of the smoothed recording)"
+        )
+    else:
+        pts = teach_mod.load_points_csv(src)
+        how = f"points file: {len(pts)} points"
+    curve = QuarticSpline(pts)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fr = sc.orientation.frame
+    print(f"ropewind plan {src}")  # a path is never wrapped
+    print(f"  {how}")
+    print(
+        f"spline: C3 quartic through {len(pts)} points, length {curve.length:.4f} m, "
+        f"{curve.length / sc.motion.v_max_m_s:.1f} s at v_max = {sc.motion.v_max_m_s} m/s"
+    )
+    _print_points(pts)
+    np.savetxt(out / "plan_points.csv", pts, delimiter=",", header="x,y,z", comments="", fmt="%.6f")
+
+    # Spool vectors as the controller will see them: stepped at dt along theta (matters for FS).
+    n_steps = max(2, int(math.ceil(curve.length / sc.motion.v_max_m_s / sc.sim.dt_s)) + 1)
+    thetas = np.linspace(0.0, 1.0, n_steps)
+    ss = spool_orientation_samples(
+        curve, thetas, frame=fr, inclination_deg=sc.orientation.inclination_deg, dt=sc.sim.dt_s
+    )
+    n_show = args.arrows
+    idx = np.linspace(0, n_steps - 1, n_show).astype(int)
+    print(
+        f"spool vectors ({fr.upper()} frame, inclination {sc.orientation.inclination_deg:g} deg)"
+        f" at {n_show} of {n_steps} samples:"
+    )
+    print("   theta |   x [m]    y [m]    z [m] |   B_x    B_y    B_z |  Bd_x   Bd_y   Bd_z")
+    rows = idx if n_show <= 12 else idx[np.linspace(0, n_show - 1, 12).astype(int)]
+    for k in rows:
+        p, b, bd = ss.position[k], ss.spool_axis[k], ss.spool_axis_desired[k]
+        print(
+            f"  {ss.theta[k]:6.4f} | {p[0]:7.4f}  {p[1]:7.4f}  {p[2]:7.4f} | "
+            f"{b[0]:5.2f}  {b[1]:5.2f}  {b[2]:5.2f} | {bd[0]:5.2f}  {bd[1]:5.2f}  {bd[2]:5.2f}"
+        )
+
+    robot = _robot_for(sc)
+    reach: dict = {"reachable": True}
+    unreachable_at = None
+    try:
+        ref = plan_reference(sc, robot, curve)
+    except UnreachableError as e:
+        k = e.point_index
+        theta = None if k is None else k / (REFERENCE_SAMPLES - 1)
+        pos = None if e.position is None else np.asarray(e.position)
+        if pos is None and theta is not None:
+            pos = curve(theta)
+        unreachable_at = pos
+        reach = {
+            "reachable": False,
+            "sample_index": k,
+            "samples": REFERENCE_SAMPLES,
+            "theta": theta,
+            "position_m": None if pos is None else pos.tolist(),
+            "reason": e.reason,
+        }
+        where = "" if k is None else f" at sample {k} of {REFERENCE_SAMPLES} (theta = {theta:.4f}"
+        where += "" if pos is None else f", position [{pos[0]:.4f}, {pos[1]:.4f}, {pos[2]:.4f}] m"
+        where += ")" if k is not None else ""
+        print(textwrap.fill(f"reachability: UNREACHABLE{where}: {e.reason}", width=100))
+    else:
+        margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
+        per_joint = np.degrees(margin.min(axis=0))
+        reach.update(
+            arm_angle_deg=float(np.degrees(ref.psi)),
+            min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
+            per_joint_min_margin_deg=per_joint.tolist(),
+        )
+        print(
+            f"reachability: reachable along the whole path ({REFERENCE_SAMPLES} samples): arm "
+            f"angle psi = {np.degrees(ref.psi):.0f} deg, min joint-limit margin "
+            f"{np.degrees(ref.min_margin_rad):.1f} deg (joints 1-6)"
+        )
+        print(
+            "  min margin per joint [deg]: "
+            + "  ".join(f"q{i + 1} {m:.1f}" for i, m in enumerate(per_joint))
+        )
+    fig = fig_plan(
+        pts,
+        curve(np.linspace(0.0, 1.0, 2000)),
+        ss.position[idx],
+        ss.spool_axis[idx],
+        ss.spool_axis_desired[idx],
+        rods=sc.rods,
+        unreachable_at=unreachable_at,
+        title=f"{src.name}: {len(pts)} points, spline {curve.length:.3f} m, "
+        f"{fr.upper()} spool vectors" + ("" if reach["reachable"] else " - UNREACHABLE (x)"),
+    )
+    png = _save(fig, out / "plan.png", 110)
+    summary = {
+        "file": str(src),
+        "kind": kind,
+        "frame": fr,
+        "n_points": len(pts),
+        "path_length_m": float(curve.length),
+        **reach,
+    }
+    (out / "plan.json").write_text(json.dumps(summary, indent=2))
+    print(f"written: {png}, {out / 'plan_points.csv'}, {out / 'plan.json'}")
+    return EXIT_OK if reach["reachable"] else EXIT_FAILED
+
+
+def _print_points(pts: np.ndarray, head: int = 8) -> None:
+    n = len(pts)
+    print(f"selected points [m] ({n}; all in plan_points.csv):")
+    print("      #      x        y        z")
+    show = range(n) if n <= 2 * head + 2 else [*range(head), None, *range(n - head, n)]
+    for i in show:
+        if i is None:
+            print(f"    ... {n - 2 * head} more ...")
+            continue
+        x, y, z = pts[i]
+        print(f"  {i:5d} {x:8.4f} {y:8.4f} {z:8.4f}")
+
+
+# --------------------------------------------------------------------------- view
+def _cmd_view(args: argparse.Namespace) -> int:
+    from ropewind.viewer import scene_from_log, serve
+
+    scene = scene_from_log(args.log, rate_hz=args.rate)
+
+    def ready(url: str) -> None:
+        print(f"ropewind view: {scene.title} at {url} (Ctrl-C to stop)", flush=True)
+
+    import signal
+
+    def _stop(signum, frame):  # SIGTERM ends the view like Ctrl-C
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _stop)
+    serve(
+        scene,
+        port=args.port,
+        open_browser=not args.no_browser,
+        duration_s=args.duration,
+        ready=ready,
+    )
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- parser
+def _add_scenario_args(s: argparse.ArgumentParser) -> None:
+    s.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        metavar="SCENARIO.toml",
+        help="scenario file (format: docs/scenario.md); default: the shipped three-rod "
+        "scenario of thesis Fig. 4.1",
+    )
+    s.add_argument(
+        "--plant",
+        choices=["rigid", "flexible"],
+        default=None,
+        help="simulated plant: rigid joints, or flexible joints (thesis Eq. 2.56-2.61); "
+        "default: the scenario's (rigid)",
+    )
+    s.add_argument(
+        "--t-end",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="stop every simulation at this time [s] - for quick checks (the path is then not "
+        "traversed to its end); default: run until the path end is reached and the arm settled",
+    )
+    s.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (default: a progress bar when stderr is a terminal)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ropewind",
         description="Robotic rope winding with a 7-DoF torque-controlled arm (KUKA LWR IV+): "
         "C3 paths from teach-in, spool orientation from the path, path-following control and "
         "closed-loop simulation.",
+        epilog=_EPILOG,
+        formatter_class=_Formatter,
     )
     p.add_argument("--version", action="version", version=f"ropewind {__version__}")
-    p.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    p.add_argument(
+        "--debug", action="store_true", help="show the full traceback of an error (default: off)"
+    )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    d = sub.add_parser("demo", help="print FK, IK and dynamics of a sample configuration")
+    r = sub.add_parser(
+        "run",
+        help="simulate FS and PT side by side and write a report folder",
+        formatter_class=_Formatter,
+        description="Simulate the scenario with both moving frames, Frenet-Serret (FS) and "
+        "parallel transport (PT), in parallel processes where cores allow, and write:\n"
+        "  DIR/report.html   self-contained report (opens offline): FS vs PT table with "
+        "pass/fail,\n                    scenario, 3D animation, figures of thesis Fig. "
+        "4.9-4.17, 4.25, 4.26\n"
+        '  DIR/summary.json  {"fs": {...}, "pt": {...}}\n'
+        "  DIR/fs/, DIR/pt/  log.rwlog, summary.json, figures/*.png, figures/arm_3d.gif\n"
+        "  DIR/figures/      the FS-vs-PT figures of the report\n"
+        "Exit code 0 if both runs completed and every check passed, 1 otherwise, 2 for bad "
+        "input.",
+    )
+    _add_scenario_args(r)
+    r.add_argument(
+        "--out",
+        default="ropewind-out",
+        metavar="DIR",
+        help="report folder, created (default: ./ropewind-out)",
+    )
+    r.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=None,
+        metavar="N",
+        help="worker processes, 1 = sequential in this process (default: min(2, number of CPU "
+        "cores))",
+    )
+    r.add_argument(
+        "--animation-frames",
+        type=int,
+        default=30,
+        metavar="N",
+        help="frames of each 3D arm animation, 0 = none (default: 30)",
+    )
+    r.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser(
+        "simulate",
+        help="simulate a winding in closed loop",
+        formatter_class=_Formatter,
+        description="Simulate one winding in closed loop and write the log (log.rwlog, format: "
+        "docs/log_format.md), the figures of thesis Fig. 4.9-4.17, 4.25, 4.26 (figures/*.png) "
+        "and summary.json. Exit code 0 if every run completed, 1 if one aborted, 2 for bad "
+        "input.",
+    )
+    _add_scenario_args(s)
+    s.add_argument(
+        "--frame",
+        choices=["fs", "pt", "both"],
+        default=None,
+        help="moving frame for the spool orientation: fs (Frenet-Serret), pt "
+        "(parallel transport) or both (one sub-folder each); default: the scenario's",
+    )
+    s.add_argument(
+        "--out",
+        default="ropewind-out",
+        metavar="DIR",
+        help="output folder, created (default: ./ropewind-out)",
+    )
+    s.set_defaults(func=_cmd_simulate)
+
+    pl = sub.add_parser(
+        "plan",
+        help="check a teach-in or points CSV before any simulation",
+        formatter_class=_Formatter,
+        description="Check a path before any simulation. The CSV kind is detected by its "
+        "header: 't,x,y,z' is a teach-in recording [s, m] (points are selected from it, thesis "
+        "§4.4), 'x,y,z' are path points [m]. Builds the C3 quartic spline, computes the spool "
+        "vectors B (frame) and B_d (desired, §4.5.3) along it, and plans the joint reference "
+        "by analytic IK along the whole path (reachability within the joint limits). Prints a "
+        "table and writes DIR/plan.png (path, selected points, spool vectors), "
+        "DIR/plan_points.csv and DIR/plan.json. Exit code 0 if reachable, 1 if not, 2 for bad "
+        "input.",
+    )
+    pl.add_argument("csv", metavar="TEACH.csv|POINTS.csv", help="teach-in or points CSV file")
+    pl.add_argument(
+        "--frame",
+        choices=["fs", "pt"],
+        default=None,
+        help="moving frame of the spool vectors: fs (Frenet-Serret) or pt (parallel "
+        "transport); default: the scenario's (fs)",
+    )
+    pl.add_argument(
+        "--scenario",
+        default=None,
+        metavar="SCENARIO.toml",
+        help="take robot, rods, orientation, speed and sampling time from this scenario "
+        "(its own path is ignored); default: the shipped three-rod scenario",
+    )
+    pl.add_argument(
+        "--tolerance",
+        type=_positive_float,
+        default=None,
+        metavar="M",
+        help="teach-in point-selection tolerance [m]; default: the scenario's "
+        "path.select_tolerance_m (0.004 m)",
+    )
+    pl.add_argument(
+        "--arrows",
+        type=int,
+        default=24,
+        metavar="N",
+        help="number of spool vectors drawn along the path (default: 24)",
+    )
+    pl.add_argument(
+        "--out",
+        default="ropewind-plan",
+        metavar="DIR",
+        help="output folder, created (default: ./ropewind-plan)",
+    )
+    pl.set_defaults(func=_cmd_plan)
+
+    v = sub.add_parser(
+        "view",
+        help="interactive 3D view of a log in the browser",
+        formatter_class=_Formatter,
+        description="Open an interactive 3D view of a run in the browser (viser): the arm "
+        "(capsule links), the rods, the path, the TCP trace and the rope, with a time slider, "
+        "play/pause and speed. The server binds to 127.0.0.1 only and runs until Ctrl-C.",
+    )
+    v.add_argument("log", metavar="LOG", help="a log file written by run or simulate (log.rwlog)")
+    v.add_argument("--port", type=_port, default=8080, help="TCP port on 127.0.0.1 (default: 8080)")
+    v.add_argument(
+        "--no-browser", action="store_true", help="do not open a browser (default: open one)"
+    )
+    v.add_argument(
+        "--rate",
+        type=_positive_float,
+        default=20.0,
+        metavar="HZ",
+        help="frames per simulated second [Hz] (default: 20)",
+    )
+    v.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="stop the server after this many seconds [s] (default: run until Ctrl-C)",
+    )
+    v.set_defaults(func=_cmd_view)
+
+    d = sub.add_parser(
+        "demo",
+        help="print FK, IK and dynamics of a sample configuration",
+        formatter_class=_Formatter,
+        description="Print forward and inverse kinematics and the dynamics (gravity, mass "
+        "matrix) of the KUKA LWR IV+ at a sample configuration.",
+    )
     d.add_argument(
         "--tool-offset",
         type=float,
@@ -112,47 +603,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="TCP offset along z7 from the wrist centre [m] (default: 0.0)",
     )
     d.set_defaults(func=_cmd_demo)
-
-    s = sub.add_parser(
-        "simulate",
-        help="simulate a winding in closed loop",
-        description="Simulate one winding in closed loop and write the log, the "
-        "figures of thesis Fig. 4.9-4.17 and summary.json.",
-    )
-    s.add_argument(
-        "scenario",
-        nargs="?",
-        default=None,
-        help="scenario TOML file (default: the shipped three-rod scenario)",
-    )
-    s.add_argument(
-        "--frame",
-        choices=["fs", "pt", "both"],
-        default=None,
-        help="moving frame for the spool orientation: fs (Frenet-Serret), pt "
-        "(parallel transport) or both (one sub-folder each); default: the "
-        "scenario's",
-    )
-    s.add_argument(
-        "--plant",
-        choices=["rigid", "flexible"],
-        default=None,
-        help="plant model; default: the scenario's (rigid)",
-    )
-    s.add_argument(
-        "--out",
-        default="ropewind-out",
-        metavar="DIR",
-        help="output folder (default: ./ropewind-out)",
-    )
-    s.add_argument("--no-progress", action="store_true", help="no progress bar")
-    s.set_defaults(func=_cmd_simulate)
+    for sp in sub.choices.values():  # --debug also after the command
+        sp.add_argument(
+            "--debug",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="show the full traceback of an error (default: off)",
+        )
     return p
+
+
+def _paragraph(text: str) -> str:
+    return textwrap.fill(" ".join(str(text).split()), width=100)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse: 0 for --help/--version, 2 for a usage error
+        return int(e.code or 0)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_BAD_INPUT
@@ -162,10 +632,26 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         kind = "error" if isinstance(e, ValueError) else "run failed"
-        print(textwrap.fill(f"ropewind: {kind}: {e}", width=100), file=sys.stderr)
+        print(_paragraph(f"ropewind: {kind}: {e}"), file=sys.stderr)
         return EXIT_BAD_INPUT if isinstance(e, ValueError) else EXIT_FAILED
     except KeyboardInterrupt:
         print("ropewind: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as e:  # a file that cannot be written, a port in use, ...
+        if args.debug:
+            raise
+        print(_paragraph(f"ropewind: error: {e}"), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as e:  # noqa: BLE001 - a bug: one paragraph, traceback with --debug
+        if args.debug:
+            raise
+        print(
+            _paragraph(
+                f"ropewind: internal error: {type(e).__name__}: {e}. This is a bug in ropewind; "
+                "run again with --debug for the traceback and report it."
+            ),
+            file=sys.stderr,
+        )
         return EXIT_FAILED
 
 

@@ -1,16 +1,45 @@
-"""Figures of a simulated or executed winding, matching thesis Figures 4.9–4.17 and 4.25–4.26.
+"""Figures of a simulated winding, matching thesis Figures 4.9–4.17 and 4.25–4.26.
 
-Plots take results (data) and never compute control quantities themselves. Every function
-returns a matplotlib Figure; :func:`save_all` writes them as PNG files.
+Plots take results (data) and never compute control quantities themselves. Every ``fig_*``
+function returns a matplotlib Figure and accepts either one result (a
+:class:`~ropewind.sim.closed_loop.SimulationResult`, or any object indexable by signal name with
+a ``meta`` dict) or a mapping ``{"fs": result_fs, "pt": result_pt}``: then the runs are drawn
+side by side, one column each with shared y axes, as the thesis compares the two frames.
+
+:func:`save_all` writes the figures of one run as PNG files; :func:`save_comparison` the
+FS-vs-PT figures of the report (``ropewind run``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["FIGURES", "save_all"]
+__all__ = [
+    "FIGURES",
+    "COMPARISON_FIGURES",
+    "FRAME_LABELS",
+    "save_all",
+    "save_comparison",
+    "fig_distance",
+    "fig_tangential",
+    "fig_theta",
+    "fig_transversal",
+    "fig_path3d",
+    "fig_orientation_error",
+    "fig_torques",
+    "fig_joints",
+    "fig_spool_motor",
+    "fig_external_torques",
+    "fig_rope_wrap",
+    "fig_plan",
+]
+
+FRAME_LABELS = {"fs": "Frenet–Serret (FS)", "pt": "parallel transport (PT)"}
+_COL_W = 6.0  # width of one column [in]
 
 
 def _plt():
@@ -22,191 +51,352 @@ def _plt():
     return plt
 
 
-def _t(res):
-    return res["t"]
+def _is_result(x: Any) -> bool:
+    return hasattr(x, "signals") or (isinstance(x, Mapping) and "t" in x)
 
 
-def fig_distance(res):
-    """Fig. 4.9: distance of the TCP to the path d = ‖y_t − σ(ϑ*)‖ (4.28)."""
+def _runs(x: Any) -> list[tuple[str, Any]]:
+    """``[(label, result), ...]`` from one result or a mapping label -> result."""
+    if _is_result(x):
+        return [(_frame_of(x), x)]
+    if isinstance(x, Mapping):
+        return [(str(k), v) for k, v in x.items()]
+    raise TypeError(f"expected a result or a mapping of results, got {type(x).__name__}")
+
+
+def _frame_of(res: Any) -> str:
+    meta = getattr(res, "meta", None) or {}
+    return str(meta.get("frame", ""))
+
+
+def _col_title(label: str) -> str:
+    return FRAME_LABELS.get(label, label.upper() if label else "")
+
+
+def _grid(runs, nrows: int, row_h: float, sharey: bool = True):
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(_t(res), res["d"] * 1e3)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("distance d [mm]")
-    ax.set_title("Distance of the TCP to the path (Fig. 4.9)")
-    ax.grid(True, alpha=0.3)
+    ncols = len(runs)
+    fig, axs = plt.subplots(
+        nrows,
+        ncols,
+        figsize=(_COL_W * ncols + 0.6, row_h * nrows + 0.9),
+        sharex="col",
+        sharey="row" if sharey else False,
+        squeeze=False,
+    )
+    for j, (label, _) in enumerate(runs):
+        if label:
+            axs[0, j].set_title(_col_title(label), fontsize=10)
+    return fig, axs
+
+
+def _finish(fig, axs, title: str, xlabel: str = "time t [s]"):
+    for a in axs[-1]:
+        a.set_xlabel(xlabel)
+    for a in axs.flat:
+        a.grid(True, alpha=0.3)
+    fig.suptitle(title)
     return fig
+
+
+def _t(res) -> np.ndarray:
+    return np.asarray(res["t"])
+
+
+# --------------------------------------------------------------------------- time series
+def fig_distance(res):
+    """Fig. 4.9: distance of the TCP to the path d = ‖y_t − σ(ϑ*)‖ (Eq. 4.28) [mm], log scale."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 1, 3.0)
+    for j, (_, r) in enumerate(runs):
+        d = np.asarray(r["d"]) * 1e3
+        axs[0, j].semilogy(_t(r), np.where(d > 0, d, np.nan), lw=1.0)
+    axs[0, 0].set_ylabel("distance d [mm]")
+    return _finish(fig, axs, "Distance of the TCP to the path (Fig. 4.9)")
 
 
 def fig_tangential(res):
-    """Fig. 4.10: η₁, η₂ with desired values and η̈₁ᵈ."""
-    plt = _plt()
-    fig, axs = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    t = _t(res)
-    axs[0].plot(t, res["eta1"], label="η₁")
-    axs[0].plot(t, res["eta1_d"], "--", label="η₁ᵈ")
-    axs[0].set_ylabel("η₁ [m]")
-    axs[1].plot(t, res["eta2"], label="η₂")
-    axs[1].plot(t, res["eta2_d"], "--", label="η₂ᵈ")
-    axs[1].set_ylabel("η₂ [m/s]")
-    axs[2].plot(t, res["eta1_dd"], label="η̈₁ᵈ")
-    axs[2].set_ylabel("η̈₁ᵈ [m/s²]")
-    axs[2].set_xlabel("time t [s]")
-    for a in axs:
-        a.legend(loc="best")
-        a.grid(True, alpha=0.3)
-    axs[0].set_title("Tangential coordinates (Fig. 4.10)")
-    return fig
+    """Fig. 4.10: η₁, η₂ with their desired values η₁ᵈ, η₂ᵈ and the desired η̈₁ᵈ."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 3, 2.0)
+    for j, (_, r) in enumerate(runs):
+        t = _t(r)
+        axs[0, j].plot(t, r["eta1"], label="η₁")
+        axs[0, j].plot(t, r["eta1_d"], "--", label="η₁ᵈ")
+        axs[1, j].plot(t, r["eta2"], label="η₂")
+        axs[1, j].plot(t, r["eta2_d"], "--", label="η₂ᵈ")
+        axs[2, j].plot(t, r["eta1_dd"], label="η̈₁ᵈ")
+        for a in axs[:, j]:
+            a.legend(loc="best", fontsize=8)
+    axs[0, 0].set_ylabel("η₁ [m]")
+    axs[1, 0].set_ylabel("η₂ [m/s]")
+    axs[2, 0].set_ylabel("η̈₁ᵈ [m/s²]")
+    return _finish(fig, axs, "Tangential coordinate and velocity (Fig. 4.10)")
 
 
 def fig_theta(res):
-    """Fig. 4.11: the optimal path parameter ϑ*."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(_t(res), res["theta_star"])
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("ϑ* [-]")
-    ax.set_title("Optimal path parameter (Fig. 4.11)")
-    ax.grid(True, alpha=0.3)
-    return fig
+    """Fig. 4.11: the optimal path parameter ϑ* [-] over time."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 1, 3.0)
+    for j, (_, r) in enumerate(runs):
+        axs[0, j].plot(_t(r), r["theta_star"])
+    axs[0, 0].set_ylabel("ϑ* [-]")
+    return _finish(fig, axs, "Optimal path parameter (Fig. 4.11)")
 
 
 def fig_transversal(res):
-    """Fig. 4.12: transversal coordinates ξ₁, ξ₃ and velocities ξ₂, ξ₄."""
-    plt = _plt()
-    fig, axs = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    t = _t(res)
-    xi = res["xi"]
-    axs[0].plot(t, xi[:, 0] * 1e3, label="ξ₁")
-    axs[0].plot(t, xi[:, 2] * 1e3, label="ξ₃")
-    axs[0].set_ylabel("position [mm]")
-    axs[1].plot(t, xi[:, 1] * 1e3, label="ξ₂")
-    axs[1].plot(t, xi[:, 3] * 1e3, label="ξ₄")
-    axs[1].set_ylabel("velocity [mm/s]")
-    axs[1].set_xlabel("time t [s]")
-    for a in axs:
-        a.legend(loc="best")
-        a.grid(True, alpha=0.3)
-    axs[0].set_title("Transversal coordinates (Fig. 4.12)")
-    return fig
-
-
-def fig_path3d(res, n_arrows: int = 24, rods=None):
-    """Figs. 4.13/4.14: the TCP path in 3D with the spool vector B and its desired B_d."""
-    plt = _plt()
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    y = res["y_t"]
-    ax.plot(y[:, 0], y[:, 1], y[:, 2], lw=1.0, label="TCP path")
-    trav = np.nonzero(res["phase"] >= 2.0)[0]
-    if trav.size:
-        idx = trav[np.linspace(0, trav.size - 1, n_arrows).astype(int)]
-        L = 0.05
-        B, Bd = res["B"][idx], res["B_d"][idx]
-        P = y[idx]
-        ax.quiver(
-            P[:, 0], P[:, 1], P[:, 2], B[:, 0], B[:, 1], B[:, 2], length=L, color="C3", label="B"
-        )
-        ax.quiver(
-            P[:, 0],
-            P[:, 1],
-            P[:, 2],
-            Bd[:, 0],
-            Bd[:, 1],
-            Bd[:, 2],
-            length=L,
-            color="C2",
-            label="B_d",
-        )
-    for rod in rods or ():
-        b = np.asarray(rod.base)
-        e = b + rod.length_m * np.asarray(rod.axis)
-        ax.plot([b[0], e[0]], [b[1], e[1]], [b[2], e[2]], "k-", lw=4, alpha=0.6)
-        ax.text(*e, rod.name)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend(loc="upper left")
-    frame = res.meta.get("frame", "") if hasattr(res, "meta") else ""
-    ax.set_title(f"Spool vector along the path ({str(frame).upper()}; Fig. 4.13/4.14)")
-    try:
-        ax.set_box_aspect((np.ptp(y[:, 0]) + 1e-3, np.ptp(y[:, 1]) + 1e-3, np.ptp(y[:, 2]) + 1e-3))
-    except Exception:  # noqa: BLE001 - older matplotlib: keep default aspect
-        pass
-    return fig
+    """Fig. 4.12: transversal coordinates ξ₁, ξ₃ [mm] and velocities ξ₂, ξ₄ [mm/s]."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 2, 2.5)
+    for j, (_, r) in enumerate(runs):
+        t, xi = _t(r), np.asarray(r["xi"])
+        axs[0, j].plot(t, xi[:, 0] * 1e3, label="ξ₁")
+        axs[0, j].plot(t, xi[:, 2] * 1e3, label="ξ₃")
+        axs[1, j].plot(t, xi[:, 1] * 1e3, label="ξ₂")
+        axs[1, j].plot(t, xi[:, 3] * 1e3, label="ξ₄")
+        for a in axs[:, j]:
+            a.legend(loc="best", fontsize=8)
+    axs[0, 0].set_ylabel("ξ₁, ξ₃ [mm]")
+    axs[1, 0].set_ylabel("ξ₂, ξ₄ [mm/s]")
+    return _finish(fig, axs, "Transversal coordinates and velocities (Fig. 4.12)")
 
 
 def fig_orientation_error(res):
-    """Fig. 4.15: the orientation error e_r (vector part of the quaternion error)."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3))
-    e = res["e_r"]
-    for i, c in enumerate("xyz"):
-        ax.plot(_t(res), e[:, i], label=f"e_r,{c}")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("e_r [-]")
-    ax.set_title("Orientation error (Fig. 4.15)")
-    ax.legend(loc="best")
-    ax.grid(True, alpha=0.3)
-    return fig
+    """Fig. 4.15: the orientation error e_r, vector part of the quaternion error [-]."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 1, 3.0)
+    for j, (_, r) in enumerate(runs):
+        e = np.asarray(r["e_r"])
+        for i, c in enumerate("xyz"):
+            axs[0, j].plot(_t(r), e[:, i], label=f"e_r,{c}")
+        axs[0, j].legend(loc="best", fontsize=8)
+    axs[0, 0].set_ylabel("e_r [-]")
+    return _finish(fig, axs, "Orientation error (Fig. 4.15)")
 
 
-def _joint_plot(t, vals, lims, ylabel, title):
-    plt = _plt()
-    fig, axs = plt.subplots(7, 1, figsize=(7, 10), sharex=True)
+def _joint_plot(res, signal: str, scale: float, lims, symbol: str, unit: str, title: str):
+    runs = _runs(res)
+    fig, axs = _grid(runs, 7, 1.15)
+    for j, (_, r) in enumerate(runs):
+        t, v = _t(r), np.asarray(r[signal]) * scale
+        for i in range(7):
+            axs[i, j].plot(t, v[:, i], lw=1.0)
+            if lims is not None:
+                lo, hi = lims
+                axs[i, j].axhline(hi[i], color="r", ls="--", lw=0.8)
+                axs[i, j].axhline(lo[i], color="r", ls="--", lw=0.8)
     for i in range(7):
-        axs[i].plot(t, vals[:, i], lw=1.0)
-        if lims is not None:
-            lo, hi = lims
-            axs[i].axhline(hi[i], color="r", ls="--", lw=0.8)
-            axs[i].axhline(lo[i], color="r", ls="--", lw=0.8)
-        axs[i].set_ylabel(f"{i + 1} {ylabel}")
-        axs[i].grid(True, alpha=0.3)
-    axs[-1].set_xlabel("time t [s]")
-    axs[0].set_title(title)
+        axs[i, 0].set_ylabel(f"{symbol}{i + 1} [{unit}]", fontsize=8)
+    fig = _finish(fig, axs, title)
+    if lims is not None:
+        fig.text(0.99, 0.005, "dashed red: limits", ha="right", va="bottom", fontsize=8)
     return fig
 
 
 def fig_torques(res, robot=None):
-    """Fig. 4.16: joint torques τ with their limits."""
+    """Fig. 4.16: joint torques τ [N m] with their limits ±τ_max (dashed)."""
     lims = None if robot is None else (-robot.tau_max, robot.tau_max)
-    return _joint_plot(_t(res), res["tau"], lims, "τ [N m]", "Joint torques (Fig. 4.16)")
+    return _joint_plot(res, "tau", 1.0, lims, "τ", "N m", "Joint torques (Fig. 4.16)")
 
 
 def fig_joints(res, robot=None):
-    """Fig. 4.17: joint angles q with their limits [deg]."""
+    """Fig. 4.17: joint angles q [deg] with their limits (dashed)."""
     lims = None if robot is None else (np.degrees(robot.q_min), np.degrees(robot.q_max))
-    return _joint_plot(_t(res), np.degrees(res["q"]), lims, "q [°]", "Joint angles (Fig. 4.17)")
+    return _joint_plot(res, "q", 180.0 / np.pi, lims, "q", "°", "Joint angles (Fig. 4.17)")
 
 
 def fig_spool_motor(res):
-    """Fig. 4.25: spool motor torque τ_m and its desired value."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(_t(res), res["tau_m"] * 1e3, label="τ_m")
-    ax.plot(_t(res), res["tau_m_d"] * 1e3, "--", label="τ_mᵈ")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("torque [mN m]")
-    ax.set_title("Spool motor torque (Fig. 4.25)")
-    ax.legend(loc="best")
-    ax.grid(True, alpha=0.3)
-    return fig
+    """Fig. 4.25: spool motor torque τ_m and its desired value τ_mᵈ [mN m]."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 1, 3.0)
+    for j, (_, r) in enumerate(runs):
+        axs[0, j].plot(_t(r), np.asarray(r["tau_m"]) * 1e3, label="τ_m")
+        axs[0, j].plot(_t(r), np.asarray(r["tau_m_d"]) * 1e3, "--", label="τ_mᵈ")
+        axs[0, j].legend(loc="best", fontsize=8)
+    axs[0, 0].set_ylabel("τ_m [mN m]")
+    return _finish(fig, axs, "Spool motor torque (Fig. 4.25)")
 
 
 def fig_external_torques(res):
-    """Fig. 4.26: (estimated) external joint torques."""
+    """Fig. 4.26: the controller's estimate of the external joint torques τ̂_ext [N m]."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, 1, 3.4)
+    for j, (_, r) in enumerate(runs):
+        v = np.asarray(r["tau_ext_hat"])
+        for i in range(7):
+            axs[0, j].plot(_t(r), v[:, i], label=f"τ̂_ext,{i + 1}")
+        axs[0, j].legend(loc="best", ncol=4, fontsize=7)
+    axs[0, 0].set_ylabel("τ̂_ext [N m]")
+    return _finish(fig, axs, "Estimated external torques (Fig. 4.26)")
+
+
+# --------------------------------------------------------------------------- 3D path
+def _draw_rods(ax, rods) -> None:
+    for rod in rods or ():
+        b = np.asarray(rod.base, dtype=float)
+        e = b + float(rod.length_m) * np.asarray(rod.axis, dtype=float)
+        ax.plot([b[0], e[0]], [b[1], e[1]], [b[2], e[2]], "-", color="0.35", lw=5, alpha=0.7)
+        ax.text(*e, f" {rod.name}", fontsize=9)
+
+
+def _equal_aspect(ax, pts: np.ndarray) -> None:
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if pts.size == 0:
+        return
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) + 0.02
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+
+
+def fig_path3d(res, n_arrows: int = 24, rods=None, path_points=None, arrow_length_m=0.05):
+    """Figs. 4.13/4.14: the TCP path in 3D with the spool vector B and its desired B_d.
+
+    Args:
+        res: one result (a mapping of results draws one 3D panel per run).
+        n_arrows: number of exemplary points along the traversal.
+        rods: the scenario's rods (drawn as grey bars), or None.
+        path_points: the desired path σ(ϑ) sampled [m], shape (M, 3), or None.
+        arrow_length_m: drawn length of B and B_d [m].
+    """
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    for i in range(7):
-        ax.plot(_t(res), res["tau_ext_hat"][:, i], label=f"τ_ext,{i + 1}")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("τ̂_ext [N m]")
-    ax.set_title("Estimated external torques (Fig. 4.26)")
-    ax.legend(loc="best", ncol=4, fontsize=8)
-    ax.grid(True, alpha=0.3)
+    runs = _runs(res)
+    fig = plt.figure(figsize=(6.4 * len(runs), 6.0))
+    for j, (label, r) in enumerate(runs):
+        ax = fig.add_subplot(1, len(runs), j + 1, projection="3d")
+        y = np.asarray(r["y_t"])
+        if path_points is not None:
+            P0 = np.asarray(path_points)
+            ax.plot(P0[:, 0], P0[:, 1], P0[:, 2], ":", color="0.5", lw=1.0, label="path σ")
+        ax.plot(y[:, 0], y[:, 1], y[:, 2], lw=1.0, color="C0", label="TCP y_t")
+        trav = np.nonzero(np.asarray(r["phase"]) >= 2.0)[0]
+        if trav.size:
+            idx = trav[np.linspace(0, trav.size - 1, n_arrows).astype(int)]
+            P, B, Bd = y[idx], np.asarray(r["B"])[idx], np.asarray(r["B_d"])[idx]
+            kw = {"length": arrow_length_m, "arrow_length_ratio": 0.25, "linewidth": 1.2}
+            ax.quiver(*P.T, *B.T, color="C3", label="B", **kw)
+            ax.quiver(*P.T, *Bd.T, color="C2", label="B_d", **kw)
+        _draw_rods(ax, rods)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        ax.legend(loc="upper left", fontsize=8)
+        num = {"fs": "4.13", "pt": "4.14"}.get(label, "4.13/4.14")
+        ax.set_title(f"Spool vector along the path, {_col_title(label)} (Fig. {num})", fontsize=10)
+        _equal_aspect(ax, y)
+        ax.view_init(elev=30, azim=-125)
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.95)
     return fig
 
 
+# --------------------------------------------------------------------------- rope and plan
+def fig_rope_wrap(rope_result, t=None):
+    """The rope wrap angle per rod over time, with the wrap each rod requires.
+
+    Args:
+        rope_result: a ``ropewind.winding.rope.RopeCheckResult`` (``.rods``: list of
+            ``RodResult(name, wrap_deg (K,), final_wrap_deg, turns_required, first_contact_s,
+            unwrap_events, slid_off, wound)``), or a mapping label -> such a result (side by
+            side).
+        t: sample times [s], shape (K,) (or a mapping label -> times); default: the result's
+            ``t`` attribute, else the sample index.
+    """
+    if hasattr(rope_result, "rods"):
+        runs = [("", rope_result)]
+        times = {"": t}
+    else:
+        runs = [(str(k), v) for k, v in rope_result.items()]
+        times = t if isinstance(t, Mapping) else dict.fromkeys((k for k, _ in runs), t)
+    fig, axs = _grid(runs, 1, 3.4)
+    have_t = False
+    for j, (label, rr) in enumerate(runs):
+        ax = axs[0, j]
+        tt = times.get(label)
+        if tt is None:
+            tt = getattr(rr, "t", None)
+        have_t |= tt is not None
+        for i, rod in enumerate(rr.rods):
+            w = np.asarray(rod.wrap_deg, dtype=float)
+            x = np.arange(w.size) if tt is None else np.asarray(tt)[: w.size]
+            state = "wound" if rod.wound else ("slid off" if rod.slid_off else "not wound")
+            ax.plot(x, w, color=f"C{i}", label=f"{rod.name}: {rod.final_wrap_deg:.0f}° ({state})")
+            if rod.turns_required:
+                ax.axhline(360.0 * rod.turns_required, color=f"C{i}", ls="--", lw=0.8)
+            if rod.first_contact_s is not None and tt is not None:
+                ax.axvline(rod.first_contact_s, color=f"C{i}", ls=":", lw=0.8)
+        ax.legend(loc="best", fontsize=8)
+    axs[0, 0].set_ylabel("wrap angle [°]")
+    xlabel = "time t [s]" if have_t else "sample [-]"
+    return _finish(
+        fig, axs, "Rope wrap angle per rod (dashed: turns required; dotted: first contact)", xlabel
+    )
+
+
+def fig_plan(
+    points,
+    path_points,
+    spool_positions=None,
+    spool_axis=None,
+    spool_axis_desired=None,
+    rods=None,
+    unreachable_at=None,
+    title: str = "Planned path",
+    arrow_length_m: float = 0.05,
+):
+    """The path before a run (``ropewind plan``): selected points, spline and spool vectors.
+
+    Args:
+        points: the selected spline points [m], shape (N, 3).
+        path_points: the spline σ(ϑ) sampled [m], shape (M, 3).
+        spool_positions: where the spool vectors are drawn [m], shape (K, 3), or None.
+        spool_axis: raw spool vectors B from the frame, shape (K, 3), or None.
+        spool_axis_desired: desired spool vectors B_d, shape (K, 3), or None.
+        rods: rods to draw, or None.
+        unreachable_at: position of the first unreachable sample [m], shape (3,), or None.
+        title: figure title.
+        arrow_length_m: drawn length of B and B_d [m].
+    """
+    plt = _plt()
+    fig = plt.figure(figsize=(7.5, 6.5))
+    ax = fig.add_subplot(projection="3d")
+    P0 = np.asarray(path_points)
+    ax.plot(*P0.T, lw=1.2, color="C0", label="spline σ(ϑ)")
+    pts = np.asarray(points)
+    ax.scatter(*pts.T, s=8, color="k", label=f"selected points ({len(pts)})")
+    kw = {"length": arrow_length_m, "arrow_length_ratio": 0.25, "linewidth": 1.0}
+    if spool_positions is not None and spool_axis is not None:
+        ax.quiver(
+            *np.asarray(spool_positions).T,
+            *np.asarray(spool_axis).T,
+            color="C3",
+            label="B (frame)",
+            **kw,
+        )
+    if spool_positions is not None and spool_axis_desired is not None:
+        ax.quiver(
+            *np.asarray(spool_positions).T,
+            *np.asarray(spool_axis_desired).T,
+            color="C2",
+            label="B_d (desired)",
+            **kw,
+        )
+    if unreachable_at is not None:
+        u = np.asarray(unreachable_at, dtype=float)
+        ax.scatter(*u, s=80, color="r", marker="x", label="first unreachable sample")
+    _draw_rods(ax, rods)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title, fontsize=10)
+    _equal_aspect(ax, P0)
+    ax.view_init(elev=30, azim=-125)
+    return fig
+
+
+# --------------------------------------------------------------------------- batch writers
 #: name -> (function, needs robot)
 FIGURES = {
     "fig4_09_distance": (fig_distance, False),
@@ -221,21 +411,105 @@ FIGURES = {
     "fig4_26_external_torques": (fig_external_torques, False),
 }
 
+#: The FS-vs-PT figures of the report: name -> (function, needs robot, caption).
+COMPARISON_FIGURES = {
+    "fig4_09_distance": (fig_distance, False, "Distance of the TCP to the path (Fig. 4.9)."),
+    "fig4_10_tangential": (
+        fig_tangential,
+        False,
+        "Tangential coordinate η₁ and velocity η₂ with their desired values and the desired "
+        "tangential acceleration η̈₁ᵈ (Fig. 4.10).",
+    ),
+    "fig4_11_theta": (fig_theta, False, "Optimal path parameter ϑ* over time (Fig. 4.11)."),
+    "fig4_12_transversal": (
+        fig_transversal,
+        False,
+        "Transversal coordinates ξ₁, ξ₃ and velocities ξ₂, ξ₄ (Fig. 4.12).",
+    ),
+    "fig4_15_orientation_error": (
+        fig_orientation_error,
+        False,
+        "Orientation error e_r, the vector part of the quaternion error (Fig. 4.15).",
+    ),
+    "fig4_16_torques": (fig_torques, True, "Joint torques τ with their limits (Fig. 4.16)."),
+    "fig4_17_joints": (fig_joints, True, "Joint angles q with their limits (Fig. 4.17)."),
+    "fig4_25_spool_motor": (
+        fig_spool_motor,
+        False,
+        "Spool motor torque τ_m and its desired value τ_mᵈ (Fig. 4.25).",
+    ),
+    "fig4_26_external_torques": (
+        fig_external_torques,
+        False,
+        "The controller's estimate of the external joint torques τ̂_ext (Fig. 4.26).",
+    ),
+}
 
-def save_all(res, out_dir, robot=None, rods=None, dpi: int = 110) -> list[Path]:
-    """Write every figure of :data:`FIGURES` as PNG into ``out_dir``; returns the paths."""
+
+def _save(fig, path: Path, dpi: int) -> Path:
     plt = _plt()
+    if not getattr(fig, "_rw_no_tight", False):
+        try:
+            fig.tight_layout()
+        except Exception:  # noqa: BLE001 - 3D axes may refuse; the layout is still usable
+            pass
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def save_all(res, out_dir, robot=None, rods=None, dpi: int = 110, path_points=None) -> list[Path]:
+    """Write every figure of :data:`FIGURES` for one run as PNG into ``out_dir``.
+
+    Args:
+        res: the result of one run.
+        out_dir: output folder (created).
+        robot: the robot model (for the joint limits), or None.
+        rods: the scenario's rods for the 3D path, or None.
+        dpi: resolution [dots per inch].
+        path_points: the desired path sampled [m], shape (M, 3), or None.
+
+    Returns:
+        The written files.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, (fn, needs_robot) in FIGURES.items():
         if fn is fig_path3d:
-            fig = fn(res, rods=rods)
+            fig = fn(res, rods=rods, path_points=path_points)
+            fig._rw_no_tight = True
         else:
             fig = fn(res, robot) if needs_robot else fn(res)
-        fig.tight_layout()
-        p = out / f"{name}.png"
-        fig.savefig(p, dpi=dpi)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(_save(fig, out / f"{name}.png", dpi))
     return paths
+
+
+def save_comparison(
+    results: Mapping[str, Any],
+    out_dir,
+    robot=None,
+    dpi: int = 100,
+    only: Sequence[str] | None = None,
+) -> dict[str, Path]:
+    """Write the FS-vs-PT figures of :data:`COMPARISON_FIGURES` as PNG into ``out_dir``.
+
+    Args:
+        results: label ("fs", "pt") -> result, drawn side by side in this order.
+        out_dir: output folder (created).
+        robot: the robot model (for the joint limits), or None.
+        dpi: resolution [dots per inch].
+        only: names of the figures to write (default: all).
+
+    Returns:
+        name -> written file.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for name, (fn, needs_robot, _) in COMPARISON_FIGURES.items():
+        if only is not None and name not in only:
+            continue
+        fig = fn(results, robot) if needs_robot else fn(results)
+        written[name] = _save(fig, out / f"{name}.png", dpi)
+    return written

@@ -1,0 +1,235 @@
+"""The command line as a user meets it: help texts with units and defaults, exit codes
+(0 success, 1 failed run or check, 2 bad input), one-paragraph errors, ``plan`` before any
+simulation, ``view`` serving a page on 127.0.0.1."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ropewind import cli
+
+SHIPPED = Path(cli.__file__).parent / "scenarios"
+VIEW_START_TIMEOUT_S = 60.0
+
+
+def _subparsers(parser):
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            return a.choices
+    raise AssertionError("no sub-commands")
+
+
+def test_every_option_documents_its_default_and_unit():
+    parser = cli.build_parser()
+    subs = _subparsers(parser)
+    assert set(subs) == {"run", "simulate", "plan", "view", "demo"}
+    for name, sp in subs.items():
+        for a in sp._actions:
+            if isinstance(a, argparse._HelpAction) or not a.option_strings:
+                continue
+            assert a.help and "default" in a.help, f"{name} {a.option_strings}: no default"
+            if a.type in (float, int) or getattr(a.type, "__name__", "") in (
+                "_positive_float",
+                "_port",
+                "_jobs",
+            ):
+                assert "[" in a.help or a.dest in ("port", "jobs", "arrows", "animation_frames"), (
+                    f"{name} {a.option_strings}: no unit"
+                )
+    text = parser.format_help()
+    assert "exit codes" in text and "run" in text and "plan" in text
+
+
+@pytest.mark.parametrize("command", ["run", "simulate", "plan", "view", "demo"])
+def test_help_of_each_command(command, capsys):
+    assert cli.main([command, "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "default" in out
+    if command in ("run", "simulate"):
+        assert "--t-end S" in out and "[s]" in out
+
+
+def test_no_command_prints_help_and_exits_2(capsys):
+    assert cli.main([]) == 2
+    assert "COMMAND" in capsys.readouterr().out
+
+
+def _one_paragraph(err: str) -> None:
+    assert err.startswith("ropewind: ")
+    assert "Traceback" not in err
+    assert "\n\n" not in err.strip()
+
+
+def test_missing_scenario_is_bad_input(tmp_path, capsys):
+    missing = tmp_path / "nope.toml"
+    assert cli.main(["simulate", str(missing), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    _one_paragraph(err)
+    assert "nope.toml" in err.replace("\n", "")
+
+
+def test_misspelled_scenario_key_is_bad_input(tmp_path, capsys):
+    text = (SHIPPED / "three_rods.toml").read_text().replace("tension_N", "tension_n")
+    (tmp_path / "three_rods_teach.csv").write_text((SHIPPED / "three_rods_teach.csv").read_text())
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    assert cli.main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    _one_paragraph(err)
+    assert "rope.tension_n" in err and "did you mean" in err
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    from ropewind.exceptions import ScenarioError
+
+    with pytest.raises(ScenarioError):
+        cli.main(["--debug", "simulate", str(tmp_path / "nope.toml")])
+    with pytest.raises(ScenarioError):
+        cli.main(["simulate", str(tmp_path / "nope.toml"), "--debug"])
+
+
+def test_usage_error_exits_2(capsys):
+    assert cli.main(["run", "--t-end", "-1"]) == 2
+    assert "--t-end" in capsys.readouterr().err
+
+
+def test_demo():
+    assert cli.main(["demo"]) == 0
+
+
+# --------------------------------------------------------------------------- plan
+def test_plan_teach_recording(tmp_path, capsys):
+    out = tmp_path / "plan"
+    code = cli.main(["plan", str(SHIPPED / "three_rods_teach.csv"), "--out", str(out)])
+    text = " ".join(capsys.readouterr().out.split())  # wrapping aside
+    assert code == 0, text
+    assert "teach-in recording" in text and "points selected" in text
+    assert "spline: C3 quartic" in text and "spool vectors (FS frame" in text
+    assert "reachability: reachable" in text
+    assert (out / "plan.png").read_bytes()[:4] == b"\x89PNG"
+    summary = json.loads((out / "plan.json").read_text())
+    assert summary["reachable"] is True and summary["kind"] == "teach"
+    pts = np.loadtxt(out / "plan_points.csv", delimiter=",", skiprows=1)
+    assert pts.shape == (summary["n_points"], 3)
+
+
+def test_plan_unreachable_points(tmp_path, capsys):
+    # a straight line from the workspace out beyond the arm's reach (~0.8 m from the shoulder)
+    x = np.linspace(0.45, 1.3, 12)
+    csv = tmp_path / "far.csv"
+    rows = "\n".join(f"{xi:.4f},{0.05 * np.sin(4 * xi):.4f},-0.1" for xi in x)
+    csv.write_text("x,y,z\n" + rows + "\n")
+    code = cli.main(["plan", str(csv), "--frame", "pt", "--out", str(tmp_path / "p")])
+    text = " ".join(capsys.readouterr().out.split())  # wrapping aside
+    assert code == 1, text
+    assert "points file: 12 points" in text
+    assert "UNREACHABLE" in text
+    summary = json.loads((tmp_path / "p" / "plan.json").read_text())
+    assert summary["reachable"] is False
+    if summary["sample_index"] is not None:
+        assert f"sample {summary['sample_index']} of" in text
+        assert 0.0 <= summary["theta"] <= 1.0
+
+
+def test_plan_bad_header_is_bad_input(tmp_path, capsys):
+    csv = tmp_path / "bad.csv"
+    csv.write_text("a,b,c\n1,2,3\n")
+    assert cli.main(["plan", str(csv), "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    _one_paragraph(err)
+    assert "t,x,y,z" in err and "x,y,z" in err
+
+
+def test_plan_bad_row_names_the_line(tmp_path, capsys):
+    csv = tmp_path / "bad.csv"
+    csv.write_text("x,y,z\n0.5,0,0\n0.5,0.1,oops\n0.6,0,0\n")
+    assert cli.main(["plan", str(csv), "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    _one_paragraph(err)
+    assert "line 3" in err
+
+
+# --------------------------------------------------------------------------- simulate, view
+@pytest.fixture(scope="module")
+def short_log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim")
+    code = cli.main(["simulate", "--frame", "pt", "--t-end", "2.5", "--out", str(out)])
+    return out, code
+
+
+def test_simulate_truncated(short_log):
+    out, code = short_log
+    assert code == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "completed" and s["frame"] == "pt"
+    assert s["duration_s"] == pytest.approx(2.5, abs=0.01)
+    assert (out / "figures" / "fig4_09_distance.png").is_file()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_view_serves_a_page_on_localhost(short_log):
+    out, _ = short_log
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ropewind.cli", "view", str(out / "log.rwlog"), "--no-browser",
+         "--port", str(port), "--duration", "120"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+    )  # fmt: skip
+    try:
+        page = None
+        deadline = time.monotonic() + VIEW_START_TIMEOUT_S
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as r:
+                    page = r.read().decode("utf-8", "replace")
+                    break
+            except OSError:
+                time.sleep(0.5)
+        assert proc.poll() is None, proc.stdout.read()
+        assert page is not None and "<html" in page.lower()
+    finally:
+        proc.terminate()
+        try:
+            output, _ = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            output, _ = proc.communicate()
+    assert f"http://127.0.0.1:{port}" in output
+    assert "Traceback" not in output
+
+
+def test_view_missing_log_is_bad_input(tmp_path, capsys):
+    assert cli.main(["view", str(tmp_path / "none.rwlog"), "--no-browser"]) == 2
+    _one_paragraph(capsys.readouterr().err)
+
+
+def test_run_with_an_unreachable_path_is_one_paragraph(tmp_path, capsys):
+    """An error inside a worker process reaches the user as one paragraph naming the frame."""
+    text = (SHIPPED / "three_rods.toml").read_text()
+    far = "[[0.45, 0.0, -0.1], [0.8, 0.02, -0.1], [1.1, 0.0, -0.1], [1.4, -0.02, -0.1]]"
+    text = text.replace('teach_file = "three_rods_teach.csv"', f"points = {far}")
+    sc = tmp_path / "far.toml"
+    sc.write_text(text)
+    code = cli.main(["run", str(sc), "--out", str(tmp_path / "o"), "--t-end", "1"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    _one_paragraph(err)
+    assert "unreachable" in err and ("[fs]" in err or "[pt]" in err)
