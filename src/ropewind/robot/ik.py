@@ -42,7 +42,9 @@ _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 #: Fallback branch order; bit 1 = flip of q2, bit 2 = flip of q4, bit 4 = flip of q6.
 BRANCH_ORDER = (0, 1, 2, 4, 3, 5, 6, 7)
-_EPS_SIN = 1e-13  # |sin q2|, |sin q6| below: coupled axes, q1+q3 (q5+q7) split equally;
+_EPS_SIN = 1e-10  # |sin q2|, |sin q6| below: coupled axes, q1+q3 (q5+q7) split equally
+# (below ~1e-10 the individual angles come from rounding noise of O(1e-16/|sin|) rad and may be
+# split out of range; a hypothesis run once found a failure at |sin q6| = 1e-12 with 1e-13);
 # above it the atan2 polar form reproduces R exactly even when the angles are noise-dominated
 _EPS_AXIS = 1e-6  # wrist centre within this distance of z0 [m]: reference plane undefined
 _TOL_REACH = 1e-9  # tolerance on cos(q4) outside [-1, 1]

@@ -154,6 +154,7 @@ class RobotModel:
         base: Literal["shoulder", "flange"] = "shoulder",
         payload: Payload | None = None,
         reduced_inertia: np.ndarray | None = None,
+        armature: np.ndarray | None = None,
     ) -> None:
         """Build the model.
 
@@ -165,6 +166,10 @@ class RobotModel:
             payload: rigid payload at the TCP, included in all dynamics terms; None for none.
             reduced_inertia: diagonal of B~ of Eq. (2.61) [kg m^2], shape (7,); None for the
                 thesis' choice I with B~_22 = 0.
+            armature: rotor inertia reflected to each joint [kg m^2], shape (7,), added to the
+                diagonal of M(q) in every dynamics term (Pinocchio's ``armature``); None: zero.
+                A robot whose joint-torque loop makes it behave like M + B~ (Eq. 2.61) is
+                modelled with ``armature = reduced_inertia``.
         """
         tool_offset = float(tool_offset)
         if not math.isfinite(tool_offset):
@@ -182,6 +187,10 @@ class RobotModel:
         self.base = base
         self.payload = payload
         self.reduced_inertia = _ro(b)
+        arm = np.zeros(7) if armature is None else _check_vec(armature, 7, "armature", "kg m^2")
+        if (arm < 0).any():
+            raise InvalidInputError("armature must be >= 0 [kg m^2]")
+        self.armature = _ro(np.array(arm))
         self.dof = 7
         self.q_min = params.q_min
         self.q_max = params.q_max
@@ -190,6 +199,7 @@ class RobotModel:
         z0 = params.base_to_shoulder if base == "flange" else 0.0
         self.T_base_shoulder = _ro(np.array(pin.SE3(np.eye(3), np.array([0, 0, z0])).homogeneous))
         self._build(z0)
+        self.pin_model.armature = np.array(self.armature)
         self._ik = AnalyticIK(
             d3=float(params.dh.d[2]),
             d5=float(params.dh.d[4]),
@@ -606,6 +616,7 @@ def lwr4(
     base: Literal["shoulder", "flange"] = "shoulder",
     payload: Payload | None = None,
     reduced_inertia: np.ndarray | None = None,
+    armature: np.ndarray | None = None,
 ) -> RobotModel:
     """The KUKA LWR IV+ model of the thesis.
 
@@ -615,8 +626,9 @@ def lwr4(
         payload: rigid payload at the TCP, or None.
         reduced_inertia: diagonal of B~ of Eq. (2.61) [kg m^2], shape (7,); None for the
             thesis' I with B~_22 = 0.
+        armature: reflected rotor inertia added to M(q) [kg m^2], shape (7,); None: zero.
 
     Returns:
         The robot model.
     """
-    return RobotModel(load_lwr4p(), tool_offset, base, payload, reduced_inertia)
+    return RobotModel(load_lwr4p(), tool_offset, base, payload, reduced_inertia, armature)
