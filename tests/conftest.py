@@ -10,6 +10,13 @@ if not os.environ.get("MUJOCO_GL"):
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+# CI runs the property tests deterministically (same examples every run), so that a landing
+# is never decided by a random draw; locally they explore new examples each run.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 SEED = 20181101  # the thesis was submitted in November 2018
 

@@ -45,7 +45,8 @@ def test_spool_motor_switches_on(short_run):
 def test_log_round_trip(short_run):
     res, log = short_run
     back = load_result(log)
-    assert set(back.signals) == set(SIGNALS)
+    assert set(back.signals) == set(SIGNALS) | {"wrap_deg"}
+    assert back["wrap_deg"].shape == (res["t"].shape[0], 3)  # one column per rod
     np.testing.assert_array_equal(back["q"], res["q"])
     assert back.summary["status"] == "completed"
     assert back.meta["frame"] == "pt"

@@ -27,11 +27,14 @@ from ropewind import __version__
 from ropewind.control.computed_torque import ComputedTorqueController
 from ropewind.control.path_following import PathFollowingController, PathFollowingGains
 from ropewind.control.setpoint_filter import SetpointFilter
+from ropewind.control.supervisor import SafeStop, SafetyLimits, SafetySupervisor
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
+from ropewind.sim.faults import FaultInjector, plant_robot
 from ropewind.sim.log import LogWriter, RunLog, read_log
 from ropewind.sim.plant import FlexiblePlant, RigidPlant
 from ropewind.sim.setup import WindingSetup, build_setup
+from ropewind.winding.rope import RopeTracker
 from ropewind.winding.tension import SpoolMotor, desired_motor_torque
 
 __all__ = ["SimulationResult", "simulate", "SIGNALS", "load_result"]
@@ -40,7 +43,7 @@ __all__ = ["SimulationResult", "simulate", "SIGNALS", "load_result"]
 SIGNALS: dict[str, int] = {
     # Scalars first, contiguous, so that a step writes them in one assignment.
     "t": 1,
-    "phase": 1,  # 0 computed torque, 1 path following (hold), 2 traversal
+    "phase": 1,  # 0 computed torque, 1 path following (hold), 2 traversal, 3 safe stop
     "theta_star": 1,
     "alpha": 1,
     "eta1": 1,
@@ -68,7 +71,7 @@ _N_SCALARS = 13  # the leading width-1 signals above
 
 SETTLE_S = 1.5  # run this long after η₁ᵈ reached the path length [s]
 JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approach [rad/s]
-PATH_DISTANCE_ABORT_M = 0.05  # basic safety stop on the path distance (supervisor: issue 7)
+TENSION_SETTLE_S = 0.05  # the tension check starts this long after the spool motor is on [s]
 
 
 @dataclass
@@ -132,23 +135,33 @@ def run(
     progress: bool = False,
     t_end_s: float | None = None,
 ) -> SimulationResult:
-    """Run the closed loop of a prepared :class:`WindingSetup`."""
+    """Run the closed loop of a prepared :class:`WindingSetup`.
+
+    Each 1 ms step: the rope (taut-rope tracker: where the rope leaves its last contact) and
+    the spool motor give the force on the TCP; the plant feels it through Jᵀ, the controller
+    through its estimate; the controller (computed torque, then path following) computes τ;
+    the supervisor clips it and checks the limits; a stop switches to :class:`SafeStop`.
+    """
     sc = setup.scenario
     robot = setup.robot
     dt = sc.sim.dt_s
     mo = sc.motion
     n = robot.dof
-    flexible = sc.robot.plant == "flexible"
+    fl = sc.faults
     added = setup.added_inertia
 
-    plant = FlexiblePlant(robot, dt) if flexible else RigidPlant(robot, dt)
+    # The plant: the controller's model, or a mismatched one ([faults] mass_scale, payload).
+    plant_model = plant_robot(robot, fl)
+    if sc.robot.plant == "flexible":
+        plant = FlexiblePlant(plant_model, dt)
+    else:
+        plant = RigidPlant(plant_model, dt)
     plant.reset(setup.q_init)
+    faults = FaultInjector(fl, n)
 
     ct = ComputedTorqueController(robot, pole=-10.0, added_inertia=added)
     joint_filter = SetpointFilter(n, dt, rate_limit=JOINT_RATE_RAD_S)
     joint_filter.reset(setup.q_init)
-
-    pt = ParallelTransportFrame(setup.curve)
     gains = PathFollowingGains(
         pole_tangential=sc.controller.pole_tangential,
         pole_transversal=sc.controller.pole_transversal,
@@ -157,31 +170,41 @@ def run(
         nullspace_k1=sc.controller.nullspace_k1,
     )
     pf = PathFollowingController(
-        robot,
-        setup.curve,
-        setup.spool,
-        gains,
-        q_ref=setup.reference,
-        added_inertia=added,
-        pt_frame=pt,
-        orientation_feedforward=sc.controller.orientation_feedforward,
-        dt=dt,
-    )
+        robot, setup.curve, setup.spool, gains, q_ref=setup.reference, added_inertia=added,
+        pt_frame=ParallelTransportFrame(setup.curve),
+        orientation_feedforward=sc.controller.orientation_feedforward, dt=dt,
+    )  # fmt: skip
     eta_target = np.zeros(1)
     eta_filter = SetpointFilter(
         1, dt, rate_limit=mo.v_max_m_s, pole=sc.controller.setpoint_filter_pole
     )
-    motor = SpoolMotor(dt=dt)
+    sa = sc.safety
+    supervisor = SafetySupervisor(
+        robot,
+        SafetyLimits(
+            max_path_distance_m=sa.max_path_distance_m,
+            torque_saturation_steps=sa.torque_saturation_steps,
+            joint_velocity_ratio=sa.joint_velocity_ratio,
+            joint_position_margin_rad=math.radians(sa.joint_position_margin_deg),
+            min_tension_ratio=sa.min_tension_ratio,
+        ),
+    )
+    stop = SafeStop(robot, sa.stop_ramp_s, sa.stop_damping_1_s, dt)
+
+    motor = SpoolMotor(torque_limit_Nm=fl.spool_torque_limit_Nm, dt=dt)
     motor.reset()
     tau_m_d = desired_motor_torque(sc.rope.tension_N, sc.rope.spool_radius_m)
     r_a = sc.rope.spool_radius_m
-    anchor = np.asarray(sc.rope.anchor, dtype=float)
+    rope = RopeTracker(sc.rope.anchor, sc.rods, spool_radius_m=r_a)
+    rope.reset()
+    n_rods = len(sc.rods)
 
     length = setup.curve.length
     t_traverse_est = length / mo.v_max_m_s + 2.0
     t_stop_nominal = mo.t_traversal_s + t_traverse_est + SETTLE_S
     t_end = t_end_s if t_end_s is not None else t_stop_nominal + 30.0
     nsteps_max = int(math.ceil(t_end / dt))
+    t_tension_check = mo.t_spool_on_s + TENSION_SETTLE_S
 
     if log_path is None:
         fd, tmp = tempfile.mkstemp(suffix=".rwlog", prefix="ropewind-")
@@ -191,25 +214,29 @@ def run(
         "scenario": sc.to_dict(),
         "frame": sc.orientation.frame,
         "version": __version__,
+        "seed": fl.seed,
         "dt_s": dt,
         "q_start": setup.q_start,
         "q_init": setup.q_init,
         "psi_start": setup.psi_start,
         "path_length_m": length,
+        "rods": [r.name for r in sc.rods],
     }
-    writer = LogWriter(log_path, SIGNALS, meta)
+    signals = dict(SIGNALS, wrap_deg=n_rods)
+    writer = LogWriter(log_path, signals, meta)
     nan_scalars = np.full(_N_SCALARS, np.nan)
     offs = {}
     c = 0
-    for k, w in SIGNALS.items():
+    for k, w in signals.items():
         offs[k] = slice(c, c + w)
         c += w
 
-    tau_ext = np.zeros(n)
-    tau_ext_hat = np.zeros(n)
+    tau_ext = np.zeros(n)  # true external torque on the plant (rope)
+    tau_ext_hat = np.zeros(n)  # the controller's estimate
+    tau_ext_est = np.zeros(n)  # estimate incl. injected bias and noise
+    tau_plant = np.zeros(n)  # external + friction torque on the plant
     wrench = np.zeros(6)
     rope_force = np.zeros(3)
-    # The robot's external-torque estimate: gain × true value through a first-order lag.
     lag_s = sc.robot.tau_ext_estimate_lag_s
     lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
     est_gain = sc.robot.tau_ext_estimate_gain
@@ -218,6 +245,7 @@ def run(
     status = "completed"
     abort_reason = ""
     abort_time = None
+    stop_steps_left = -1  # > 0 while the safe stop ramps and holds
     eta1_d = eta2_d = eta1_dd = 0.0
     pf_started = False
     hold = 0.0
@@ -227,41 +255,52 @@ def run(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(
-            total=round(t_stop_nominal, 1), unit="s sim", desc=f"simulate {sc.orientation.frame}"
-        )
+        # disable=None: no bar when the output is not a terminal (CI logs, pipes).
+        bar = tqdm(total=round(t_stop_nominal, 1), unit="s sim", disable=None,
+                   desc=f"simulate {sc.orientation.frame}")  # fmt: skip
+    k = 0
     try:
         for k in range(nsteps_max):
             t = k * dt
-            q = plant.q
-            dq = plant.dq
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-                status, abort_reason, abort_time = "aborted", "non-finite state", t
+            q, dq = plant.q, plant.dq
+            if not (math.isfinite(float(q @ q)) and math.isfinite(float(dq @ dq))):
+                if status == "completed":  # the simulated arm itself diverged: nothing to stop
+                    status, abort_reason, abort_time = "aborted", "non_finite: plant state", t
                 break
 
-            # Rope and spool motor (Eq. 4.1): the rope pulls the TCP towards the anchor.
-            motor_cmd = tau_m_d if t >= mo.t_spool_on_s else 0.0
+            # Rope and spool motor (Eq. 4.1): the rope pulls the TCP towards where it leaves
+            # its last contact (anchor or last wrap), with the tension the motor holds.
+            spool_on = t >= mo.t_spool_on_s
+            motor_cmd = tau_m_d if spool_on else 0.0
             tau_m = motor.step(motor_cmd)
             ws_plant.update_kinematics(q)
-            tension = tau_m / r_a
-            to_anchor = anchor - ws_plant.p
-            dist = math.sqrt(float(to_anchor @ to_anchor))
-            rope_force[:] = (tension / dist) * to_anchor if dist > 1e-9 else 0.0
+            leave = rope.step(t, ws_plant.p, ws_plant.R[:, 2])
+            intact = faults.rope_intact(t)
+            tension = tau_m / r_a if intact else 0.0
+            to_leave = leave - ws_plant.p
+            dist = math.sqrt(float(to_leave @ to_leave))
+            rope_force[:] = (tension / dist) * to_leave if dist > 1e-9 else 0.0
             wrench[:3] = rope_force
             # The motor's reaction torque acts on the housing about the spool axis.
-            wrench[3:] = -tau_m * ws_plant.R[:, 2]
+            wrench[3:] = (-tau_m if intact else 0.0) * ws_plant.R[:, 2]
             np.dot(ws_plant.J.T, wrench, out=tau_ext)  # τ_ext = Jᵀ F
             tau_ext_hat *= lag
             tau_ext_hat += ((1.0 - lag) * est_gain) * tau_ext
+            tau_ext_est[:] = tau_ext_hat
+            faults.corrupt_estimate(tau_ext_est)
+            q_m, dq_m = faults.measure(q, dq)
 
             t0 = time.perf_counter()
-            if t < mo.t_controller_on_s:
+            if stop_steps_left >= 0:
+                phase = 3.0
+                tau = stop.step(q_m, dq_m)
+            elif t < mo.t_controller_on_s:
                 phase = 0.0
                 qd, dqd, ddqd = joint_filter.step(setup.q_start)
-                tau = ct.step(q, dq, qd, dqd, ddqd, tau_ext_hat)
+                tau = ct.step(q_m, dq_m, qd, dqd, ddqd, tau_ext_est)
             else:
                 if not pf_started:
-                    pf.reset(q, dq)
+                    pf.reset(q_m, dq_m)
                     hold = setup.curve.arc_length(pf.theta_star)
                     eta_filter.reset(np.array([hold]))
                     pf_started = True
@@ -270,7 +309,18 @@ def run(
                 eta_target[0] = target
                 y, dy, ddy = eta_filter.step(eta_target)
                 eta1_d, eta2_d, eta1_dd = float(y[0]), float(dy[0]), float(ddy[0])
-                tau = pf.step(q, dq, tau_ext_hat, eta1_d, eta2_d, eta1_dd)
+                tau = pf.step(q_m, dq_m, tau_ext_est, eta1_d, eta2_d, eta1_dd)
+            if stop_steps_left < 0:
+                supervisor.clip_torque(tau)
+                code = supervisor.check(
+                    q_m, dq_m, tau, pf_started, pf.distance, pf.feasible,
+                    (tension / sc.rope.tension_N) if t >= t_tension_check else None,
+                    spool_on and motor.saturated,
+                )  # fmt: skip
+                if code:
+                    status, abort_reason, abort_time = "aborted", supervisor.reason, t
+                    stop.start(tau)
+                    stop_steps_left = int(round((sa.stop_ramp_s + sa.stop_hold_s) / dt))
             step_us = (time.perf_counter() - t0) * 1e6
 
             row = writer.row
@@ -298,54 +348,33 @@ def run(
             row[offs["dq"]] = dq
             row[offs["tau"]] = tau
             row[offs["tau_ext"]] = tau_ext
-            row[offs["tau_ext_hat"]] = tau_ext_hat
+            row[offs["tau_ext_hat"]] = tau_ext_est
             row[offs["y_t"]] = ws_plant.p
             row[offs["rope_force"]] = rope_force
+            row[offs["wrap_deg"]] = rope.wrap_deg
             writer.commit()
 
-            if pf_started:
-                if not pf.feasible:
-                    status, abort_reason, abort_time = (
-                        "aborted",
-                        "projection left the feasible neighbourhood",
-                        t,
-                    )
-                    break
-                if pf.distance > PATH_DISTANCE_ABORT_M:
-                    status, abort_reason, abort_time = (
-                        "aborted",
-                        (
-                            f"path distance {pf.distance * 1e3:.1f} mm exceeds "
-                            f"{PATH_DISTANCE_ABORT_M * 1e3:.0f} mm"
-                        ),
-                        t,
-                    )
-                    break
-            if not np.all(np.isfinite(tau)):
-                status, abort_reason, abort_time = "aborted", "non-finite torque command", t
-                break
+            if stop_steps_left == 0 or not (np.all(np.isfinite(q)) and np.all(np.isfinite(tau))):
+                break  # the stop has held long enough (or nothing can be simulated any more)
+            if stop_steps_left > 0:
+                stop_steps_left -= 1
 
-            plant.step(tau, tau_ext)
+            np.add(tau_ext, faults.joint_friction(dq), out=tau_plant)
+            plant.step(faults.delayed(tau), tau_plant)
 
-            if (
-                pf_started
-                and t >= mo.t_traversal_s
-                and t_reached is None
-                and eta1_d >= length - 1e-6
-            ):
-                t_reached = t
+            if pf_started and t >= mo.t_traversal_s and t_reached is None:
+                if eta1_d >= length - 1e-6:
+                    t_reached = t
             if t_reached is not None and t - t_reached >= SETTLE_S and t_end_s is None:
                 break
             if bar is not None and k % 500 == 0:
                 bar.n = min(round(t, 1), bar.total)
                 bar.refresh()
         else:
-            if t_end_s is None:
+            if t_end_s is None and status == "completed":
                 status, abort_reason, abort_time = (
-                    "aborted",
-                    "did not reach the path end in time",
-                    t_end,
-                )
+                    "aborted", "did not reach the path end in time", t_end
+                )  # fmt: skip
     except KeyboardInterrupt:
         status, abort_reason, abort_time = "aborted", "interrupted", k * dt
         raise
@@ -357,6 +386,7 @@ def run(
         writer.flush()
         partial = read_log(log_path)
         summary = summarise(setup, partial.signals, status, abort_reason, abort_time, wall)
+        summary["torque_saturation_cycles"] = supervisor.saturation_count
         writer.close({"summary": summary})
     return SimulationResult(partial.signals, summary, meta, Path(log_path))
 
@@ -375,7 +405,7 @@ def summarise(
     t = s["t"]
     if t.size == 0:
         raise InvalidInputError("the run produced no samples")
-    trav = s["phase"] >= 2.0
+    trav = s["phase"] == 2.0
     d = s["d"][trav]
     Bdot = np.clip(np.sum(s["B"] * s["B_d"], axis=1), -1.0, 1.0)
     ang = np.degrees(np.arccos(Bdot))[trav]
@@ -387,7 +417,7 @@ def summarise(
             traversal_time = float(t[reached[0]] - t[start_idx])
     q = s["q"]
     margin = np.minimum(q - robot.q_min, robot.q_max - q)
-    step_us = s["step_us"][s["phase"] >= 1.0]
+    step_us = s["step_us"][(s["phase"] == 1.0) | (s["phase"] == 2.0)]
 
     def stat(a: np.ndarray, f) -> float | None:
         a = a[np.isfinite(a)]

@@ -81,6 +81,7 @@ SCHEMA: dict[str, tuple[str, ...]] = {
         "plant",
         "tau_ext_estimate_gain",
         "tau_ext_estimate_lag_s",
+        "reduced_inertia",
     ),
     "path": ("points", "points_file", "teach_file", "select_tolerance_m", "flatten"),
     "rods": ("name", "base", "axis", "length_m", "radius_m", "turns"),
@@ -183,6 +184,11 @@ class RobotConfig:
             Eq. 3.49) is this multiple of the true external torque [-], in [0, 2]; 1 = exact,
             0 = no compensation.
         tau_ext_estimate_lag_s: time constant of the estimate's first-order lag [s], in [0, 1].
+        reduced_inertia: the rigid plant is the arm with its joint-torque loop, which behaves
+            like M + B̃ (Eq. 2.61, B̃ = I with B̃₂₂ = 0 as the thesis identified on the real arm),
+            and the controllers use the same model (True, default); False: the bare link
+            dynamics (3.1), as in the thesis' simulation. Ignored by the flexible plant, which
+            has its own motor inertia.
     """
 
     model: str = "lwr4"
@@ -190,6 +196,7 @@ class RobotConfig:
     plant: str = "rigid"
     tau_ext_estimate_gain: float = 1.0
     tau_ext_estimate_lag_s: float = 0.002
+    reduced_inertia: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -870,6 +877,7 @@ class _Parser:
             tau_ext_estimate_lag_s=self.number(
                 t, "tau_ext_estimate_lag_s", "robot", 0.002, "s", 0.0, 1.0
             ),
+            reduced_inertia=self.boolean(t, "reduced_inertia", "robot", True),
         )
 
     def path(self, t: Mapping[str, Any]) -> PathConfig:

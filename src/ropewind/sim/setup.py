@@ -101,7 +101,10 @@ def build_setup(scenario) -> WindingSetup:
     sc = scenario
     if sc.robot.model != "lwr4":
         raise InvalidInputError(f"robot model {sc.robot.model!r} is not supported (allowed: lwr4)")
+    rigid_with_loop = sc.robot.plant == "rigid" and sc.robot.reduced_inertia
     robot = lwr4(tool_offset=sc.robot.tool_offset_m)
+    if rigid_with_loop:  # M + B̃ (Eq. 2.61) in plant and controllers alike
+        robot = lwr4(tool_offset=sc.robot.tool_offset_m, armature=robot.reduced_inertia)
     curve = build_path(sc)
     spool = SpoolOrientation(
         curve,
