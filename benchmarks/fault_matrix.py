@@ -9,7 +9,6 @@ the outcome of each case on shorter runs; this script produces the table in docs
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -19,9 +18,7 @@ from ropewind.sim.scenario import default_scenario
 #: name -> [faults] overrides (fixed seed 7 where noise is involved).
 CASES: dict[str, dict] = {
     "none": {},
-    "friction 1 N m + 0.5 N m s/rad": {
-        "friction_coulomb_Nm": 1.0, "friction_viscous_Nms_rad": 0.5
-    },
+    "friction 1 N m + 0.5 N m s/rad": {"friction_coulomb_Nm": 1.0, "friction_viscous_Nms_rad": 0.5},
     "friction 10 N m": {"friction_coulomb_Nm": 10.0},
     "noise q 1e-4 rad, dq 1e-3 rad/s": {"noise_q_rad": 1e-4, "noise_dq_rad_s": 1e-3, "seed": 7},
     "noise q 1e-2 rad": {"noise_q_rad": 1e-2, "seed": 7},
@@ -67,21 +64,32 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=2) as ex:
         for name, s, wall in ex.map(run_case, jobs):
             outcome = s["status"] + (
-                f": {s['abort_reason']} at {s['abort_time_s']:.2f} s" if s["status"] != "completed" else ""
+                f": {s['abort_reason']} at {s['abort_time_s']:.2f} s"
+                if s["status"] != "completed"
+                else ""
             )
-            row = (name, outcome, _fmt(s["max_path_distance_mm"], 3),
-                   _fmt(s["max_orientation_error_deg"], 1), _fmt(s["max_torque_ratio"]),
-                   str(s["torque_saturation_cycles"]))
+            row = (
+                name,
+                outcome,
+                _fmt(s["max_path_distance_mm"], 3),
+                _fmt(s["max_orientation_error_deg"], 1),
+                _fmt(s["max_torque_ratio"]),
+                str(s["torque_saturation_cycles"]),
+            )
             rows.append(row)
             print(" | ".join(row), f"({wall:.0f} s)", flush=True)
     if a.markdown:
-        head = ("| fault | outcome | max d [mm] | max spool-axis error [deg] | max τ/τ_max | "
-                "clipped cycles |\n|---|---|---|---|---|---|\n")
+        head = (
+            "| fault | outcome | max d [mm] | max spool-axis error [deg] | max τ/τ_max | "
+            "clipped cycles |\n|---|---|---|---|---|---|\n"
+        )
         body = "".join("| " + " | ".join(r) + " |\n" for r in rows)
         with open(a.markdown, "w") as f:
-            f.write(f"# Fault matrix ({a.frame.upper()} frame, default scenario)\n\n"
-                    "Produced by `python benchmarks/fault_matrix.py --markdown docs/faults.md`; "
-                    "max d and the spool-axis error are taken over the traversal.\n\n" + head + body)
+            f.write(
+                f"# Fault matrix ({a.frame.upper()} frame, default scenario)\n\n"
+                "Produced by `python benchmarks/fault_matrix.py --markdown docs/faults.md`; "
+                "max d and the spool-axis error are taken over the traversal.\n\n" + head + body
+            )
 
 
 if __name__ == "__main__":

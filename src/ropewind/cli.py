@@ -373,6 +373,32 @@ def _print_points(pts: np.ndarray, head: int = 8) -> None:
 
 
 # --------------------------------------------------------------------------- view
+def _cmd_check_rope(args: argparse.Namespace) -> int:
+    """The rope check of a saved log."""
+    from ropewind.sim.rope_check import check_rope_log
+
+    res = check_rope_log(args.log, method=args.method)
+    summary = res.to_summary()
+    summary["method"] = res.method
+    summary["valid"] = bool(res.valid)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"rope check ({res.method}) of {args.log}")
+        for rod in summary["rods"]:
+            verdict = "wound" if rod["wound"] else "NOT wound"
+            print(
+                f"  rod {rod['name']}: {rod['wrap_deg']:7.1f} deg of "
+                f"{360.0 * rod['turns_required']:.0f} required: {verdict}"
+            )
+        snags = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in summary["snag_intervals"]) or "none"
+        print(f"  snags: {snags}")
+        if not res.valid:
+            print(f"  physics result INVALID: gates {res.gates}")
+    ok = res.valid and all(r["wound"] for r in summary["rods"])
+    return EXIT_OK if ok else EXIT_FAILED
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from ropewind.viewer import scene_from_log, serve
 
@@ -587,6 +613,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="stop the server after this many seconds [s] (default: run until Ctrl-C)",
     )
     v.set_defaults(func=_cmd_view)
+
+    cr = sub.add_parser(
+        "check-rope",
+        help="did the rope wind? the rope check of a saved log, rod by rod",
+        formatter_class=_Formatter,
+        description="Run the rope check on a saved log: per rod the final wrap angle [deg], "
+        "the turns required, whether it is wound (wrap >= 360 deg x turns - 15 deg, no "
+        "unwinding afterwards, no snag), and the snag intervals [s]. Exit code 1 if a rod is "
+        "not wound or the physics result is invalid.",
+    )
+    cr.add_argument("log", metavar="LOG", help="a log file written by run or simulate")
+    cr.add_argument(
+        "--method",
+        choices=["geometric", "mujoco"],
+        default="geometric",
+        help="geometric taut-rope model (fast) or MuJoCo rope physics (slow; its result is "
+        "marked invalid when its gates fail) (default: geometric)",
+    )
+    cr.add_argument(
+        "--json", action="store_true", help="print the result as JSON (default: a table)"
+    )
+    cr.set_defaults(func=_cmd_check_rope)
 
     d = sub.add_parser(
         "demo",

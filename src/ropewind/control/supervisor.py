@@ -4,8 +4,9 @@ The supervisor stops a run, before the arm or the rope come to harm, when a torq
 exceeds its limit for too long (it is clipped meanwhile), a joint velocity or position limit is
 near, the TCP is far from the path, the projection left its feasible neighbourhood (Eq. 3.24),
 a state or command is not finite, the rope tension is lost, or the spool motor saturates. A stop
-ramps the torque from the last command to damped gravity compensation, τ = g(q) − k·diag(M)·q̇,
-and holds there (:class:`SafeStop`).
+ramps the torque from the last command to damped gravity compensation with a soft position
+hold, τ = g(q) − τ̂_ext − diag(M)·(k·q̇ + k²/4·(q − q_stop)) (the estimated external torque
+compensated as in 3.49), and holds there (:class:`SafeStop`).
 
 Checks are plain comparisons against limits prepared in the constructor (no allocation in
 :meth:`SafetySupervisor.check`).
@@ -140,8 +141,8 @@ class SafetySupervisor:
 class SafeStop:
     """Ramp from the last command to damped gravity compensation and hold.
 
-    τ = (1 − s)·τ_last + s·(g(q) − k·diag(M(q))·q̇), s rising linearly from 0 to 1 over
-    ``ramp_s``; diag(M) scales the damping to each joint's inertia.
+    τ = (1 − s)·τ_last + s·(g(q) − τ̂_ext − diag(M(q))·(k·q̇ + k²/4·(q − q_stop))), s rising
+    linearly from 0 to 1 over ``ramp_s``; diag(M) scales the gains to each joint's inertia.
 
     Args:
         robot: the robot model (gravity, mass matrix).
@@ -156,24 +157,38 @@ class SafeStop:
         self.ramp_steps = max(1, int(round(ramp_s / dt)))
         self.k = float(damping_1_s)
         self._tau_last = np.zeros(robot.dof)
+        self._q_hold = np.zeros(robot.dof)
         self.tau = np.zeros(robot.dof)
         self._k = 0
 
-    def start(self, tau_last: np.ndarray) -> None:
-        """Begin the stop from the last applied command [N m], shape (7,)."""
+    def start(self, tau_last: np.ndarray, q: np.ndarray) -> None:
+        """Begin the stop from the last applied command [N m] at the configuration q [rad]
+        (both shape (7,)), which the hold keeps."""
         self._tau_last[:] = tau_last
+        self._q_hold[:] = q
         self._k = 0
 
-    def step(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """The stop torque [N m], shape (7,), a buffer owned by this object."""
+    def step(self, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
+        """The stop torque [N m], shape (7,), a buffer owned by this object.
+
+        Args:
+            q, dq: measured joint angles [rad] and velocities [rad/s], shape (7,).
+            tau_ext: estimated external torque [N m], shape (7,), compensated as in (3.49) so
+                that a rope that is still taut does not drag the stopped arm.
+        """
         ws = self.ws
         ws.update(q, dq)
         self._k += 1
         s = min(1.0, self._k / self.ramp_steps)
         tau = self.tau
-        np.multiply(np.diag(ws.M), dq, out=tau)
-        tau *= -self.k
+        # −diag(M)(k q̇ + (k²/4)(q − q_hold)): critically damped per joint, so that the arm is
+        # held even when g(q) of the model is wrong (a heavier plant sinks by Δg/(k²/4 · M_ii)).
+        np.subtract(q, self._q_hold, out=tau)
+        tau *= 0.25 * self.k
+        tau += dq
+        tau *= -self.k * np.diag(ws.M)
         tau += self.robot.gravity(q)
+        tau -= tau_ext
         tau *= s
         tau += (1.0 - s) * self._tau_last
         return tau

@@ -293,7 +293,7 @@ def run(
             t0 = time.perf_counter()
             if stop_steps_left >= 0:
                 phase = 3.0
-                tau = stop.step(q_m, dq_m)
+                tau = stop.step(q_m, dq_m, tau_ext_est)
             elif t < mo.t_controller_on_s:
                 phase = 0.0
                 qd, dqd, ddqd = joint_filter.step(setup.q_start)
@@ -319,7 +319,7 @@ def run(
                 )  # fmt: skip
                 if code:
                     status, abort_reason, abort_time = "aborted", supervisor.reason, t
-                    stop.start(tau)
+                    stop.start(tau, q_m)
                     stop_steps_left = int(round((sa.stop_ramp_s + sa.stop_hold_s) / dt))
             step_us = (time.perf_counter() - t0) * 1e6
 
@@ -387,8 +387,18 @@ def run(
         partial = read_log(log_path)
         summary = summarise(setup, partial.signals, status, abort_reason, abort_time, wall)
         summary["torque_saturation_cycles"] = supervisor.saturation_count
+        summary.update(_rope_summary(sc, partial.signals))
         writer.close({"summary": summary})
     return SimulationResult(partial.signals, summary, meta, Path(log_path))
+
+
+def _rope_summary(scenario, signals: dict[str, np.ndarray]) -> dict[str, Any]:
+    """``rods`` (wrap angle, turns required, wound) and ``snag_intervals`` of the rope check."""
+    from ropewind.sim.rope_check import check_rope_signals  # the check imports this module
+
+    if signals["t"].size < 2:
+        return {"rods": [], "snag_intervals": []}
+    return check_rope_signals(scenario, signals).to_summary()
 
 
 def summarise(

@@ -302,7 +302,7 @@ class RopeConfig(_ArrayEq):
         spool_radius_m: average spool radius r_a [m], > 0.
     """
 
-    anchor: np.ndarray = field(default_factory=lambda: np.array([0.36, 0.40, -0.28]))
+    anchor: np.ndarray = field(default_factory=lambda: np.array([0.36, 0.40, -0.16]))
     tension_N: float = 6.0
     spool_radius_m: float = 0.03
 
@@ -432,7 +432,8 @@ class SafetyConfig:
             this fraction of the set value (rope break, slack rope), in [0, 1].
         stop_ramp_s: the stop ramps the torque to damped gravity compensation over this [s].
         stop_hold_s: then holds for this long before the run ends [s].
-        stop_damping_1_s: damping of the hold, τ = g(q) − k·diag(M)·q̇ [1/s], > 0.
+        stop_damping_1_s: gain k of the hold, τ = g(q) − τ̂_ext − diag(M)(k q̇ + k²/4 (q − q_stop))
+            [1/s], > 0.
     """
 
     max_path_distance_m: float = 0.02
@@ -990,7 +991,7 @@ class _Parser:
         anchor = (
             self.vec3(t["anchor"], "rope.anchor", "m")
             if "anchor" in t
-            else np.array([0.36, 0.40, -0.28])
+            else np.array([0.36, 0.40, -0.16])
         )
         r_a = self.number(t, "spool_radius_m", "rope", 0.03, "m", 0.0, 0.5, lo_open=True)
         f_max = EC90_TORQUE_LIMIT_NM / r_a  # inverse of Eq. (4.1)
@@ -1092,7 +1093,9 @@ class _Parser:
             rb = self.number(t, "rope_break_s", f, None, "s", 0.0, None)
         return FaultsConfig(
             friction_coulomb_Nm=self.per_joint(t, "friction_coulomb_Nm", "N m", 0.0),
-            friction_viscous_Nms_rad=self.per_joint(t, "friction_viscous_Nms_rad", "N m s/rad", 0.0),
+            friction_viscous_Nms_rad=self.per_joint(
+                t, "friction_viscous_Nms_rad", "N m s/rad", 0.0
+            ),
             noise_q_rad=self.number(t, "noise_q_rad", f, 0.0, "rad", 0.0, 0.1),
             noise_dq_rad_s=self.number(t, "noise_dq_rad_s", f, 0.0, "rad/s", 0.0, 1.0),
             tau_ext_bias_Nm=self.per_joint(t, "tau_ext_bias_Nm", "N m", None),

@@ -69,7 +69,7 @@ __all__ = [
     "RodResult",
     "RopeCheckResult",
     "check_rope",
-    "check_rope_log",
+
     "render_mujoco",
     "DEFAULT_SNAG_ANGLE_DEG",
     "DEFAULT_TOLERANCE_DEG",
@@ -1051,35 +1051,6 @@ def _assemble(
         method=method, valid=valid, gates=dict(gates or {}), events=tuple(events),
         options=options,
     )  # fmt: skip
-
-
-def check_rope_log(result_or_path, *, method: str = "geometric", **options: Any) -> RopeCheckResult:
-    """Check the rope of a simulation log (or a loaded ``SimulationResult``).
-
-    Takes ``t``, ``y_t`` (spool centre) and ``B`` from the log and the rods, anchor and spool
-    radius from the scenario stored in its header; snags count from ``motion.t_spool_on_s``
-    on (before, the rope is slack). Samples with a non-finite spool axis are dropped.
-
-    Args:
-        result_or_path: a log file path or a ``ropewind.sim.closed_loop.SimulationResult``.
-        method: "geometric" or "mujoco".
-        **options: passed to :func:`check_rope` (override the scenario's values).
-    """
-    # Imported here: ropewind.sim is a higher layer that may import this module.
-    from ropewind.sim.closed_loop import load_result
-    from ropewind.sim.scenario import Scenario
-
-    res = result_or_path
-    if not hasattr(res, "signals"):
-        res = load_result(res)
-    sc = Scenario.from_dict(res.meta["scenario"], check_files=False)
-    t = np.asarray(res["t"], dtype=float).reshape(-1)
-    P = np.asarray(res["y_t"], dtype=float)
-    B = np.asarray(res["B"], dtype=float)
-    ok = np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(B), axis=1)
-    options.setdefault("spool_radius_m", sc.rope.spool_radius_m)
-    options.setdefault("t_taut_s", sc.motion.t_spool_on_s)
-    return check_rope(t[ok], P[ok], B[ok], sc.rope.anchor, sc.rods, method=method, **options)
 
 
 def render_mujoco(result_or_inputs, times, out_dir, **options: Any):

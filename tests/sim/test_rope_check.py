@@ -1,0 +1,42 @@
+"""The rope check wired into the simulation: summary keys, and the same verdict from the log."""
+
+import json
+
+import pytest
+
+from ropewind.cli import main
+from ropewind.sim.closed_loop import simulate
+from ropewind.sim.rope_check import check_rope_log
+from ropewind.sim.scenario import default_scenario
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    log = tmp_path_factory.mktemp("rope") / "log.rwlog"
+    return simulate(default_scenario(), frame="pt", log_path=log, t_end_s=12.0), log
+
+
+def test_summary_has_rope_verdict(run):
+    res, _ = run
+    rods = res.summary["rods"]
+    assert [r["name"] for r in rods] == ["A", "B", "C"]
+    assert set(rods[0]) == {"name", "wrap_deg", "turns_required", "wound"}
+    assert rods[0]["wrap_deg"] > 90.0  # 12 s in, the rope is well around rod A
+    assert rods[2]["wrap_deg"] == 0.0  # and has not reached rod C
+    assert all(len(iv) == 2 and iv[0] <= iv[1] for iv in res.summary["snag_intervals"])
+
+
+def test_check_of_the_log_agrees_with_the_summary(run):
+    res, log = run
+    again = check_rope_log(log).to_summary()
+    assert again["rods"] == res.summary["rods"]
+    assert again["snag_intervals"] == res.summary["snag_intervals"]
+
+
+def test_cli_check_rope(run, capsys):
+    _, log = run
+    code = main(["check-rope", str(log), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "geometric" and out["valid"] is True
+    assert code == 1  # rods B and C are not wound 12 s into the run
+    assert main(["check-rope", str(log.parent / "missing.rwlog")]) == 2
