@@ -928,6 +928,11 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
     by_key = {fr: {c.limit.key: c for c in checks[fr]} for fr in frames}
     keys = [k for k in SUMMARY_LABELS if any(k in r.summary for r in runs.values())]
     keys += sorted({k for r in runs.values() for k in r.summary} - set(keys))
+    # Lists and tables (rods, snag intervals, pre-flight) have their own sections and rows.
+    keys = [
+        k for k in keys
+        if not any(isinstance(r.summary.get(k), list | dict) for r in runs.values())
+    ]  # fmt: skip
     for k in keys:
         label, unit, digits = SUMMARY_LABELS.get(k, (k, "", 4))
         vals = "".join(

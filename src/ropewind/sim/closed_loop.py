@@ -33,6 +33,7 @@ from ropewind.frames import ParallelTransportFrame
 from ropewind.sim.faults import FaultInjector, plant_robot
 from ropewind.sim.log import LogWriter, RunLog, read_log
 from ropewind.sim.plant import FlexiblePlant, RigidPlant
+from ropewind.sim.preflight import PreflightError, preflight
 from ropewind.sim.setup import WindingSetup, build_setup
 from ropewind.winding.rope import RopeTracker
 from ropewind.winding.tension import SpoolMotor, desired_motor_torque
@@ -143,6 +144,11 @@ def run(
     the supervisor clips it and checks the limits; a stop switches to :class:`SafeStop`.
     """
     sc = setup.scenario
+    # Before anything moves: the whole run is checked (reach, limits, singularities,
+    # clearances, feasibility, planned torques and velocities, cell geometry).
+    pre = preflight(setup)
+    if not pre.ok:
+        raise PreflightError(pre)
     robot = setup.robot
     dt = sc.sim.dt_s
     mo = sc.motion
@@ -388,6 +394,7 @@ def run(
         summary = summarise(setup, partial.signals, status, abort_reason, abort_time, wall)
         summary["torque_saturation_cycles"] = supervisor.saturation_count
         summary.update(_rope_summary(sc, partial.signals))
+        summary["preflight"] = pre.to_dict()
         writer.close({"summary": summary})
     return SimulationResult(partial.signals, summary, meta, Path(log_path))
 

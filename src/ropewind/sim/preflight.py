@@ -1,0 +1,250 @@
+"""Pre-flight: check the whole run before anything moves.
+
+Over the whole path, sampled densely, with the planned joint reference (IK of the desired pose
+[R_d(ϑ), σ(ϑ)] along the path, ``ropewind.control.reference``):
+
+- reachability with the desired spool orientation (the first unreachable sample is reported
+  by the planner with index, ϑ and position),
+- joint-limit margins against what the supervisor allows,
+- the wrist singularity (joint axes 5 and 7 aligned: q6 = 0, thesis §4.5.3) and its margin,
+- the elbow singularity (q4 = 0, stretched arm),
+- the spool's clearance to every rod (path distance to the rod surface > spool radius + margin),
+- the feasible neighbourhood of the projection (Eq. 3.24): 1 − α ≥ 1 − κ·d at the largest
+  deviation d the supervisor allows (α is largest for a deviation towards the centre of
+  curvature, α = d·κ),
+- estimated peak joint torques and velocities at the planned speed (inverse dynamics of the
+  reference traversed at v_max, with the rope's pull towards the anchor), against the limits,
+- and the geometry of the cell: rods that intersect each other or the robot's base.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ropewind.exceptions import RopewindError
+
+__all__ = ["Check", "PreflightReport", "PreflightError", "preflight", "segment_distance"]
+
+SPOOL_CLEARANCE_MARGIN_M = 0.005  # required gap between spool and rod surface [m]
+WRIST_MARGIN_DEG = 10.0  # |q6| must stay above this (axes 5 and 7 not aligned) [deg]
+ELBOW_MARGIN_DEG = 10.0  # |q4| must stay above this (arm not stretched) [deg]
+BASE_RADIUS_M = 0.1  # the robot's base and shoulder as a cylinder about z0 [m]
+MIN_FEASIBILITY = 0.2  # 1 − α must stay above this at the largest allowed deviation [-]
+SAMPLES = 2001  # path samples of the geometric checks
+
+
+class PreflightError(RopewindError, RuntimeError):
+    """The pre-flight check failed: the run must not start. ``report`` says why."""
+
+    def __init__(self, report: PreflightReport) -> None:
+        self.report = report
+        failed = "; ".join(f"{c.name}: {c.detail}" for c in report.checks if not c.passed)
+        super().__init__(f"pre-flight check failed: {failed}")
+
+
+@dataclass(frozen=True)
+class Check:
+    """One pre-flight check: ``value`` against ``limit`` (both in ``unit``)."""
+
+    name: str
+    passed: bool
+    value: float
+    limit: float
+    unit: str
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class PreflightReport:
+    """All checks; ``ok`` if every one passed."""
+
+    checks: tuple[Check, ...]
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    def to_dict(self) -> dict:
+        return {
+            "ok": self.ok,
+            "checks": [
+                {"name": c.name, "passed": c.passed, "value": c.value, "limit": c.limit,
+                 "unit": c.unit, "detail": c.detail}
+                for c in self.checks
+            ],
+        }  # fmt: skip
+
+
+def segment_distance(p0, p1, q0, q1) -> float:
+    """Shortest distance between the segments [p0, p1] and [q0, q1] [m] (clamped closest
+    points of the two lines; robust to parallel segments)."""
+    p0, p1, q0, q1 = (np.asarray(v, dtype=float) for v in (p0, p1, q0, q1))
+    u, w = p1 - p0, q1 - q0
+    r = p0 - q0
+    a, b, c = u @ u, u @ w, w @ w
+    d, e = u @ r, w @ r
+    den = a * c - b * b
+    s = np.clip((b * e - c * d) / den, 0.0, 1.0) if den > 1e-15 * a * c else 0.0
+    t = np.clip((b * s + e) / c, 0.0, 1.0) if c > 0 else 0.0
+    s = np.clip((b * t - d) / a, 0.0, 1.0) if a > 0 else 0.0
+    return float(np.linalg.norm(p0 + s * u - (q0 + t * w)))
+
+
+def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances of points P (M, 3) to the segment [a, b] [m], shape (M,)."""
+    ab = b - a
+    s = np.clip(((P - a) @ ab) / (ab @ ab), 0.0, 1.0)
+    return np.linalg.norm(P - (a + s[:, None] * ab), axis=1)
+
+
+def preflight(setup) -> PreflightReport:
+    """Run every check on a prepared ``WindingSetup`` (its joint reference is already planned:
+    an unreachable path fails earlier, in the planner, with the first bad sample)."""
+    sc = setup.scenario
+    robot = setup.robot
+    curve = setup.curve
+    ref = setup.reference
+    checks: list[Check] = []
+
+    # Joint limits, wrist and elbow singularities along the planned reference.
+    margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)[:, :6]
+    m_deg = float(np.degrees(margin.min()))
+    need = sc.safety.joint_position_margin_deg
+    j = int(np.unravel_index(np.argmin(margin), margin.shape)[1])
+    checks.append(Check("joint_limit_margin", m_deg > need, m_deg, need, "deg",
+                        f"smallest margin {m_deg:.1f} deg at joint {j + 1}"))  # fmt: skip
+    q6 = float(np.degrees(np.min(np.abs(ref.q[:, 5]))))
+    checks.append(
+        Check(
+            "wrist_singularity_margin",
+            q6 > WRIST_MARGIN_DEG,
+            q6,
+            WRIST_MARGIN_DEG,
+            "deg",
+            f"min |q6| = {q6:.1f} deg (axes 5 and 7 aligned at 0)",
+        )
+    )
+    q4 = float(np.degrees(np.min(np.abs(ref.q[:, 3]))))
+    checks.append(Check("elbow_singularity_margin", q4 > ELBOW_MARGIN_DEG, q4, ELBOW_MARGIN_DEG,
+                        "deg", f"min |q4| = {q4:.1f} deg (stretched arm at 0)"))  # fmt: skip
+
+    # Spool clearance to every rod (rod surface, finite cylinder).
+    th = np.linspace(0.0, 1.0, SAMPLES)
+    P = curve(th)
+    r_spool = sc.rope.spool_radius_m
+    for rod in sc.rods:
+        a = np.asarray(rod.base)
+        b = a + rod.length_m * np.asarray(rod.axis)
+        gap = float(np.min(_point_segment_distance(P, a, b))) - rod.radius_m - r_spool
+        checks.append(
+            Check(
+                f"spool_clearance_{rod.name}",
+                gap > SPOOL_CLEARANCE_MARGIN_M,
+                gap * 1e3,
+                SPOOL_CLEARANCE_MARGIN_M * 1e3,
+                "mm",
+                f"closest approach of the spool to rod {rod.name}: {gap * 1e3:.1f} mm",
+            )
+        )
+
+    # Feasible neighbourhood (3.24) at the largest deviation the supervisor tolerates.
+    D = curve(th, order=1)
+    DD = curve(th, order=2)
+    n1 = np.linalg.norm(D, axis=1)
+    kappa = np.linalg.norm(np.cross(D, DD), axis=1) / n1**3
+    dev = sc.safety.max_path_distance_m
+    feas = float(1.0 - dev * kappa.max())
+    checks.append(Check("feasible_neighbourhood", feas > MIN_FEASIBILITY, feas, MIN_FEASIBILITY,
+                        "-", f"1 - alpha >= {feas:.2f} at {dev * 1e3:.0f} mm deviation "
+                        f"(max curvature {kappa.max():.1f} 1/m)"))  # fmt: skip
+
+    # Rods against each other and against the robot's base (cylinder about z0).
+    rods = list(sc.rods)
+    for i in range(len(rods)):
+        ai = np.asarray(rods[i].base)
+        bi = ai + rods[i].length_m * np.asarray(rods[i].axis)
+        zb = -robot.params.base_to_shoulder if robot.base == "shoulder" else 0.0
+        d_base = segment_distance(
+            ai, bi, [0.0, 0.0, zb], [0.0, 0.0, zb + robot.params.base_to_shoulder]
+        )
+        clear = d_base - rods[i].radius_m - BASE_RADIUS_M
+        checks.append(
+            Check(
+                f"rod_{rods[i].name}_vs_base",
+                clear > 0.0,
+                clear * 1e3,
+                0.0,
+                "mm",
+                f"rod {rods[i].name} to the robot base: {clear * 1e3:.0f} mm",
+            )
+        )
+        for k in range(i + 1, len(rods)):
+            ak = np.asarray(rods[k].base)
+            bk = ak + rods[k].length_m * np.asarray(rods[k].axis)
+            gap = segment_distance(ai, bi, ak, bk) - rods[i].radius_m - rods[k].radius_m
+            checks.append(
+                Check(
+                    f"rods_{rods[i].name}_{rods[k].name}",
+                    gap > 0.0,
+                    gap * 1e3,
+                    0.0,
+                    "mm",
+                    f"rods {rods[i].name} and {rods[k].name}: {gap * 1e3:.0f} mm",
+                )
+            )
+
+    # Peak joint torques and velocities at the planned speed (inverse dynamics of the reference).
+    tau_r, dq_r = _planned_dynamics(setup)
+    checks.append(
+        Check(
+            "planned_torque_ratio",
+            tau_r < 1.0,
+            tau_r,
+            1.0,
+            "-",
+            f"max |tau|/tau_max = {tau_r:.2f} along the reference at v_max",
+        )
+    )
+    checks.append(
+        Check(
+            "planned_velocity_ratio",
+            dq_r < sc.safety.joint_velocity_ratio,
+            dq_r,
+            sc.safety.joint_velocity_ratio,
+            "-",
+            f"max |dq|/dq_max = {dq_r:.2f} along the reference at v_max",
+        )
+    )
+    return PreflightReport(tuple(checks), {"max_curvature_1_m": float(kappa.max())})
+
+
+def _planned_dynamics(setup) -> tuple[float, float]:
+    """Max |τ|/τ_max and |q̇|/q̇_max of the reference traversed at v_max (arc length s(t)
+    linear in t; the rope pulls towards the anchor with the set tension)."""
+    sc = setup.scenario
+    robot = setup.robot
+    curve = setup.curve
+    ref = setup.reference
+    v = sc.motion.v_max_m_s
+    L = curve.length
+    dt = 0.02
+    s = np.arange(0.0, L, v * dt)
+    th = np.array([curve.theta_at_arc_length(x) for x in s])
+    q = np.array([ref(t) for t in th])
+    dq = np.gradient(q, dt, axis=0)
+    ddq = np.gradient(dq, dt, axis=0)
+    anchor = np.asarray(sc.rope.anchor, dtype=float)
+    tau_ratio = 0.0
+    for k in range(q.shape[0]):
+        T = robot.fk(q[k])
+        f = anchor - T[:3, 3]
+        f *= sc.rope.tension_N / max(float(np.linalg.norm(f)), 1e-9)
+        tau_ext = robot.jacobian(q[k])[:3].T @ f
+        tau = robot.inverse_dynamics(q[k], dq[k], ddq[k]) - tau_ext
+        tau_ratio = max(tau_ratio, float(np.max(np.abs(tau) / robot.tau_max)))
+    dq_ratio = float(np.max(np.abs(dq) / robot.dq_max))
+    return tau_ratio, dq_ratio if math.isfinite(dq_ratio) else math.inf
