@@ -25,3 +25,12 @@ SEED = 20181101  # the thesis was submitted in November 2018
 def rng() -> np.random.Generator:
     """A seeded random generator: every test run draws the same numbers."""
     return np.random.default_rng(SEED)
+
+
+@pytest.fixture(scope="module")
+def shipped_path():
+    """The spline of the shipped three-rod scenario (one per test module)."""
+    from ropewind.sim.scenario import default_scenario
+    from ropewind.sim.setup import build_path
+
+    return build_path(default_scenario())

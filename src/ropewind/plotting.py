@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -104,6 +104,37 @@ def _t(res) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- time series
+class _Line(NamedTuple):
+    """One labelled line of :func:`_line_panels`: ``r[signal][:, column] * scale`` over t."""
+
+    signal: str
+    label: str
+    dashed: bool = False
+    column: int | None = None  # None: the signal itself (shape (K,))
+    scale: float | None = None  # None: as logged
+
+
+def _line_panels(res, panels, row_h: float, title: str):
+    """One row per panel ``(y label, lines)``, a legend in each panel, one column per run."""
+    runs = _runs(res)
+    fig, axs = _grid(runs, len(panels), row_h)
+    for j, (_, r) in enumerate(runs):
+        t = _t(r)
+        for i, (_, lines) in enumerate(panels):
+            for ln in lines:
+                y = r[ln.signal]
+                if ln.column is not None:
+                    y = np.asarray(y)[:, ln.column]
+                if ln.scale is not None:
+                    y = np.asarray(y) * ln.scale
+                axs[i, j].plot(t, y, *(("--",) if ln.dashed else ()), label=ln.label)
+        for a in axs[:, j]:
+            a.legend(loc="best", fontsize=8)
+    for i, (ylabel, _) in enumerate(panels):
+        axs[i, 0].set_ylabel(ylabel)
+    return _finish(fig, axs, title)
+
+
 def fig_distance(res):
     """Fig. 4.9: distance of the TCP to the path d = ‖y_t − σ(ϑ*)‖ (Eq. 4.28) [mm], log scale."""
     runs = _runs(res)
@@ -117,21 +148,12 @@ def fig_distance(res):
 
 def fig_tangential(res):
     """Fig. 4.10: η₁, η₂ with their desired values η₁ᵈ, η₂ᵈ and the desired η̈₁ᵈ."""
-    runs = _runs(res)
-    fig, axs = _grid(runs, 3, 2.0)
-    for j, (_, r) in enumerate(runs):
-        t = _t(r)
-        axs[0, j].plot(t, r["eta1"], label="η₁")
-        axs[0, j].plot(t, r["eta1_d"], "--", label="η₁ᵈ")
-        axs[1, j].plot(t, r["eta2"], label="η₂")
-        axs[1, j].plot(t, r["eta2_d"], "--", label="η₂ᵈ")
-        axs[2, j].plot(t, r["eta1_dd"], label="η̈₁ᵈ")
-        for a in axs[:, j]:
-            a.legend(loc="best", fontsize=8)
-    axs[0, 0].set_ylabel("η₁ [m]")
-    axs[1, 0].set_ylabel("η₂ [m/s]")
-    axs[2, 0].set_ylabel("η̈₁ᵈ [m/s²]")
-    return _finish(fig, axs, "Tangential coordinate and velocity (Fig. 4.10)")
+    panels = (
+        ("η₁ [m]", (_Line("eta1", "η₁"), _Line("eta1_d", "η₁ᵈ", dashed=True))),
+        ("η₂ [m/s]", (_Line("eta2", "η₂"), _Line("eta2_d", "η₂ᵈ", dashed=True))),
+        ("η̈₁ᵈ [m/s²]", (_Line("eta1_dd", "η̈₁ᵈ"),)),
+    )
+    return _line_panels(res, panels, 2.0, "Tangential coordinate and velocity (Fig. 4.10)")
 
 
 def fig_theta(res):
@@ -146,19 +168,9 @@ def fig_theta(res):
 
 def fig_transversal(res):
     """Fig. 4.12: transversal coordinates ξ₁, ξ₃ [mm] and velocities ξ₂, ξ₄ [mm/s]."""
-    runs = _runs(res)
-    fig, axs = _grid(runs, 2, 2.5)
-    for j, (_, r) in enumerate(runs):
-        t, xi = _t(r), np.asarray(r["xi"])
-        axs[0, j].plot(t, xi[:, 0] * 1e3, label="ξ₁")
-        axs[0, j].plot(t, xi[:, 2] * 1e3, label="ξ₃")
-        axs[1, j].plot(t, xi[:, 1] * 1e3, label="ξ₂")
-        axs[1, j].plot(t, xi[:, 3] * 1e3, label="ξ₄")
-        for a in axs[:, j]:
-            a.legend(loc="best", fontsize=8)
-    axs[0, 0].set_ylabel("ξ₁, ξ₃ [mm]")
-    axs[1, 0].set_ylabel("ξ₂, ξ₄ [mm/s]")
-    return _finish(fig, axs, "Transversal coordinates and velocities (Fig. 4.12)")
+    xi = [_Line("xi", f"ξ{sub}", column=i, scale=1e3) for i, sub in enumerate("₁₂₃₄")]
+    panels = (("ξ₁, ξ₃ [mm]", (xi[0], xi[2])), ("ξ₂, ξ₄ [mm/s]", (xi[1], xi[3])))
+    return _line_panels(res, panels, 2.5, "Transversal coordinates and velocities (Fig. 4.12)")
 
 
 def fig_orientation_error(res):
@@ -207,14 +219,8 @@ def fig_joints(res, robot=None):
 
 def fig_spool_motor(res):
     """Fig. 4.25: spool motor torque τ_m and its desired value τ_mᵈ [mN m]."""
-    runs = _runs(res)
-    fig, axs = _grid(runs, 1, 3.0)
-    for j, (_, r) in enumerate(runs):
-        axs[0, j].plot(_t(r), np.asarray(r["tau_m"]) * 1e3, label="τ_m")
-        axs[0, j].plot(_t(r), np.asarray(r["tau_m_d"]) * 1e3, "--", label="τ_mᵈ")
-        axs[0, j].legend(loc="best", fontsize=8)
-    axs[0, 0].set_ylabel("τ_m [mN m]")
-    return _finish(fig, axs, "Spool motor torque (Fig. 4.25)")
+    lines = (_Line("tau_m", "τ_m", scale=1e3), _Line("tau_m_d", "τ_mᵈ", dashed=True, scale=1e3))
+    return _line_panels(res, (("τ_m [mN m]", lines),), 3.0, "Spool motor torque (Fig. 4.25)")
 
 
 def fig_external_torques(res):

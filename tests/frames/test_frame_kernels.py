@@ -10,16 +10,9 @@ from ropewind.frames import FrenetSerretGenerator, ParallelTransportFrame, frene
 from ropewind.frames.frenet_serret import fs_step
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.path import Projector
-from ropewind.sim.scenario import default_scenario
-from ropewind.sim.setup import build_path
 
 TOL_SAME = 1e-12
 DT_S = 1e-3
-
-
-@pytest.fixture(scope="module")
-def shipped_path():
-    return build_path(default_scenario())
 
 
 def _controller_thetas(S, step: int = 1) -> tuple[np.ndarray, list[np.ndarray]]:

@@ -11,8 +11,6 @@ from frames.frame_test_curves import Helix, PlanarS, line_arc_line
 from helpers import random_rotation
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams
-from ropewind.sim.scenario import default_scenario
-from ropewind.sim.setup import build_path
 
 TOL_EXACT = 1e-12
 RATE_SLACK = 1e-9  # relative slack of the per-step bound (rounding of the rotation)
@@ -23,11 +21,6 @@ def _step_angles(B: np.ndarray) -> np.ndarray:
     c = np.einsum("ij,ij->i", B[1:], B[:-1])
     s = np.linalg.norm(np.cross(B[1:], B[:-1]), axis=1)
     return np.arctan2(s, c)
-
-
-@pytest.fixture(scope="module")
-def shipped_path():
-    return build_path(default_scenario())
 
 
 def test_helix_is_exact_with_the_rate_bound() -> None:

@@ -7,15 +7,8 @@ import pytest
 
 from ropewind.frames import FrenetSerretGenerator, ParallelTransportFrame
 from ropewind.path import Projector
-from ropewind.sim.scenario import default_scenario
-from ropewind.sim.setup import build_path
 
 TOL_SAME = 1e-12
-
-
-@pytest.fixture(scope="module")
-def shipped_path():
-    return build_path(default_scenario())
 
 
 def test_pt_frame_and_derivative_at_equals_public(shipped_path) -> None:

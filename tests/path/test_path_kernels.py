@@ -8,8 +8,6 @@ import pytest
 
 from ropewind.path import Projector, QuarticSpline
 from ropewind.path.spline import spline_eval
-from ropewind.sim.scenario import default_scenario
-from ropewind.sim.setup import build_path
 
 TOL_SAME = 1e-12
 SPEED_M_S = 0.07
@@ -24,11 +22,6 @@ _FIELDS = (
     "at_end",
     "converged",
 )
-
-
-@pytest.fixture(scope="module")
-def shipped_path() -> QuarticSpline:
-    return build_path(default_scenario())
 
 
 class _Wrapped:

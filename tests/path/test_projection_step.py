@@ -6,17 +6,10 @@ import numpy as np
 import pytest
 
 from ropewind.path import Helix, ProjectionState, Projector
-from ropewind.sim.scenario import default_scenario
-from ropewind.sim.setup import build_path
 
 SPEED_M_S = 0.07  # nominal traversal speed
 DT_S = 1e-3
 TOL_SAME = 1e-12
-
-
-@pytest.fixture(scope="module")
-def shipped_path():
-    return build_path(default_scenario())
 
 
 def test_step_equals_project_along_the_shipped_path(shipped_path) -> None:

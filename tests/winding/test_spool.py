@@ -294,14 +294,6 @@ def test_batch_function_and_errors() -> None:
 # ---------------------------------------------------------------------------------------------
 # hot path (step_at, axis_error_at) and the B_d rate bound, on the shipped three-rod path
 # ---------------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def shipped_path():
-    from ropewind.sim.scenario import default_scenario
-    from ropewind.sim.setup import build_path
-
-    return build_path(default_scenario())
-
-
 def _step_angles(B: np.ndarray) -> np.ndarray:
     c = np.einsum("ij,ij->i", B[1:], B[:-1])
     s = np.linalg.norm(np.cross(B[1:], B[:-1]), axis=1)

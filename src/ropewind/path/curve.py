@@ -89,6 +89,13 @@ def _as_point(value: object, name: str) -> np.ndarray:
     return p
 
 
+def _constant_speed_arc_length(length: float, theta: float | np.ndarray) -> float | np.ndarray:
+    """Arc length length * theta [m] of a curve with constant speed; scalar or shape (M,)."""
+    arr, scalar = as_theta(theta)
+    s = length * arr
+    return float(s[0]) if scalar else s
+
+
 class Helix:
     """A circular helix about an axis parallel to z, on theta in [0, 1].
 
@@ -150,9 +157,7 @@ class Helix:
 
     def arc_length(self, theta: float | np.ndarray) -> float | np.ndarray:
         """Exact arc length from theta = 0 [m] (constant speed: length * theta)."""
-        arr, scalar = as_theta(theta)
-        s = self.length * arr
-        return float(s[0]) if scalar else s
+        return _constant_speed_arc_length(self.length, theta)
 
     def __call__(self, theta: float | np.ndarray, order: int = 0) -> np.ndarray:
         """Derivative of order 0..3 at theta; scalar -> (3,), (M,) -> (M, 3) [m]."""
@@ -230,9 +235,7 @@ class Line:
 
     def arc_length(self, theta: float | np.ndarray) -> float | np.ndarray:
         """Exact arc length from theta = 0 [m]."""
-        arr, scalar = as_theta(theta)
-        s = self.length * arr
-        return float(s[0]) if scalar else s
+        return _constant_speed_arc_length(self.length, theta)
 
     def __call__(self, theta: float | np.ndarray, order: int = 0) -> np.ndarray:
         """Derivative of order 0..3 at theta; scalar -> (3,), (M,) -> (M, 3) [m]."""

@@ -116,6 +116,44 @@ class TeachRecording:
         return float(1.0 / np.median(np.diff(self.t)))
 
 
+def _csv_data_lines(path: Path, kind: str, header: str) -> tuple[bool, list[tuple[int, str]]]:
+    """Read a CSV file and check its header (the first line that is not blank or a comment).
+
+    Args:
+        path: the CSV file.
+        kind: what the file holds, for the messages ("teach-in", "points").
+        header: the expected header, e.g. ``"x,y,z"`` (spaces and case are ignored).
+
+    Returns:
+        (whether a header line was found, the data lines after it as (line number, stripped
+        text), blank and ``#`` lines left out).
+
+    Raises:
+        InvalidInputError: missing or unreadable file, or a wrong header (with its line number).
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise InvalidInputError(f"{path}: {kind} file not found") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: cannot read {kind} file: {exc}") from exc
+    lines: list[tuple[int, str]] = []
+    header_seen = False
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        if not header_seen:
+            if line.replace(" ", "").lower() != header:
+                raise InvalidInputError(
+                    f"{path}, line {lineno}: expected the header '{header}', got {line!r}"
+                )
+            header_seen = True
+            continue
+        lines.append((lineno, line))
+    return header_seen, lines
+
+
 def load_teach_csv(path: str | Path) -> TeachRecording:
     """Read a teach-in CSV file with header ``t,x,y,z`` (SI units: s, m).
 
@@ -132,25 +170,9 @@ def load_teach_csv(path: str | Path) -> TeachRecording:
             row (the message gives the line number), no data rows, or non-increasing time.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise InvalidInputError(f"{path}: teach-in file not found") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{path}: cannot read teach-in file: {exc}") from exc
+    header_seen, lines = _csv_data_lines(path, "teach-in", HEADER)
     rows: list[tuple[float, float, float, float]] = []
-    header_seen = False
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        if not header_seen:
-            if line.replace(" ", "").lower() != HEADER:
-                raise InvalidInputError(
-                    f"{path}, line {lineno}: expected the header '{HEADER}', got {line!r}"
-                )
-            header_seen = True
-            continue
+    for lineno, line in lines:
         fields = line.split(",")
         if len(fields) != 4:
             raise InvalidInputError(
@@ -191,25 +213,9 @@ def load_points_csv(path: str | Path) -> np.ndarray:
             number), or fewer than 3 points.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise InvalidInputError(f"{path}: points file not found") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{path}: cannot read points file: {exc}") from exc
+    _, lines = _csv_data_lines(path, "points", "x,y,z")
     rows: list[list[float]] = []
-    header_seen = False
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        if not header_seen:
-            if line.replace(" ", "").lower() != "x,y,z":
-                raise InvalidInputError(
-                    f"{path}, line {lineno}: expected the header 'x,y,z', got {line!r}"
-                )
-            header_seen = True
-            continue
+    for lineno, line in lines:
         fields = line.split(",")
         try:
             vals = [float(f) for f in fields]

@@ -338,6 +338,22 @@ class AnalyticIK:
                 return qb
         return None
 
+    def _checked_base(
+        self, T_base_tcp: object, psi: object
+    ) -> tuple[np.ndarray, float, tuple[list[float], float, float, float], list[float]]:
+        """Validated pose and arm angle, the wrist centre (:meth:`_wrist`) and the base branch.
+
+        Raises:
+            UnreachableError: out of reach or singular (no base branch).
+        """
+        T = self._check_pose(T_base_tcp)
+        psi = self._check_psi(psi)
+        wrist = self._wrist(T)
+        base, reason = self._base(*wrist, psi)
+        if base is None:
+            raise UnreachableError(reason, position=T[:3, 3], pose=T)
+        return T, psi, wrist, base
+
     # ------------------------------------------------------------------ public API
     def ik(
         self,
@@ -363,12 +379,7 @@ class AnalyticIK:
         Raises:
             UnreachableError: out of reach, only limit-violating solutions, singular.
         """
-        T = self._check_pose(T_base_tcp)
-        psi = self._check_psi(psi)
-        r, x, y, z = self._wrist(T)
-        base, reason = self._base(r, x, y, z, psi)
-        if base is None:
-            raise UnreachableError(reason, position=T[:3, 3], pose=T)
+        T, psi, (r, x, y, z), base = self._checked_base(T_base_tcp, psi)
         q = self._select(base, q_ref)
         if q is not None:
             qa = self._clip(q)
@@ -422,12 +433,7 @@ class AnalyticIK:
         Raises:
             UnreachableError: out of reach or singular.
         """
-        T = self._check_pose(T_base_tcp)
-        psi = self._check_psi(psi)
-        r, x, y, z = self._wrist(T)
-        base, reason = self._base(r, x, y, z, psi)
-        if base is None:
-            raise UnreachableError(reason, position=T[:3, 3], pose=T)
+        _, _, _, base = self._checked_base(T_base_tcp, psi)
         sols = [self._clip(qb) for bits in BRANCH_ORDER if self._within(qb := _flip(base, bits))]
         return np.array(sols).reshape(-1, 7)
 

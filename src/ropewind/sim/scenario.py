@@ -27,7 +27,7 @@ import importlib.resources
 import math
 import os
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -613,18 +613,22 @@ class Scenario(_ArrayEq):
             new.to_dict(), new.source_file, new.base_dir, check_files=check_files
         )
 
+    def _check_choice(self, what: str, value: str, allowed: Sequence[str], key: str) -> None:
+        """Raise a ScenarioError (at ``key`` of this scenario's file) unless value is allowed."""
+        if value not in allowed:
+            raise ScenarioError(
+                f"unknown {what} {value!r}; allowed: {', '.join(map(repr, allowed))}",
+                self.source_file,
+                key,
+            )
+
     def with_plant(self, plant: str) -> Scenario:
         """The same scenario with another simulated plant (``"rigid"`` or ``"flexible"``).
 
         Raises:
             ScenarioError: for an unknown plant.
         """
-        if plant not in PLANTS:
-            raise ScenarioError(
-                f"unknown plant {plant!r}; allowed: {', '.join(map(repr, PLANTS))}",
-                self.source_file,
-                "robot.plant",
-            )
+        self._check_choice("plant", plant, PLANTS, "robot.plant")
         return dataclasses.replace(self, robot=dataclasses.replace(self.robot, plant=plant))
 
     def with_frame(self, frame: str) -> Scenario:
@@ -636,12 +640,7 @@ class Scenario(_ArrayEq):
         Raises:
             ScenarioError: for an unknown frame.
         """
-        if frame not in FRAMES:
-            raise ScenarioError(
-                f"unknown frame {frame!r}; allowed: {', '.join(map(repr, FRAMES))}",
-                self.source_file,
-                "orientation.frame",
-            )
+        self._check_choice("frame", frame, FRAMES, "orientation.frame")
         defaults = THESIS_SIMULATION[frame]
         poles = {f"pole_{pn}": getattr(defaults, pn) for pn in self.controller.defaulted_poles}
         return dataclasses.replace(
