@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 __all__ = ["SafetyLimits", "SafetySupervisor", "SafeStop", "REASONS"]
 
@@ -74,8 +75,7 @@ class SafetySupervisor:
 
     def clip_torque(self, tau: np.ndarray) -> None:
         """Clip τ in place to ±τ_max and count saturated cycles."""
-        if np.any(np.abs(tau) > self._tau_max):
-            np.clip(tau, -self._tau_max, self._tau_max, out=tau)
+        if _clip(tau, self._tau_max):
             self.saturated_steps += 1
             self.saturation_count += 1
         else:
@@ -104,17 +104,15 @@ class SafetySupervisor:
             motor_saturated: the spool motor is at its torque limit.
         """
         code = 0
-        if not (
-            math.isfinite(float(q @ q)) and math.isfinite(float(dq @ dq))
-            and math.isfinite(float(tau @ tau))
-        ):  # fmt: skip
+        state = _joint_state_code(q, dq, tau, self._dq_lim, self._q_lo, self._q_hi)
+        if state == 1:
             code, self.detail = 1, ""
         elif self.saturated_steps >= self.limits.torque_saturation_steps:
             code, self.detail = 2, f"{self.saturated_steps} consecutive cycles"
-        elif np.any(np.abs(dq) > self._dq_lim):
+        elif state == 3:
             j = int(np.argmax(np.abs(dq) / self._dq_lim))
             code, self.detail = 3, f"joint {j + 1}: |dq| = {abs(dq[j]):.3f} rad/s"
-        elif np.any(q < self._q_lo) or np.any(q > self._q_hi):
+        elif state == 4:
             j = int(np.argmax(np.maximum(self._q_lo - q, q - self._q_hi)))
             code, self.detail = 4, f"joint {j + 1}: q = {math.degrees(q[j]):.2f} deg"
         elif path_active and not feasible:
@@ -136,6 +134,36 @@ class SafetySupervisor:
         """Machine-readable reason of the last non-zero code, with its detail."""
         name = REASONS[self.code][0]
         return f"{name}: {self.detail}" if self.detail else name
+
+
+@njit(cache=True, nogil=True)
+def _clip(tau, tau_max):  # pragma: no cover - compiled
+    """Clip τ to ±τ_max in place; True if any entry was clipped."""
+    hit = False
+    for i in range(tau.shape[0]):
+        if tau[i] > tau_max[i]:
+            tau[i] = tau_max[i]
+            hit = True
+        elif tau[i] < -tau_max[i]:
+            tau[i] = -tau_max[i]
+            hit = True
+    return hit
+
+
+@njit(cache=True, nogil=True)
+def _joint_state_code(q, dq, tau, dq_lim, q_lo, q_hi):  # pragma: no cover - compiled
+    """1: a value is not finite; 3: a joint velocity over its bound; 4: a joint position past
+    its margin; 0: none (in this order of priority, as in SafetySupervisor.check)."""
+    for i in range(q.shape[0]):
+        if not (np.isfinite(q[i]) and np.isfinite(dq[i]) and np.isfinite(tau[i])):
+            return 1
+    for i in range(q.shape[0]):
+        if abs(dq[i]) > dq_lim[i]:
+            return 3
+    for i in range(q.shape[0]):
+        if q[i] < q_lo[i] or q[i] > q_hi[i]:
+            return 4
+    return 0
 
 
 class SafeStop:

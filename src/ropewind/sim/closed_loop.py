@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ropewind import __version__
 from ropewind.control.computed_torque import ComputedTorqueController
@@ -241,7 +242,6 @@ def run(
     tau_ext_hat = np.zeros(n)  # the controller's estimate
     tau_ext_est = np.zeros(n)  # estimate incl. injected bias and noise
     tau_plant = np.zeros(n)  # external + friction torque on the plant
-    wrench = np.zeros(6)
     rope_force = np.zeros(3)
     lag_s = sc.robot.tau_ext_estimate_lag_s
     lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
@@ -283,15 +283,12 @@ def run(
             leave = rope.step(t, ws_plant.p, ws_plant.R[:, 2])
             intact = faults.rope_intact(t)
             tension = tau_m / r_a if intact else 0.0
-            to_leave = leave - ws_plant.p
-            dist = math.sqrt(float(to_leave @ to_leave))
-            rope_force[:] = (tension / dist) * to_leave if dist > 1e-9 else 0.0
-            wrench[:3] = rope_force
-            # The motor's reaction torque acts on the housing about the spool axis.
-            wrench[3:] = (-tau_m if intact else 0.0) * ws_plant.R[:, 2]
-            np.dot(ws_plant.J.T, wrench, out=tau_ext)  # τ_ext = Jᵀ F
-            tau_ext_hat *= lag
-            tau_ext_hat += ((1.0 - lag) * est_gain) * tau_ext
+            # τ_ext = Jᵀ [F; m]: the rope's pull and the motor's reaction torque about the
+            # spool axis on the housing; then the robot's lagged estimate of it.
+            _rope_torque(
+                ws_plant.T, ws_plant.J, leave, tension, -tau_m if intact else 0.0, lag,
+                est_gain, rope_force, tau_ext, tau_ext_hat,
+            )  # fmt: skip
             tau_ext_est[:] = tau_ext_hat
             faults.corrupt_estimate(tau_ext_est)
             q_m, dq_m = faults.measure(q, dq)
@@ -468,3 +465,22 @@ def summarise(
         "wall_time_s": float(wall_s),
         "version": __version__,
     }
+
+
+@njit(cache=True, nogil=True)
+def _rope_torque(
+    T, J, leave, tension, moment, lag, gain, force, tau_ext, tau_hat
+):  # pragma: no cover
+    """force = tension towards the leave point; τ_ext = Jᵀ [force; moment·z_tcp];
+    τ̂ ← lag·τ̂ + (1 − lag)·gain·τ_ext (first-order lag of the estimate)."""
+    d0 = leave[0] - T[0, 3]
+    d1 = leave[1] - T[1, 3]
+    d2 = leave[2] - T[2, 3]
+    dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    k = tension / dist if dist > 1e-9 else 0.0
+    force[0], force[1], force[2] = k * d0, k * d1, k * d2
+    m0, m1, m2 = moment * T[0, 2], moment * T[1, 2], moment * T[2, 2]
+    for j in range(tau_ext.shape[0]):
+        tau_ext[j] = (J[0, j] * force[0] + J[1, j] * force[1] + J[2, j] * force[2]
+                      + J[3, j] * m0 + J[4, j] * m1 + J[5, j] * m2)  # fmt: skip
+        tau_hat[j] = lag * tau_hat[j] + (1.0 - lag) * gain * tau_ext[j]

@@ -230,10 +230,14 @@ def _planned_dynamics(setup) -> tuple[float, float]:
     curve = setup.curve
     ref = setup.reference
     v = sc.motion.v_max_m_s
-    L = curve.length
     dt = 0.02
-    s = np.arange(0.0, L, v * dt)
-    th = np.array([curve.theta_at_arc_length(x) for x in s])
+    # ϑ(s) from a dense table of the arc length (trapezoidal ‖σ′‖; 2e-5 steps in ϑ make it
+    # exact far below what 20 ms samples of a planning estimate need).
+    th_fine = np.linspace(0.0, 1.0, 50001)
+    speed = np.linalg.norm(curve(th_fine, order=1), axis=1)
+    s_fine = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(th_fine))])
+    s = np.arange(0.0, s_fine[-1], v * dt)
+    th = np.interp(s, s_fine, th_fine)
     q = np.array([ref(t) for t in th])
     dq = np.gradient(q, dt, axis=0)
     ddq = np.gradient(dq, dt, axis=0)
