@@ -120,9 +120,9 @@ def _load_scenario(path: str | None, plant: str | None = None):
 
 
 def _robot_for(sc):
-    from ropewind.robot import lwr4
+    from ropewind.sim.setup import robot_for
 
-    return lwr4(tool_offset=sc.robot.tool_offset_m)
+    return robot_for(sc)
 
 
 def _fmt(x, digits: int) -> str:
@@ -334,6 +334,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "  min margin per joint [deg]: "
             + "  ".join(f"q{i + 1} {m:.1f}" for i, m in enumerate(per_joint))
         )
+        from ropewind.sim.preflight import check_plan
+
+        pre = check_plan(sc, robot, curve, ref)
+        reach["preflight"] = pre.to_dict()
+        print(f"pre-flight: {'all checks pass' if pre.ok else 'FAILED'}")
+        for c in pre.checks:
+            print(f"  {'pass' if c.passed else 'FAIL'}  {c.name}: {c.detail}")
     fig = fig_plan(
         pts,
         curve(np.linspace(0.0, 1.0, 2000)),
@@ -356,7 +363,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     }
     (out / "plan.json").write_text(json.dumps(summary, indent=2))
     print(f"written: {png}, {out / 'plan_points.csv'}, {out / 'plan.json'}")
-    return EXIT_OK if reach["reachable"] else EXIT_FAILED
+    ok = reach["reachable"] and reach.get("preflight", {"ok": True})["ok"]
+    return EXIT_OK if ok else EXIT_FAILED
 
 
 def _print_points(pts: np.ndarray, head: int = 8) -> None:

@@ -26,7 +26,9 @@ import numpy as np
 
 from ropewind.exceptions import RopewindError
 
-__all__ = ["Check", "PreflightReport", "PreflightError", "preflight", "segment_distance"]
+__all__ = [
+    "Check", "PreflightReport", "PreflightError", "preflight", "check_plan", "segment_distance"
+]
 
 SPOOL_CLEARANCE_MARGIN_M = 0.005  # required gap between spool and rod surface [m]
 WRIST_MARGIN_DEG = 10.0  # |q6| must stay above this (axes 5 and 7 not aligned) [deg]
@@ -104,10 +106,11 @@ def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 def preflight(setup) -> PreflightReport:
     """Run every check on a prepared ``WindingSetup`` (its joint reference is already planned:
     an unreachable path fails earlier, in the planner, with the first bad sample)."""
-    sc = setup.scenario
-    robot = setup.robot
-    curve = setup.curve
-    ref = setup.reference
+    return check_plan(setup.scenario, setup.robot, setup.curve, setup.reference)
+
+
+def check_plan(sc, robot, curve, ref) -> PreflightReport:
+    """Every check for a scenario, its robot, its path and the planned joint reference."""
     checks: list[Check] = []
 
     # Joint limits, wrist and elbow singularities along the planned reference.
@@ -198,7 +201,7 @@ def preflight(setup) -> PreflightReport:
             )
 
     # Peak joint torques and velocities at the planned speed (inverse dynamics of the reference).
-    tau_r, dq_r = _planned_dynamics(setup)
+    tau_r, dq_r = _planned_dynamics(sc, robot, curve, ref)
     checks.append(
         Check(
             "planned_torque_ratio",
@@ -222,13 +225,9 @@ def preflight(setup) -> PreflightReport:
     return PreflightReport(tuple(checks), {"max_curvature_1_m": float(kappa.max())})
 
 
-def _planned_dynamics(setup) -> tuple[float, float]:
+def _planned_dynamics(sc, robot, curve, ref) -> tuple[float, float]:
     """Max |τ|/τ_max and |q̇|/q̇_max of the reference traversed at v_max (arc length s(t)
     linear in t; the rope pulls towards the anchor with the set tension)."""
-    sc = setup.scenario
-    robot = setup.robot
-    curve = setup.curve
-    ref = setup.reference
     v = sc.motion.v_max_m_s
     dt = 0.02
     # ϑ(s) from a dense table of the arc length (trapezoidal ‖σ′‖; 2e-5 steps in ϑ make it

@@ -22,7 +22,7 @@ from ropewind.path import teach as teach_mod
 from ropewind.robot import lwr4
 from ropewind.winding.spool import SpoolOrientation, desired_rotation
 
-__all__ = ["WindingSetup", "build_setup", "build_path", "plan_reference"]
+__all__ = ["WindingSetup", "build_setup", "build_path", "plan_reference", "robot_for"]
 
 #: The initial configuration is the start configuration moved by this much per joint [rad],
 #: towards the middle of each joint's range, so that the computed-torque approach of the first
@@ -96,15 +96,22 @@ def plan_reference(scenario, robot, curve, n_samples: int = REFERENCE_SAMPLES) -
     return plan_joint_reference(robot, curve, B_d)
 
 
+def robot_for(scenario):
+    """The robot model of a scenario: with the rigid plant and ``reduced_inertia``, the arm
+    with its joint-torque loop, M + B̃ (Eq. 2.61), in plant and controllers alike."""
+    rc = scenario.robot
+    if rc.model != "lwr4":
+        raise InvalidInputError(f"robot model {rc.model!r} is not supported (allowed: lwr4)")
+    robot = lwr4(tool_offset=rc.tool_offset_m)
+    if rc.plant == "rigid" and rc.reduced_inertia:
+        robot = lwr4(tool_offset=rc.tool_offset_m, armature=robot.reduced_inertia)
+    return robot
+
+
 def build_setup(scenario) -> WindingSetup:
     """Prepare a run: robot, path, spool orientation, start and initial configurations."""
     sc = scenario
-    if sc.robot.model != "lwr4":
-        raise InvalidInputError(f"robot model {sc.robot.model!r} is not supported (allowed: lwr4)")
-    rigid_with_loop = sc.robot.plant == "rigid" and sc.robot.reduced_inertia
-    robot = lwr4(tool_offset=sc.robot.tool_offset_m)
-    if rigid_with_loop:  # M + B̃ (Eq. 2.61) in plant and controllers alike
-        robot = lwr4(tool_offset=sc.robot.tool_offset_m, armature=robot.reduced_inertia)
+    robot = robot_for(sc)
     curve = build_path(sc)
     spool = SpoolOrientation(
         curve,
