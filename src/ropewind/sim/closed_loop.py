@@ -30,7 +30,6 @@ from ropewind.control.path_following import PathFollowingController, PathFollowi
 from ropewind.control.setpoint_filter import SetpointFilter
 from ropewind.control.supervisor import SafeStop, SafetyLimits, SafetySupervisor
 from ropewind.exceptions import InvalidInputError
-from ropewind.frames import ParallelTransportFrame
 from ropewind.sim.faults import FaultInjector, plant_robot
 from ropewind.sim.log import LogWriter, RunLog, read_log
 from ropewind.sim.plant import FlexiblePlant, RigidPlant
@@ -178,7 +177,7 @@ def run(
     )
     pf = PathFollowingController(
         robot, setup.curve, setup.spool, gains, q_ref=setup.reference, added_inertia=added,
-        pt_frame=ParallelTransportFrame(setup.curve),
+        pt_frame=setup.pt_frame,
         orientation_feedforward=sc.controller.orientation_feedforward, dt=dt,
     )  # fmt: skip
     eta_target = np.zeros(1)

@@ -46,6 +46,7 @@ class WindingSetup:
         p_start: TCP position of the start configuration [m], shape (3,).
         added_inertia: B̃ of Eq. (2.61) used by the controllers [kg m²], shape (7,).
         reference: the planned null-space reference q_ref(ϑ).
+        pt_frame: the precomputed parallel transport frame of the path (controller frame).
     """
 
     scenario: object
@@ -58,6 +59,7 @@ class WindingSetup:
     p_start: np.ndarray
     added_inertia: np.ndarray
     reference: JointReference
+    pt_frame: ParallelTransportFrame
 
 
 def build_path(scenario) -> QuarticSpline:
@@ -142,4 +144,6 @@ def build_setup(scenario) -> WindingSetup:
         added = np.array(reduced_inertia(FlexibleJointParams()))
     else:
         added = np.zeros(robot.dof)
-    return WindingSetup(sc, robot, curve, spool, q_start, psi, q_init, p_start, added, reference)
+    return WindingSetup(
+        sc, robot, curve, spool, q_start, psi, q_init, p_start, added, reference, pt
+    )
