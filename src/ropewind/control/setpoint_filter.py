@@ -34,12 +34,12 @@ it by at most the factor (1 + dt·max g) = (1 + 2λ_f e⁻² dt), see :func:`vel
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import scipy.linalg
 from numba import njit
 
+from ropewind._checks import finite_float
 from ropewind.exceptions import InvalidInputError
 
 __all__ = [
@@ -68,7 +68,7 @@ def triple_pole_coefficients(pole: float) -> tuple[float, float, float]:
     Raises:
         InvalidInputError: if ``pole`` is not finite and negative.
     """
-    lam = _finite(pole, "pole")
+    lam = finite_float(pole, "pole")
     if lam >= 0.0:
         raise InvalidInputError(f"pole must be negative [rad/s] (a stable filter), got {pole!r}")
     lf = -lam
@@ -91,16 +91,6 @@ def velocity_bound_factor(pole: float, dt: float) -> float:
         1 + 2 λ_f e⁻² dt (dimensionless).
     """
     return 1.0 + 2.0 * abs(float(pole)) * math.exp(-2.0) * float(dt)
-
-
-def _finite(value: Any, name: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise InvalidInputError(f"{name} must be a real number, got {value!r}") from exc
-    if isinstance(value, bool) or not math.isfinite(out):
-        raise InvalidInputError(f"{name} must be a finite real number, got {value!r}")
-    return out
 
 
 class SetpointFilter:
@@ -138,14 +128,14 @@ class SetpointFilter:
             raise InvalidInputError(f"n_channels must be a positive int, got {n_channels!r}")
         if n_channels < 1:
             raise InvalidInputError(f"n_channels must be >= 1, got {n_channels}")
-        dt_f = _finite(dt, "dt")
+        dt_f = finite_float(dt, "dt")
         if dt_f <= 0.0:
             raise InvalidInputError(f"dt must be > 0 [s], got {dt!r}")
         if coefficients is None:
             a0, a1, a2 = triple_pole_coefficients(pole)
         else:
             try:
-                a0, a1, a2 = (_finite(c, "coefficient") for c in coefficients)
+                a0, a1, a2 = (finite_float(c, "coefficient") for c in coefficients)
             except (TypeError, ValueError) as exc:
                 raise InvalidInputError(
                     f"coefficients must be three finite numbers (a0, a1, a2), got {coefficients!r}"

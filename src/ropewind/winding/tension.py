@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ropewind._checks import finite_float
 from ropewind.exceptions import InvalidInputError
 
 __all__ = [
@@ -52,18 +53,8 @@ the robot controller is dominated by the sample-and-hold delay of one cycle. A f
 of 1 ms (≈ 160 Hz bandwidth) captures both, and is conservative (slower than the current loop)."""
 
 
-def _finite(value: Any, name: str, unit: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise InvalidInputError(f"{name} must be a real number [{unit}], got {value!r}") from exc
-    if isinstance(value, bool) or not math.isfinite(out):
-        raise InvalidInputError(f"{name} must be a finite real number [{unit}], got {value!r}")
-    return out
-
-
 def _positive(value: Any, name: str, unit: str) -> float:
-    out = _finite(value, name, unit)
+    out = finite_float(value, name, unit)
     if out <= 0.0:
         raise InvalidInputError(f"{name} must be > 0 [{unit}], got {value!r}")
     return out
@@ -84,7 +75,7 @@ def desired_motor_torque(tension_N: float, spool_radius_m: float) -> float:
     Raises:
         InvalidInputError: for a negative or non-finite tension, or a non-positive radius.
     """
-    F = _finite(tension_N, "tension_N", "N")
+    F = finite_float(tension_N, "tension_N", "N")
     if F < 0.0:
         raise InvalidInputError(f"tension_N must be >= 0 [N] (a rope can only pull), got {F!r}")
     r_a = _positive(spool_radius_m, "spool_radius_m", "m")
@@ -171,7 +162,7 @@ class SpoolMotor:
         dt: float = 1e-3,
     ) -> None:
         self.torque_limit_Nm = _positive(torque_limit_Nm, "torque_limit_Nm", "N m")
-        self.time_constant_s = _finite(time_constant_s, "time_constant_s", "s")
+        self.time_constant_s = finite_float(time_constant_s, "time_constant_s", "s")
         if self.time_constant_s < 0.0:
             raise InvalidInputError(f"time_constant_s must be >= 0 [s], got {time_constant_s!r}")
         self.dt = _positive(dt, "dt", "s")
@@ -188,7 +179,7 @@ class SpoolMotor:
         Args:
             torque_Nm: initial torque [N·m], clipped to the limit.
         """
-        t = _finite(torque_Nm, "torque_Nm", "N m")
+        t = finite_float(torque_Nm, "torque_Nm", "N m")
         self.torque = min(max(t, -self.torque_limit_Nm), self.torque_limit_Nm)
         self.saturated = False
 
