@@ -34,48 +34,11 @@ def test_flexible_plant_holds_static_equilibrium():
     np.testing.assert_allclose(plant.q, q0, atol=TOL_HOLD_RAD)
 
 
-TOL_ABA_REL = 1e-12  # the compiled ABA against Pinocchio's (both exact; rounding only)
-
-
-def _models():
-    import dataclasses
-
-    from ropewind.sim.faults import plant_robot
+def test_compiled_and_pinocchio_rk4_plants_agree(rng):
     from ropewind.sim.scenario import default_scenario
     from ropewind.sim.setup import robot_for
 
-    sc = default_scenario()
-    base = robot_for(sc)  # with the armature B̃ (reduced inertia)
-    heavy = plant_robot(base, dataclasses.replace(sc.faults, mass_scale=1.2, payload_kg=1.0))
-    return {"lwr4": lwr4(), "tool 0.1 m": lwr4(tool_offset=0.1), "armature": base,
-            "mass x1.2 + payload": heavy}  # fmt: skip
-
-
-def test_compiled_aba_matches_pinocchio(rng):
-    """The plant's compiled articulated-body algorithm is Pinocchio's ABA to rounding, for the
-    plain arm, a tool, the armature of the reduced model, and a mismatched plant."""
-    import pinocchio as pin
-
-    from ropewind.sim.plant import _aba, serial_chain
-
-    for name, robot in _models().items():
-        m = robot.pin_model
-        d = m.createData()
-        chain = serial_chain(m)
-        assert chain is not None, name
-        work, scr, out = np.zeros((4, 7, 6, 6)), np.zeros((3, 6, 6)), np.zeros(7)
-        for _ in range(200):
-            q = rng.uniform(robot.q_min, robot.q_max)
-            dq = rng.normal(size=7)
-            u = 20.0 * rng.normal(size=7)
-            _aba(q, dq, u, *chain, out, work, scr)
-            ref = pin.aba(m, d, q, dq, u)
-            err = np.abs(out - ref).max() / max(1.0, np.abs(ref).max())
-            assert err < TOL_ABA_REL, (name, err)
-
-
-def test_compiled_and_pinocchio_rk4_plants_agree(rng):
-    robot = _models()["armature"]
+    robot = robot_for(default_scenario())  # with the armature B̃ (reduced inertia)
     a, b = RigidPlant(robot, dt=1e-3), RigidPlant(robot, dt=1e-3)
     b._chain = None  # the Pinocchio path
     q0 = np.radians([10.0, 40.0, -15.0, -70.0, 20.0, 45.0, 30.0])

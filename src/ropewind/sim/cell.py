@@ -10,6 +10,12 @@ wrap angles) is kept in its attributes for the log.
 Each period: the rope (taut-rope tracker: where the rope leaves its last contact) and the spool
 motor give the force on the TCP (Eq. 4.1); the plant feels it through Jᵀ, the robot's estimate
 of it lags (``robot.tau_ext_estimate_lag_s``); the faults corrupt what is measured.
+
+A period of the rigid plant of a serial chain (the LWR) is one compiled call: RK4 of the
+forward dynamics, the TCP kinematics, the rope tracker and the rope torque
+(:func:`_rigid_period`); each call from Python costs about as much as the arithmetic it
+starts, and the simulation makes 1000 periods per simulated second. Other plants step in
+Python and sense in one compiled call (:func:`_sense_kernel`).
 """
 
 from __future__ import annotations
@@ -19,10 +25,11 @@ import math
 import numpy as np
 from numba import njit
 
+from ropewind.robot.chain import rk4_aba, serial_chain, tcp_kinematics, tcp_placement
 from ropewind.robot.interface import RobotState
 from ropewind.sim.faults import FaultInjector, plant_robot
 from ropewind.sim.plant import FlexiblePlant, RigidPlant
-from ropewind.winding.rope import RopeTracker
+from ropewind.winding.rope import RopeTracker, rope_step_kernel
 from ropewind.winding.tension import SpoolMotor
 
 __all__ = ["SimulatedRobot", "warm_up_cell"]
@@ -62,6 +69,19 @@ class SimulatedRobot:
         self._r_a = sc.rope.spool_radius_m
         self.rope = RopeTracker(sc.rope.anchor, sc.rods, spool_radius_m=self._r_a)
         self._ws = robot.workspace()
+        # The compiled kinematics of the plant's chain (same kinematics as the controller's
+        # model; only masses may differ), else Pinocchio's (_sense_pinocchio).
+        pm = plant_model.pin_model
+        chain = serial_chain(pm)
+        tcp = tcp_placement(pm, plant_model.tcp_frame_id) if chain is not None else None
+        self._kin = None if tcp is None else (chain[0], chain[1], tcp)
+        self._fused = self._kin is not None and getattr(self.plant, "_chain", None) is not None
+        self.T = np.eye(4)
+        self.J = np.zeros((6, n))
+        self._kscr = np.zeros((n + 1, 4, 3))
+        # TCP position and spool axis for the rope tracker; [2, 0]: Σ q² + q̇² (finite or not)
+        self._pb = np.zeros((3, 3))
+        self._u_extra = np.zeros(n)  # friction on the plant's joints
         lag_s = sc.robot.tau_ext_estimate_lag_s
         self._lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
         self._est_gain = sc.robot.tau_ext_estimate_gain
@@ -83,11 +103,11 @@ class SimulatedRobot:
 
     @property
     def p(self) -> np.ndarray:
-        return self._ws.p
+        return self.T[:3, 3]
 
     @property
     def R(self) -> np.ndarray:
-        return self._ws.R
+        return self.T[:3, :3]
 
     @property
     def wrap_deg(self) -> np.ndarray:
@@ -96,8 +116,7 @@ class SimulatedRobot:
     @property
     def diverged(self) -> bool:
         """The simulated arm's state is no longer finite (nothing can be simulated)."""
-        q, dq = self.plant.q, self.plant.dq
-        return not (math.isfinite(float(q @ q)) and math.isfinite(float(dq @ dq)))
+        return not math.isfinite(self._pb[2, 0])  # Σ q² + q̇², set by the sense kernel
 
     # ------------------------------------------------------------------ RobotInterface
     def reset(self, q: np.ndarray | None = None) -> RobotState:
@@ -123,12 +142,33 @@ class SimulatedRobot:
     def send(self, tau: np.ndarray, tau_m_cmd: float) -> None:
         """Advance the cell by one period with τ [N m] (7,) and the spool motor command [N m]
         held constant, then measure the new state."""
-        np.add(self.tau_ext_true, self.faults.joint_friction(self.plant.dq), out=self._tau_plant)
-        self.plant.step(self.faults.delayed(tau), self._tau_plant)
+        f = self.faults
+        st = self.state
+        tau = f.delayed(tau)
+        extra = f.joint_friction(self.plant.dq)  # zeros without friction
         self.motor.step(tau_m_cmd)
-        self.state.seq += 1
-        self.state.t = self.state.seq * self.dt
-        self._sense()
+        st.seq += 1
+        st.t = t = st.seq * self.dt
+        if not self._fused:
+            np.add(self.tau_ext_true, extra, out=self._tau_plant)
+            self.plant.step(tau, self._tau_plant)
+            self._sense()
+            return
+        pl = self.plant
+        intact = f.rope_intact(t)
+        tau_m = self.motor.torque
+        E, p, inertia, arm, a0 = pl._chain
+        ne = _rigid_period(
+            pl.q, pl.dq, tau, extra, pl.dt / pl.substeps, pl.substeps, E, p, inertia, arm, a0,
+            pl.ddq, pl._work, pl._scr, pl._st, pl._u, self._kin[2], self.T, self.J, self._kscr,
+            t, self._pb, self.rope.leave_point, *self.rope.kernel_state,
+            tau_m / self._r_a if intact else 0.0, -tau_m if intact else 0.0, self._lag,
+            self._est_gain, self.rope_force, self.tau_ext_true, self._tau_hat, st.q, st.dq,
+            st.tau_ext,
+        )  # fmt: skip
+        if ne:
+            self.rope.record(ne)
+        self._measure(intact, tau_m)
 
     def close(self) -> None:
         pass
@@ -136,25 +176,47 @@ class SimulatedRobot:
     def _sense(self) -> None:
         """Rope force, external torque and its estimate, the measured state at this instant."""
         st = self.state
-        ws = self._ws
-        ws.update_kinematics(self.plant.q)
-        leave = self.rope.step(st.t, ws.p, ws.R[:, 2])
         intact = self.faults.rope_intact(st.t)
         tau_m = self.motor.torque
         tension = tau_m / self._r_a if intact else 0.0
-        # τ_ext = Jᵀ [F; m]: the rope's pull and the motor's reaction torque about the spool
-        # axis on the housing; then the robot's lagged estimate of it.
-        _rope_torque(
-            ws.T, ws.J, leave, tension, -tau_m if intact else 0.0, self._lag, self._est_gain,
-            self.rope_force, self.tau_ext_true, self._tau_hat,
-        )  # fmt: skip
-        st.tau_ext[:] = self._tau_hat
-        self.faults.corrupt_estimate(st.tau_ext)
-        q_m, dq_m = self.faults.measure(self.plant.q, self.plant.dq)
-        st.q[:] = q_m
-        st.dq[:] = dq_m
+        moment = -tau_m if intact else 0.0
+        if self._kin is None:
+            ws = self._ws
+            ws.update_kinematics(self.plant.q)
+            self.T[:] = ws.T
+            self.J[:] = ws.J
+            leave = self.rope.step(st.t, ws.p, ws.R[:, 2])
+            _rope_torque(
+                ws.T, ws.J, leave, tension, moment, self._lag, self._est_gain,
+                self.rope_force, self.tau_ext_true, self._tau_hat,
+            )  # fmt: skip
+            st.q[:] = self.plant.q
+            st.dq[:] = self.plant.dq
+            st.tau_ext[:] = self._tau_hat
+            self._pb[2, 0] = float(st.q @ st.q + st.dq @ st.dq)
+        else:
+            E, p, tcp = self._kin
+            ne = _sense_kernel(
+                self.plant.q, self.plant.dq, E, p, tcp, self.T, self.J, self._kscr, st.t,
+                self._pb, self.rope.leave_point, *self.rope.kernel_state, tension, moment,
+                self._lag, self._est_gain, self.rope_force, self.tau_ext_true, self._tau_hat,
+                st.q, st.dq, st.tau_ext,
+            )  # fmt: skip
+            if ne:
+                self.rope.record(ne)
+        self._measure(intact, tau_m)
+
+    def _measure(self, intact: bool, tau_m: float) -> None:
+        """The faults of the measurement (on the true values already in the state)."""
+        st = self.state
+        f = self.faults
+        f.corrupt_estimate(st.tau_ext)
+        if f.noisy:
+            q_m, dq_m = f.measure(self.plant.q, self.plant.dq)
+            st.q[:] = q_m
+            st.dq[:] = dq_m
         st.tau_m = tau_m
-        st.tension = tension
+        st.tension = tau_m / self._r_a if intact else 0.0
         st.motor_saturated = self.motor.saturated
         self._fresh = True
 
@@ -190,3 +252,43 @@ def _rope_torque(
         tau_ext[j] = (J[0, j] * force[0] + J[1, j] * force[1] + J[2, j] * force[2]
                       + J[3, j] * m0 + J[4, j] * m1 + J[5, j] * m2)  # fmt: skip
         tau_hat[j] = lag * tau_hat[j] + (1.0 - lag) * gain * tau_ext[j]
+
+
+@njit(cache=True, nogil=True)
+def _sense_kernel(
+    q, dq, E, p, tcp, T, J, kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension, moment,
+    lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas,
+):  # pragma: no cover - compiled
+    """TCP kinematics, the rope tracker, the rope torque and its estimate, and the measured
+    state (before the faults); returns the rope tracker's number of events."""
+    tcp_kinematics(q, E, p, tcp, T, J, kscr)
+    for r in range(3):
+        pb[0, r] = T[r, 3]
+        pb[1, r] = T[r, 2]
+    ne = rope_step_kernel(t, pb[0], pb[1], G, W, IW, S, prm, EV, wrapdeg)
+    _rope_torque(T, J, leave, tension, moment, lag, gain, force, tau_ext, tau_hat)
+    s = 0.0
+    for j in range(q.shape[0]):
+        q_meas[j] = q[j]
+        dq_meas[j] = dq[j]
+        tau_ext_meas[j] = tau_hat[j]
+        s += q[j] * q[j] + dq[j] * dq[j]
+    pb[2, 0] = s  # not finite once the plant diverged
+    return ne
+
+
+@njit(cache=True, nogil=True)
+def _rigid_period(
+    q, dq, tau, extra, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st, u, tcp, T, J,
+    kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension, moment, lag, gain, force,
+    tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas,
+):  # pragma: no cover - compiled
+    """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
+    then :func:`_sense_kernel` at the new state."""
+    for j in range(q.shape[0]):
+        u[j] = tau[j] + tau_ext[j] + extra[j]
+    rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st)
+    return _sense_kernel(
+        q, dq, E, p, tcp, T, J, kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension,
+        moment, lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas,
+    )

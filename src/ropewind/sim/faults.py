@@ -68,14 +68,14 @@ class FaultInjector:
         self._has_friction = bool(np.any(self._fc) or np.any(self._fv))
         self._bias = np.asarray(faults.tau_ext_bias_Nm, dtype=float)
         self._has_bias = bool(np.any(self._bias))
-        self._noisy = faults.noise_q_rad > 0.0 or faults.noise_dq_rad_s > 0.0
+        self.noisy = faults.noise_q_rad > 0.0 or faults.noise_dq_rad_s > 0.0
         self._delay = np.zeros((faults.delay_steps + 1, dof))
         self._k = 0
 
     def measure(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The measured state: the true one plus white noise (buffers owned by the injector;
         without noise, the true state itself)."""
-        if not self._noisy:
+        if not self.noisy:
             return q, dq
         self.q_meas[:] = q
         self.dq_meas[:] = dq

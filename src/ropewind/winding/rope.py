@@ -66,6 +66,7 @@ __all__ = [
     "Wrap",
     "RopeEvent",
     "RopeTracker",
+    "rope_step_kernel",
     "RodResult",
     "RopeCheckResult",
     "check_rope",
@@ -387,7 +388,7 @@ def _detect(t, p, G, W, IW, S, prm, EV, wrapdeg, P):
 
 
 @njit(cache=True, nogil=True)
-def _step(t, p, b, G, W, IW, S, prm, EV, wrapdeg):
+def rope_step_kernel(t, p, b, G, W, IW, S, prm, EV, wrapdeg):
     """One sample: update the last wrap, pop/push, then the free segment and the snag test.
 
     Returns the number of events of this sample (rows of EV).
@@ -445,7 +446,7 @@ def _run(
     """Run _step over K samples and write the outputs; returns (#events, error flag)."""
     n_ev = 0
     for k in range(t.shape[0]):
-        ne = _step(t[k], P[k], B[k], G, W, IW, S, prm, EV, wrapdeg)
+        ne = rope_step_kernel(t[k], P[k], B[k], G, W, IW, S, prm, EV, wrapdeg)
         for e in range(ne):
             if n_ev < o_ev.shape[0]:
                 for c in range(4):
@@ -675,15 +676,20 @@ class RopeTracker:
         Raises:
             RopewindError: more than ``MAX_WRAPS`` wraps (a degenerate trajectory).
         """
-        ne = _step(
-            t, p_spool, spool_axis, self._G, self._W, self._IW, self._S, self._prm, self._EV,
-            self.wrap_deg,
-        )  # fmt: skip
+        ne = rope_step_kernel(t, p_spool, spool_axis, *self.kernel_state)
         if ne:
-            self._record(ne)
+            self.record(ne)
         return self.leave_point
 
-    def _record(self, ne: int) -> None:
+    @property
+    def kernel_state(self) -> tuple:
+        """The arrays of the compiled step :func:`rope_step_kernel` after (t, p, b), for a
+        caller that steps the tracker from its own compiled code; it must then call
+        :meth:`record` with the kernel's return value when that is not 0."""
+        return (self._G, self._W, self._IW, self._S, self._prm, self._EV, self.wrap_deg)
+
+    def record(self, ne: int) -> None:
+        """Keep the ``ne`` events of the last compiled step (and raise for too many wraps)."""
         for e in range(ne):
             t, kind, rod, value = self._EV[e]
             self.events.append(

@@ -1,0 +1,298 @@
+"""Compiled dynamics and kinematics of a serial chain of revolute joints (the LWR).
+
+Pinocchio is the robot model of ropewind; this module repeats two of its algorithms in numba
+for the simulated plant only, because the simulation calls them thousands of times per second
+and each call of Pinocchio from Python costs more than its arithmetic (~2 µs for ABA, ~1.6 µs
+for a frame Jacobian, measured): the articulated-body algorithm with a classical RK4 step around
+it, and the TCP pose and Jacobian. Both are tested against Pinocchio to rounding
+(tests/robot/test_chain.py). The controller keeps using Pinocchio, so that plant and controller
+do not share an implementation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["serial_chain", "tcp_placement", "aba", "rk4_aba", "tcp_kinematics"]
+
+
+def serial_chain(model):
+    """The data of :func:`aba` for a Pinocchio model that is a serial chain of revolute joints
+    about their local z axes (joint i's parent is i − 1), or None for any other model.
+
+    Returns (E, p, inertia, armature, a0): joint placements in the parent (rotations (n, 3, 3),
+    translations (n, 3)), spatial inertias at the joint frames ((n, 6, 6), order [ω; v]), the
+    armature (n,), and the base acceleration [ω; v] that stands for gravity, −g.
+    """
+    n = model.nv
+    if model.njoints != n + 1 or any(model.parents[i] != i - 1 for i in range(1, n + 1)):
+        return None
+    if any(model.joints[i].shortname() != "JointModelRZ" for i in range(1, n + 1)):
+        return None
+    if np.any(np.asarray(model.damping)) or np.any(np.asarray(model.friction)):
+        return None  # not part of this ABA
+    E = np.array([model.jointPlacements[i].rotation for i in range(1, n + 1)])
+    p = np.array([model.jointPlacements[i].translation for i in range(1, n + 1)])
+    inertia = np.zeros((n, 6, 6))
+    for i in range(1, n + 1):
+        Y = model.inertias[i]
+        m, c, Ic = float(Y.mass), np.array(Y.lever), np.array(Y.inertia)
+        cx = _skew(c)
+        inertia[i - 1, :3, :3] = Ic + m * cx @ cx.T
+        inertia[i - 1, :3, 3:] = m * cx
+        inertia[i - 1, 3:, :3] = m * cx.T
+        inertia[i - 1, 3:, 3:] = m * np.eye(3)
+    a0 = np.zeros(6)
+    a0[3:] = -np.array(model.gravity.linear)
+    return E, p, inertia, np.array(model.armature, dtype=float), a0
+
+
+def _skew(v) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+@njit(cache=True, nogil=True)
+def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover - compiled
+    """Articulated-body algorithm (Featherstone, RBDA Table 7.1) for a serial chain of
+    revolute-z joints, spatial vectors [ω; v]: ddq = M(q)⁻¹ (u − C(q, dq) dq − g(q)), with the
+    armature added to each joint's articulated inertia (as Pinocchio's ABA does).
+
+    The motion transform parent → i is X = [Rᵀ 0; −Rᵀ[p]× Rᵀ] (R = E_i Rz(q_i), p the joint's
+    origin in the parent); it is never formed: X v, Xᵀ f and Xᵀ I X are done with R and p in
+    3×3 blocks, which halves the arithmetic of dense 6×6 products. For I = [A B; Bᵀ C],
+    Xᵀ I X = [A' + V + Vᵀ − W P, B' + W; (B' + W)ᵀ, C'] with A' = R A Rᵀ (same for B', C'),
+    P = [p]×, W = P C', V = P B'ᵀ.
+
+    work: (4, n, 6, 6) scratch: rotations R (work[0, i, :3, :3]), articulated inertias
+    (work[1]), and rows for v, c, pA, U, a (work[2, i, 0..4]); scr: (3, 6, 6) scratch.
+    """
+    n = q.shape[0]
+    Rs = work[0]
+    IA = work[1]
+    vec = work[2]  # vec[i, 0] = v_i, vec[i, 1] = c_i, vec[i, 2] = pA_i, vec[i, 3] = U_i,
+    #                vec[i, 4] = a_i
+    D = work[3, :, 0, 0]
+    uu = work[3, :, 0, 1]
+    tmp = scr[1, 0]
+    Q = scr[0]  # 3×3 blocks: Q[0:3] = A', Q[3:6, 0:3] = B', scr[2, 0:3] = C', scr[2, 3:6] = W
+    for i in range(n):
+        cq, sq = np.cos(q[i]), np.sin(q[i])
+        R = Rs[i]
+        for r in range(3):
+            R[r, 0] = E[i, r, 0] * cq + E[i, r, 1] * sq
+            R[r, 1] = -E[i, r, 0] * sq + E[i, r, 1] * cq
+            R[r, 2] = E[i, r, 2]
+        v = vec[i, 0]
+        if i == 0:
+            for r in range(6):
+                v[r] = 0.0
+        else:
+            # ω = Rᵀ ω_p; v = Rᵀ (v_p + ω_p × p)
+            vp = vec[i - 1, 0]
+            px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+            lx = vp[3] + vp[1] * pz - vp[2] * py
+            ly = vp[4] + vp[2] * px - vp[0] * pz
+            lz = vp[5] + vp[0] * py - vp[1] * px
+            for r in range(3):
+                v[r] = R[0, r] * vp[0] + R[1, r] * vp[1] + R[2, r] * vp[2]
+                v[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz
+        v[2] += dq[i]
+        # c = v × (S dq): motion cross product with S dq = dq e_ωz.
+        cvec = vec[i, 1]
+        w0, w1, w2, l0, l1, l2 = v[0], v[1], v[2], v[3], v[4], v[5]
+        d = dq[i]
+        cvec[0], cvec[1], cvec[2] = w1 * d, -w0 * d, 0.0
+        cvec[3], cvec[4], cvec[5] = l1 * d, -l0 * d, 0.0
+        # IA = I; pA = v ×* (I v).
+        for r in range(6):
+            acc = 0.0
+            for c in range(6):
+                IA[i, r, c] = inertia[i, r, c]
+                acc += inertia[i, r, c] * v[c]
+            tmp[r] = acc
+        h0, h1, h2, f0, f1, f2 = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[5]
+        pa = vec[i, 2]
+        # force cross: [ω×h + v×f; ω×f]
+        pa[0] = w1 * h2 - w2 * h1 + l1 * f2 - l2 * f1
+        pa[1] = w2 * h0 - w0 * h2 + l2 * f0 - l0 * f2
+        pa[2] = w0 * h1 - w1 * h0 + l0 * f1 - l1 * f0
+        pa[3] = w1 * f2 - w2 * f1
+        pa[4] = w2 * f0 - w0 * f2
+        pa[5] = w0 * f1 - w1 * f0
+    C = scr[2, 0:3]
+    W = scr[2, 3:6]
+    for i in range(n - 1, -1, -1):
+        U = vec[i, 3]
+        Ia = IA[i]
+        for r in range(6):
+            U[r] = Ia[r, 2]  # IA S, S = e_ωz
+        D[i] = U[2] + arm[i]
+        uu[i] = u[i] - vec[i, 2, 2]
+        if i == 0:
+            break
+        # Ia = IA − U Uᵀ / D; pa = pA + Ia c + U u / D.
+        cvec = vec[i, 1]
+        invD = 1.0 / D[i]
+        for r in range(6):
+            for c in range(6):
+                Ia[r, c] -= U[r] * U[c] * invD
+        pa = vec[i, 2]
+        for r in range(6):
+            acc = pa[r] + U[r] * uu[i] * invD
+            for c in range(6):
+                acc += Ia[r, c] * cvec[c]
+            tmp[r] = acc
+        R = Rs[i]
+        px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+        # Rotated blocks A' = R A Rᵀ, B' = R B Rᵀ, C' = R C Rᵀ (via Q rows 0-2, 3-5, C).
+        for b in range(3):
+            ro = 0 if b < 2 else 3  # row offset of the block in Ia
+            co = 0 if b == 0 else 3  # column offset
+            for r in range(3):  # S = R · block
+                for c in range(3):
+                    scr[1, 1 + r, c] = (R[r, 0] * Ia[ro, co + c] + R[r, 1] * Ia[ro + 1, co + c]
+                                        + R[r, 2] * Ia[ro + 2, co + c])  # fmt: skip
+            out = Q[0:3] if b == 0 else (Q[3:6] if b == 1 else C)
+            for r in range(3):  # out = S Rᵀ
+                for c in range(3):
+                    out[r, c] = (scr[1, 1 + r, 0] * R[c, 0] + scr[1, 1 + r, 1] * R[c, 1]
+                                 + scr[1, 1 + r, 2] * R[c, 2])  # fmt: skip
+        # W = P C' (columns p × C'[:, c]); V = P B'ᵀ (columns p × B'[c, :]), kept in scr[1, 1:4].
+        V = scr[1, 1:4]
+        for c in range(3):
+            W[0, c] = py * C[2, c] - pz * C[1, c]
+            W[1, c] = pz * C[0, c] - px * C[2, c]
+            W[2, c] = px * C[1, c] - py * C[0, c]
+            b0, b1, b2 = Q[3 + c, 0], Q[3 + c, 1], Q[3 + c, 2]
+            V[0, c] = py * b2 - pz * b1
+            V[1, c] = pz * b0 - px * b2
+            V[2, c] = px * b1 - py * b0
+        P = IA[i - 1]
+        for r in range(3):
+            # (W P) row r = W[r, :] × p
+            wp0 = W[r, 1] * pz - W[r, 2] * py
+            wp1 = W[r, 2] * px - W[r, 0] * pz
+            wp2 = W[r, 0] * py - W[r, 1] * px
+            P[r, 0] += Q[r, 0] + V[r, 0] + V[0, r] - wp0
+            P[r, 1] += Q[r, 1] + V[r, 1] + V[1, r] - wp1
+            P[r, 2] += Q[r, 2] + V[r, 2] + V[2, r] - wp2
+            for c in range(3):
+                tr = Q[3 + r, c] + W[r, c]
+                P[r, c + 3] += tr
+                P[c + 3, r] += tr
+                P[r + 3, c + 3] += C[r, c]
+        # Xᵀ pa: f_p = R f, n_p = R n + p × f_p.
+        fx = R[0, 0] * tmp[3] + R[0, 1] * tmp[4] + R[0, 2] * tmp[5]
+        fy = R[1, 0] * tmp[3] + R[1, 1] * tmp[4] + R[1, 2] * tmp[5]
+        fz = R[2, 0] * tmp[3] + R[2, 1] * tmp[4] + R[2, 2] * tmp[5]
+        pp = vec[i - 1, 2]
+        pp[0] += R[0, 0] * tmp[0] + R[0, 1] * tmp[1] + R[0, 2] * tmp[2] + py * fz - pz * fy
+        pp[1] += R[1, 0] * tmp[0] + R[1, 1] * tmp[1] + R[1, 2] * tmp[2] + pz * fx - px * fz
+        pp[2] += R[2, 0] * tmp[0] + R[2, 1] * tmp[1] + R[2, 2] * tmp[2] + px * fy - py * fx
+        pp[3] += fx
+        pp[4] += fy
+        pp[5] += fz
+    for i in range(n):
+        a = vec[i, 4]
+        cvec = vec[i, 1]
+        ap = a0 if i == 0 else vec[i - 1, 4]
+        # a = X a_p + c: α = Rᵀ α_p; lin = Rᵀ (a_p + α_p × p)
+        R = Rs[i]
+        px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+        lx = ap[3] + ap[1] * pz - ap[2] * py
+        ly = ap[4] + ap[2] * px - ap[0] * pz
+        lz = ap[5] + ap[0] * py - ap[1] * px
+        for r in range(3):
+            a[r] = R[0, r] * ap[0] + R[1, r] * ap[1] + R[2, r] * ap[2] + cvec[r]
+            a[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz + cvec[r + 3]
+        U = vec[i, 3]
+        ua = 0.0
+        for r in range(6):
+            ua += U[r] * a[r]
+        ddq[i] = (uu[i] - ua) / D[i]
+        a[2] += ddq[i]
+
+
+@njit(cache=True, nogil=True)
+def rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st):  # pragma: no cover
+    """``substeps`` classical RK4 steps of h [s] of the chain's forward dynamics, in place
+    (st: (10, n) scratch for the stages)."""
+    n = q.shape[0]
+    k1, k2, k3, k4 = st[0], st[1], st[2], st[3]
+    q2, v2, q3, v3, q4, v4 = st[4], st[5], st[6], st[7], st[8], st[9]
+    for _ in range(substeps):
+        aba(q, dq, u, E, p, inertia, arm, a0, k1, work, scr)
+        for i in range(n):
+            q2[i] = q[i] + 0.5 * h * dq[i]
+            v2[i] = dq[i] + 0.5 * h * k1[i]
+        aba(q2, v2, u, E, p, inertia, arm, a0, k2, work, scr)
+        for i in range(n):
+            q3[i] = q[i] + 0.5 * h * v2[i]
+            v3[i] = dq[i] + 0.5 * h * k2[i]
+        aba(q3, v3, u, E, p, inertia, arm, a0, k3, work, scr)
+        for i in range(n):
+            q4[i] = q[i] + h * v3[i]
+            v4[i] = dq[i] + h * k3[i]
+        aba(q4, v4, u, E, p, inertia, arm, a0, k4, work, scr)
+        w = h / 6.0
+        for i in range(n):
+            q[i] += w * (dq[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+            dq[i] += w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for i in range(n):
+        ddq[i] = k4[i]
+
+
+def tcp_placement(model, frame_id: int) -> np.ndarray | None:
+    """The homogeneous placement (4, 4) of frame ``frame_id`` in the frame of the chain's last
+    joint, for :func:`tcp_kinematics`; None if the frame is not attached to the last joint."""
+    f = model.frames[frame_id]
+    if f.parentJoint != model.njoints - 1:
+        return None
+    return np.array(f.placement.homogeneous)
+
+
+@njit(cache=True, nogil=True)
+def tcp_kinematics(q, E, p, tcp, T, J, scr):  # pragma: no cover - compiled
+    """Forward kinematics of the chain to a frame fixed on its last link: the pose T (4, 4)
+    and the frame Jacobian J (6, n), rows [v; ω], in base axes (Pinocchio's
+    LOCAL_WORLD_ALIGNED). scr: (n + 1, 4, 3) scratch (joint frames: rotation, origin).
+
+    oR_i = oR_{i−1} E_i Rz(q_i), o_i = o_{i−1} + oR_{i−1} p_i; column j of J is
+    [z_j × (p_tcp − o_j); z_j], z_j the axis of joint j in base axes.
+    """
+    n = q.shape[0]
+    for r in range(3):  # the base
+        for c in range(3):
+            scr[0, r, c] = 1.0 if r == c else 0.0
+        scr[0, 3, r] = 0.0
+    for i in range(n):
+        cq, sq = np.cos(q[i]), np.sin(q[i])
+        P = scr[i]
+        C = scr[i + 1]
+        for r in range(3):
+            # A = oR_{i-1} E_i (row r), then C = A Rz(q_i).
+            a0 = P[r, 0] * E[i, 0, 0] + P[r, 1] * E[i, 1, 0] + P[r, 2] * E[i, 2, 0]
+            a1 = P[r, 0] * E[i, 0, 1] + P[r, 1] * E[i, 1, 1] + P[r, 2] * E[i, 2, 1]
+            a2 = P[r, 0] * E[i, 0, 2] + P[r, 1] * E[i, 1, 2] + P[r, 2] * E[i, 2, 2]
+            C[r, 0] = a0 * cq + a1 * sq
+            C[r, 1] = -a0 * sq + a1 * cq
+            C[r, 2] = a2
+            C[3, r] = P[3, r] + P[r, 0] * p[i, 0] + P[r, 1] * p[i, 1] + P[r, 2] * p[i, 2]
+    L = scr[n]
+    for r in range(3):
+        for c in range(3):
+            T[r, c] = L[r, 0] * tcp[0, c] + L[r, 1] * tcp[1, c] + L[r, 2] * tcp[2, c]
+        T[r, 3] = L[3, r] + L[r, 0] * tcp[0, 3] + L[r, 1] * tcp[1, 3] + L[r, 2] * tcp[2, 3]
+        T[3, r] = 0.0
+    T[3, 3] = 1.0
+    for j in range(n):
+        F = scr[j + 1]
+        zx, zy, zz = F[0, 2], F[1, 2], F[2, 2]
+        dx, dy, dz = T[0, 3] - F[3, 0], T[1, 3] - F[3, 1], T[2, 3] - F[3, 2]
+        J[0, j] = zy * dz - zz * dy
+        J[1, j] = zz * dx - zx * dz
+        J[2, j] = zx * dy - zy * dx
+        J[3, j] = zx
+        J[4, j] = zy
+        J[5, j] = zz

@@ -1,0 +1,86 @@
+"""The compiled serial chain (ropewind.robot.chain) against Pinocchio: ABA and TCP kinematics."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ropewind.robot import Payload, lwr4
+from ropewind.robot.chain import aba, serial_chain, tcp_kinematics, tcp_placement
+
+TOL_ABA_REL = 1e-12  # the compiled ABA against Pinocchio's (both exact; rounding only)
+TOL_KIN = 1e-13  # pose [m, -] and Jacobian [m, -] against Pinocchio (rounding only)
+
+
+def _models():
+    heavy = Payload(mass_kg=1.0, com_m=np.array([0.01, -0.02, 0.05]),
+                    inertia_kgm2=np.diag([1e-3, 2e-3, 3e-3]))  # fmt: skip
+    return {
+        "lwr4": lwr4(),
+        "tool 0.1 m": lwr4(tool_offset=0.1),
+        "flange base": lwr4(base="flange", tool_offset=0.05),
+        "armature": lwr4(armature=np.array([0.4, 0.4, 0.2, 0.2, 0.1, 0.05, 0.05])),
+        "payload": lwr4(tool_offset=0.08, payload=heavy),
+    }
+
+
+@pytest.mark.parametrize("name", list(_models()))
+def test_compiled_aba_matches_pinocchio(rng, name):
+    """The plant's articulated-body algorithm is Pinocchio's ABA to rounding."""
+    robot = _models()[name]
+    m = robot.pin_model
+    d = m.createData()
+    chain = serial_chain(m)
+    assert chain is not None
+    work, scr, out = np.zeros((4, 7, 6, 6)), np.zeros((3, 6, 6)), np.zeros(7)
+    for _ in range(200):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        dq = rng.normal(size=7)
+        u = 20.0 * rng.normal(size=7)
+        aba(q, dq, u, *chain, out, work, scr)
+        ref = pin.aba(m, d, q, dq, u)
+        err = np.abs(out - ref).max() / max(1.0, np.abs(ref).max())
+        assert err < TOL_ABA_REL, err
+
+
+@pytest.mark.parametrize("name", list(_models()))
+def test_tcp_kinematics_matches_pinocchio(rng, name):
+    """TCP pose and LOCAL_WORLD_ALIGNED frame Jacobian equal Pinocchio's (and the robot
+    model's workspace) at random configurations."""
+    robot = _models()[name]
+    m = robot.pin_model
+    E, p, *_ = serial_chain(m)
+    tcp = tcp_placement(m, robot.tcp_frame_id)
+    assert tcp is not None
+    ws = robot.workspace()
+    T, J, scr = np.zeros((4, 4)), np.zeros((6, 7)), np.zeros((8, 4, 3))
+    for _ in range(200):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        tcp_kinematics(q, E, p, tcp, T, J, scr)
+        ws.update_kinematics(q)
+        np.testing.assert_allclose(T, ws.T, rtol=0, atol=TOL_KIN)
+        np.testing.assert_allclose(J, ws.J, rtol=0, atol=TOL_KIN)
+    # and the Jacobian is the derivative of the pose (central differences)
+    q = rng.uniform(robot.q_min, robot.q_max)
+    tcp_kinematics(q, E, p, tcp, T, J, scr)
+    J0, T0 = J.copy(), T.copy()
+    h = 1e-6
+    Tp, Tm = np.zeros((4, 4)), np.zeros((4, 4))
+    for j in range(7):
+        dq = np.zeros(7)
+        dq[j] = h
+        tcp_kinematics(q + dq, E, p, tcp, Tp, J, scr)
+        tcp_kinematics(q - dq, E, p, tcp, Tm, J, scr)
+        v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+        dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h)
+        W = dR @ T0[:3, :3].T  # [ω]×
+        w = np.array([W[2, 1], W[0, 2], W[1, 0]])
+        np.testing.assert_allclose(v, J0[:3, j], atol=1e-8)
+        np.testing.assert_allclose(w, J0[3:, j], atol=1e-8)
+
+
+def test_non_serial_or_foreign_frames_are_refused():
+    robot = lwr4()
+    m = robot.pin_model
+    assert tcp_placement(m, m.getFrameId("dh3")) is None  # on joint 3, not the last
+    free = pin.buildSampleModelHumanoidRandom()
+    assert serial_chain(free) is None
