@@ -44,7 +44,8 @@ class SimulatedRobot:
     Attributes:
         dt: control period [s].
         state: the measured :class:`RobotState` (noise and estimate faults applied).
-        q, dq: true joint angles [rad] and velocities [rad/s], shape (7,) (views of the plant).
+        truth: the true values below in one array, in this order (they are views of it).
+        q, dq: true joint angles [rad] and velocities [rad/s], shape (7,).
         tau_ext_true: true external joint torque of the rope on the arm [N m], shape (7,).
         rope_force: rope force on the TCP [N], shape (3,), base frame.
         p, R: true TCP position [m] (3,) and orientation (3, 3).
@@ -85,25 +86,33 @@ class SimulatedRobot:
         lag_s = sc.robot.tau_ext_estimate_lag_s
         self._lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
         self._est_gain = sc.robot.tau_ext_estimate_gain
-        self.tau_ext_true = np.zeros(n)
+        # The truth of each period in one block (q, q̇, τ_ext, TCP, rope force, wrap angles:
+        # the order of the log's last columns), filled by the sense kernel.
+        k = len(sc.rods)
+        self.truth = np.zeros(3 * n + 6 + k)
+        self._truth_q = self.truth[:n]
+        self._truth_dq = self.truth[n : 2 * n]
+        self.tau_ext_true = self.truth[2 * n : 3 * n]
+        self._truth_p = self.truth[3 * n : 3 * n + 3]
+        self.rope_force = self.truth[3 * n + 3 : 3 * n + 6]
+        self._truth_wrap = self.truth[3 * n + 6 :]
         self._tau_hat = np.zeros(n)  # the robot's lagged estimate, before the faults
         self._tau_plant = np.zeros(n)
-        self.rope_force = np.zeros(3)
         self.state = RobotState(q=np.zeros(n), dq=np.zeros(n), tau_ext=np.zeros(n))
         self._fresh = False
 
     # ------------------------------------------------------------------ truth for the log
     @property
     def q(self) -> np.ndarray:
-        return self.plant.q
+        return self._truth_q
 
     @property
     def dq(self) -> np.ndarray:
-        return self.plant.dq
+        return self._truth_dq
 
     @property
     def p(self) -> np.ndarray:
-        return self.T[:3, 3]
+        return self._truth_p
 
     @property
     def R(self) -> np.ndarray:
@@ -111,7 +120,7 @@ class SimulatedRobot:
 
     @property
     def wrap_deg(self) -> np.ndarray:
-        return self.rope.wrap_deg
+        return self._truth_wrap
 
     @property
     def diverged(self) -> bool:
@@ -164,7 +173,7 @@ class SimulatedRobot:
             t, self._pb, self.rope.leave_point, *self.rope.kernel_state,
             tau_m / self._r_a if intact else 0.0, -tau_m if intact else 0.0, self._lag,
             self._est_gain, self.rope_force, self.tau_ext_true, self._tau_hat, st.q, st.dq,
-            st.tau_ext,
+            st.tau_ext, self.truth,
         )  # fmt: skip
         if ne:
             self.rope.record(ne)
@@ -194,13 +203,17 @@ class SimulatedRobot:
             st.dq[:] = self.plant.dq
             st.tau_ext[:] = self._tau_hat
             self._pb[2, 0] = float(st.q @ st.q + st.dq @ st.dq)
+            self._truth_q[:] = st.q
+            self._truth_dq[:] = st.dq
+            self._truth_p[:] = ws.p
+            self._truth_wrap[:] = self.rope.wrap_deg
         else:
             E, p, tcp = self._kin
             ne = _sense_kernel(
                 self.plant.q, self.plant.dq, E, p, tcp, self.T, self.J, self._kscr, st.t,
                 self._pb, self.rope.leave_point, *self.rope.kernel_state, tension, moment,
                 self._lag, self._est_gain, self.rope_force, self.tau_ext_true, self._tau_hat,
-                st.q, st.dq, st.tau_ext,
+                st.q, st.dq, st.tau_ext, self.truth,
             )  # fmt: skip
             if ne:
                 self.rope.record(ne)
@@ -257,23 +270,31 @@ def _rope_torque(
 @njit(cache=True, nogil=True)
 def _sense_kernel(
     q, dq, E, p, tcp, T, J, kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension, moment,
-    lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas,
+    lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
 ):  # pragma: no cover - compiled
-    """TCP kinematics, the rope tracker, the rope torque and its estimate, and the measured
-    state (before the faults); returns the rope tracker's number of events."""
+    """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
+    (before the faults) and the truth block (force and tau_ext are views of it); returns the
+    rope tracker's number of events."""
     tcp_kinematics(q, E, p, tcp, T, J, kscr)
     for r in range(3):
         pb[0, r] = T[r, 3]
         pb[1, r] = T[r, 2]
     ne = rope_step_kernel(t, pb[0], pb[1], G, W, IW, S, prm, EV, wrapdeg)
     _rope_torque(T, J, leave, tension, moment, lag, gain, force, tau_ext, tau_hat)
+    n = q.shape[0]
     s = 0.0
-    for j in range(q.shape[0]):
+    for j in range(n):
         q_meas[j] = q[j]
         dq_meas[j] = dq[j]
         tau_ext_meas[j] = tau_hat[j]
+        truth[j] = q[j]
+        truth[n + j] = dq[j]
         s += q[j] * q[j] + dq[j] * dq[j]
     pb[2, 0] = s  # not finite once the plant diverged
+    for r in range(3):
+        truth[3 * n + r] = T[r, 3]
+    for k in range(wrapdeg.shape[0]):
+        truth[3 * n + 6 + k] = wrapdeg[k]
     return ne
 
 
@@ -281,7 +302,7 @@ def _sense_kernel(
 def _rigid_period(
     q, dq, tau, extra, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st, u, tcp, T, J,
     kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension, moment, lag, gain, force,
-    tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas,
+    tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
 ):  # pragma: no cover - compiled
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
     then :func:`_sense_kernel` at the new state."""
@@ -290,5 +311,5 @@ def _rigid_period(
     rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st)
     return _sense_kernel(
         q, dq, E, p, tcp, T, J, kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension,
-        moment, lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas,
+        moment, lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
     )

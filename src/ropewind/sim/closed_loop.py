@@ -185,12 +185,17 @@ def log_cell(row: np.ndarray, offs: dict[str, slice], cell: SimulatedRobot, pf_o
     """Write what only the simulated cell knows into a log row: the true state and external
     torque, the TCP, the rope force and wrap angles (and the spool axis before the path
     follower, which logs its own, is on)."""
-    row[offs["q"]] = cell.q
-    row[offs["dq"]] = cell.dq
-    row[offs["tau_ext"]] = cell.tau_ext_true
-    row[offs["y_t"]] = cell.p
-    row[offs["rope_force"]] = cell.rope_force
-    row[offs["wrap_deg"]] = cell.wrap_deg
+    truth = getattr(cell, "truth", None)
+    if truth is not None:  # the same columns in one block (SimulatedRobot.truth)
+        c = offs["q"].start
+        row[c : c + truth.shape[0]] = truth
+    else:
+        row[offs["q"]] = cell.q
+        row[offs["dq"]] = cell.dq
+        row[offs["tau_ext"]] = cell.tau_ext_true
+        row[offs["y_t"]] = cell.p
+        row[offs["rope_force"]] = cell.rope_force
+        row[offs["wrap_deg"]] = cell.wrap_deg
     if not pf_on:
         row[offs["B"]] = cell.R[:, 2]
 

@@ -45,16 +45,18 @@ SIGNALS: dict[str, int] = {
     "tau_m": 1,
     "tau_m_d": 1,
     "step_us": 1,
-    "q": 7,
-    "dq": 7,
     "tau": 7,
-    "tau_ext": 7,  # true external torque on the arm (plant); NaN where unknown (a real arm)
     "tau_ext_hat": 7,  # the controller's estimate
-    "y_t": 3,
     "xi": 4,
     "B": 3,
     "B_d": 3,
     "e_r": 3,
+    # What the robot side knows, last and in this order (then "wrap_deg", one per rod), so
+    # that a simulated cell's truth block is one copy (SimulatedRobot.truth).
+    "q": 7,
+    "dq": 7,
+    "tau_ext": 7,  # true external torque on the arm (plant); NaN where unknown (a real arm)
+    "y_t": 3,
     "rope_force": 3,
 }
 _N_SCALARS = 13  # the leading width-1 signals above
