@@ -71,7 +71,7 @@ class SimulatedRobot:
         self.rope = RopeTracker(sc.rope.anchor, sc.rods, spool_radius_m=self._r_a)
         self._ws = robot.workspace()
         # The compiled kinematics of the plant's chain (same kinematics as the controller's
-        # model; only masses may differ), else Pinocchio's (_sense_pinocchio).
+        # model; only masses may differ), else Pinocchio's (in _sense).
         pm = plant_model.pin_model
         chain = serial_chain(pm)
         tcp = tcp_placement(pm, plant_model.tcp_frame_id) if chain is not None else None
@@ -82,7 +82,6 @@ class SimulatedRobot:
         self._kscr = np.zeros((n + 1, 4, 3))
         # TCP position and spool axis for the rope tracker; [2, 0]: Σ q² + q̇² (finite or not)
         self._pb = np.zeros((3, 3))
-        self._u_extra = np.zeros(n)  # friction on the plant's joints
         lag_s = sc.robot.tau_ext_estimate_lag_s
         self._lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
         self._est_gain = sc.robot.tau_ext_estimate_gain
@@ -100,6 +99,20 @@ class SimulatedRobot:
         self._tau_plant = np.zeros(n)
         self.state = RobotState(q=np.zeros(n), dq=np.zeros(n), tau_ext=np.zeros(n))
         self._fresh = False
+        self._sense_args = self._plant_args = ()
+        if self._kin is not None:  # the arrays of the compiled calls, gathered once
+            st = self.state
+            self._sense_args = (
+                self.plant.q, self.plant.dq, *self._kin, self.T, self.J, self._kscr, self._pb,
+                self.rope.leave_point, *self.rope.kernel_state, self._lag, self._est_gain,
+                self.rope_force, self.tau_ext_true, self._tau_hat, st.q, st.dq, st.tau_ext,
+                self.truth,
+            )  # fmt: skip
+        if self._fused:
+            pl = self.plant
+            _, _, inertia, arm, a0 = pl._chain
+            self._plant_args = (pl.dt / pl.substeps, pl.substeps, inertia, arm, a0, pl.ddq,
+                                pl._work, pl._scr, pl._st, pl._u)  # fmt: skip
 
     # ------------------------------------------------------------------ truth for the log
     @property
@@ -163,17 +176,11 @@ class SimulatedRobot:
             self.plant.step(tau, self._tau_plant)
             self._sense()
             return
-        pl = self.plant
         intact = f.rope_intact(t)
         tau_m = self.motor.torque
-        E, p, inertia, arm, a0 = pl._chain
         ne = _rigid_period(
-            pl.q, pl.dq, tau, extra, pl.dt / pl.substeps, pl.substeps, E, p, inertia, arm, a0,
-            pl.ddq, pl._work, pl._scr, pl._st, pl._u, self._kin[2], self.T, self.J, self._kscr,
-            t, self._pb, self.rope.leave_point, *self.rope.kernel_state,
-            tau_m / self._r_a if intact else 0.0, -tau_m if intact else 0.0, self._lag,
-            self._est_gain, self.rope_force, self.tau_ext_true, self._tau_hat, st.q, st.dq,
-            st.tau_ext, self.truth,
+            tau, extra, t, tau_m / self._r_a if intact else 0.0, -tau_m if intact else 0.0,
+            *self._plant_args, *self._sense_args,
         )  # fmt: skip
         if ne:
             self.rope.record(ne)
@@ -208,13 +215,7 @@ class SimulatedRobot:
             self._truth_p[:] = ws.p
             self._truth_wrap[:] = self.rope.wrap_deg
         else:
-            E, p, tcp = self._kin
-            ne = _sense_kernel(
-                self.plant.q, self.plant.dq, E, p, tcp, self.T, self.J, self._kscr, st.t,
-                self._pb, self.rope.leave_point, *self.rope.kernel_state, tension, moment,
-                self._lag, self._est_gain, self.rope_force, self.tau_ext_true, self._tau_hat,
-                st.q, st.dq, st.tau_ext, self.truth,
-            )  # fmt: skip
+            ne = _sense_kernel(st.t, tension, moment, *self._sense_args)
             if ne:
                 self.rope.record(ne)
         self._measure(intact, tau_m)
@@ -269,7 +270,7 @@ def _rope_torque(
 
 @njit(cache=True, nogil=True)
 def _sense_kernel(
-    q, dq, E, p, tcp, T, J, kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension, moment,
+    t, tension, moment, q, dq, E, p, tcp, T, J, kscr, pb, leave, G, W, IW, S, prm, EV, wrapdeg,
     lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
 ):  # pragma: no cover - compiled
     """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
@@ -300,16 +301,16 @@ def _sense_kernel(
 
 @njit(cache=True, nogil=True)
 def _rigid_period(
-    q, dq, tau, extra, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st, u, tcp, T, J,
-    kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension, moment, lag, gain, force,
+    tau, extra, t, tension, moment, h, substeps, inertia, arm, a0, ddq, work, scr, st, u,
+    q, dq, E, p, tcp, T, J, kscr, pb, leave, G, W, IW, S, prm, EV, wrapdeg, lag, gain, force,
     tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
 ):  # pragma: no cover - compiled
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
-    then :func:`_sense_kernel` at the new state."""
+    then :func:`_sense_kernel` at the new state (its arguments from q on)."""
     for j in range(q.shape[0]):
         u[j] = tau[j] + tau_ext[j] + extra[j]
     rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st)
     return _sense_kernel(
-        q, dq, E, p, tcp, T, J, kscr, t, pb, leave, G, W, IW, S, prm, EV, wrapdeg, tension,
-        moment, lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
+        t, tension, moment, q, dq, E, p, tcp, T, J, kscr, pb, leave, G, W, IW, S, prm, EV,
+        wrapdeg, lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
     )
