@@ -166,9 +166,13 @@ class SimulatedRobot:
         held constant, then measure the new state."""
         f = self.faults
         st = self.state
-        tau = f.delayed(tau)
-        extra = f.joint_friction(self.plant.dq)  # zeros without friction
-        self.motor.step(tau_m_cmd)
+        ideal = f.ideal
+        if ideal:
+            extra = f.friction  # zeros
+        else:
+            tau = f.delayed(tau)
+            extra = f.joint_friction(self.plant.dq)  # zeros without friction
+        tau_m = self.motor.step(tau_m_cmd)
         st.seq += 1
         st.t = t = st.seq * self.dt
         if not self._fused:
@@ -176,8 +180,7 @@ class SimulatedRobot:
             self.plant.step(tau, self._tau_plant)
             self._sense()
             return
-        intact = f.rope_intact(t)
-        tau_m = self.motor.torque
+        intact = ideal or f.rope_intact(t)
         ne = _rigid_period(
             tau, extra, t, tau_m / self._r_a if intact else 0.0, -tau_m if intact else 0.0,
             *self._plant_args, *self._sense_args,
@@ -224,7 +227,8 @@ class SimulatedRobot:
         """The faults of the measurement (on the true values already in the state)."""
         st = self.state
         f = self.faults
-        f.corrupt_estimate(st.tau_ext)
+        if not f.ideal:
+            f.corrupt_estimate(st.tau_ext)
         if f.noisy:
             q_m, dq_m = f.measure(self.plant.q, self.plant.dq)
             st.q[:] = q_m

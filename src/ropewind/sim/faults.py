@@ -71,6 +71,12 @@ class FaultInjector:
         self.noisy = faults.noise_q_rad > 0.0 or faults.noise_dq_rad_s > 0.0
         self._delay = np.zeros((faults.delay_steps + 1, dof))
         self._k = 0
+        # Nothing to do in a period (the cell then skips the calls below): no friction, delay,
+        # noise, estimate bias or rope break (mass mismatch and the motor limit are set up).
+        self.ideal = not (
+            self._has_friction or self._has_bias or self.noisy or faults.delay_steps
+            or faults.tau_ext_noise_Nm > 0.0 or faults.rope_break_s is not None
+        )  # fmt: skip
 
     def measure(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The measured state: the true one plus white noise (buffers owned by the injector;
