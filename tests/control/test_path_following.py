@@ -145,3 +145,121 @@ def test_feedforward_angular_velocity_is_finite_difference_of_B_d(rng):
     ctrl.step(q2, dq, np.zeros(7), 0.0, 0.0, 0.0)
     B1 = ctrl.spool_axis_desired.copy()
     np.testing.assert_allclose(ctrl.omega_d, np.cross(B1, (B1 - B0) / 1e-3), atol=1e-12)
+
+
+TOL_FUSED = 1e-12  # fused step against the separate pieces, relative to each signal's size
+
+
+def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3):
+    """The step rebuilt from the public pieces, with objects of its own: Projector.project,
+    ParallelTransportFrame.frame_and_derivative, SpoolOrientation.step, spool_axis_error,
+    np.cross for ω_d, and the law tfl_law."""
+    from ropewind.control._tfl_kernel import out_layout, tfl_law
+    from ropewind.control.poles import pd_gains
+    from ropewind.frames import ParallelTransportFrame
+    from ropewind.path import Projector
+    from ropewind.winding.spool import spool_axis_error
+
+    robot = lwr4()
+    ws = robot.workspace()
+    projector = Projector(curve)
+    pt = ParallelTransportFrame(curve)
+    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0)
+    g = PathFollowingGains()
+    params = np.array([*pd_gains(g.pole_tangential), *pd_gains(g.pole_transversal),
+                       *pd_gains(g.pole_rotational), g.nullspace_k0, g.nullspace_k1,
+                       *np.zeros(7)])  # fmt: skip
+    ref = np.zeros((2, 2, 7))
+    ref[0] = q_ref  # fixed q_ref: two rows, zero slope
+    m = 5 if spool_rotation == "free" else 6
+    lay = out_layout(m)
+    st = {}
+
+    def reset(q, dq):
+        ws.update(q, dq)
+        th = projector.project(ws.p, None).theta_star
+        st.update(th=th, B_d=spool.reset(th), eta1=curve.arc_length(th),
+                  n1=np.linalg.norm(curve.derivatives(th)[1]))  # fmt: skip
+
+    def step(q, dq, tau_ext, eta1_d, eta2_d, eta1_dd):
+        ws.update(q, dq)
+        res = projector.project(ws.p, st["th"])
+        th = res.theta_star
+        F, dF = pt.frame_and_derivative(th)
+        B_d = spool.step(th)
+        omega_d = np.cross(B_d, (B_d - st["B_d"]) / dt)
+        B = ws.R[:, 2].copy()
+        e_r = spool_axis_error(B, B_d)
+        out = np.zeros(lay["scal"].stop)
+        tfl_law(ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, curve.derivatives(th),
+                np.vstack([F, dF, e_r, omega_d]), ref, params, th, st["th"], res.alpha,
+                st["eta1"], st["n1"], eta1_d, eta2_d, eta1_dd, m, out)  # fmt: skip
+        sc = out[lay["scal"]]
+        st.update(th=th, B_d=B_d, eta1=sc[0], n1=sc[4])
+        return {
+            "theta_star": th, "alpha": res.alpha, "feasible": res.feasible,
+            "distance": sc[2], "eta": sc[0:2], "xi": out[lay["xi"]], "spool_axis": B,
+            "spool_axis_desired": B_d, "e_r": e_r, "omega_d": omega_d, "v": out[lay["v"]],
+            "drift": out[lay["drift"]], "task_jacobian": out[lay["Jh"]].reshape(m, 7),
+            "tau": out[lay["tau"]],
+        }  # fmt: skip
+
+    return reset, step
+
+
+@pytest.mark.parametrize("frame", ["pt", "fs"])
+@pytest.mark.parametrize("spool_rotation", ["free", "damped"])
+@pytest.mark.parametrize("curve_kind", ["spline", "helix"])
+def test_fused_step_matches_the_separate_pieces(frame, spool_rotation, curve_kind, rng):
+    """The one compiled call of step() (control/_pf_step.py) gives the numbers of the pieces
+    it fuses, called one by one, along a moving trajectory near the path. The helix is not a
+    QuarticSpline: its projection is driven from Python before the fused call."""
+    from ropewind.path import Helix
+
+    robot, curve, ctrl, q_ref = _setup(frame, spool_rotation)
+    q0, _ = _state_near_path(robot, curve, q_ref, rng)
+    if curve_kind == "helix":
+        # a helix through the set-up's TCP region (TCP of q0 about 4 mm off the path)
+        p = robot.fk(q0)[:3, 3]
+        rho = np.hypot(p[0], p[1])
+        curve = Helix(0.3 * rho, 0.05, 0.5, center=(0.7 * p[0], 0.7 * p[1], p[2] - 0.02))
+        spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0)
+        ctrl = PathFollowingController(robot, curve, spool, PathFollowingGains(), q_ref=q_ref,
+                                       spool_rotation=spool_rotation)  # fmt: skip
+    ref_reset, ref_step = _reference_controller(curve, frame, spool_rotation, q_ref)
+    a = 0.05 * rng.normal(size=7)
+    w = 2.0 + rng.random(7)
+    ctrl.reset(q0, np.zeros(7))
+    ref_reset(q0, np.zeros(7))
+    for k in range(1, 200):
+        t = 1e-3 * k
+        q, dq = q0 + a * np.sin(w * t), a * w * np.cos(w * t)
+        tau_ext = 0.3 * rng.normal(size=7)
+        tau = ctrl.step(q, dq, tau_ext, 0.1 + 0.01 * t, 0.01, 0.001)
+        want = ref_step(q, dq, tau_ext, 0.1 + 0.01 * t, 0.01, 0.001)
+        assert tau is ctrl.tau
+        for name, value in want.items():
+            got = getattr(ctrl, name)
+            scale = max(float(np.max(np.abs(value))), 1e-300)
+            assert np.max(np.abs(np.asarray(got, float) - value)) <= TOL_FUSED * scale, (
+                f"{name} at step {k}: {got} != {value}"
+            )
+    assert ctrl.feasible is True
+
+
+def test_step_raises_where_the_path_point_is_on_the_base_axis():
+    """σ(ϑ*) on the base z axis: the spool axis (Eq. 4.13) is undefined; the fused kernel
+    returns a status and step() raises the spool's error, as SpoolOrientation.step_at does."""
+    from ropewind.exceptions import InvalidInputError
+    from ropewind.path import Line
+
+    robot = lwr4()
+    z = robot.fk(np.zeros(7))[2, 3]  # q = 0: the TCP is on the base z axis
+    curve = Line(np.array([-0.2, 0.0, z]), np.array([0.2, 0.0, z]))
+    spool = SpoolOrientation(curve, frame="pt", inclination_deg=10.0)
+    ctrl = PathFollowingController(robot, curve, spool, PathFollowingGains(), q_ref=np.zeros(7))
+    q_off = np.radians([0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    ctrl.reset(q_off, np.zeros(7))
+    ctrl.step(q_off, np.zeros(7), np.zeros(7), 0.0, 0.0, 0.0)
+    with pytest.raises(InvalidInputError, match="base z axis"):
+        ctrl.step(np.zeros(7), np.zeros(7), np.zeros(7), 0.0, 0.0, 0.0)

@@ -18,12 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ropewind.control._tfl_kernel import out_layout, tfl_law
+from ropewind.control._pf_step import buffer_layout, pf_step
+from ropewind.control._tfl_kernel import out_layout
 from ropewind.control.poles import pd_gains
 from ropewind.control.reference import JointReference
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
 from ropewind.path import Projector
+from ropewind.path.projection import projection_derivs
 from ropewind.winding.spool import SpoolOrientation
 
 __all__ = ["PathFollowingGains", "PathFollowingController"]
@@ -136,7 +138,7 @@ class PathFollowingController:
         self._a_xi = pd_gains(gains.pole_transversal)
         self._a_r = pd_gains(gains.pole_rotational)
         n = robot.dof
-        self._params = np.array(
+        params = np.array(  # tfl_law's params
             [*self._a_eta, *self._a_xi, *self._a_r, gains.nullspace_k0, gains.nullspace_k1,
              *self.added_inertia]
         )  # fmt: skip
@@ -147,28 +149,45 @@ class PathFollowingController:
         table[0] = ref.q
         table[1, :-1] = ref.slopes
         self._ref = table
-        # Kernel buffers: G = PT frame, its derivative, e_r; one flat output (out_layout).
-        self._G = np.zeros((8, 3))
+        # State and outputs in one buffer (control/_pf_step.py: buffer_layout), the public
+        # signals are views into it; the step fills it in one compiled call (pf_step).
+        lay = buffer_layout(m, n)
+        buf = np.zeros(lay["out"].stop)
+        self._buf = buf
+        self._G = buf[lay["G"]].reshape(8, 3)  # PT frame, its derivative, e_r, ω_d
         self._F, self._dF, self.e_r = self._G[0:3], self._G[3:6], self._G[6]
         self.omega_d = self._G[7]  # desired angular velocity (feed-forward), base frame
-        self._B_d_prev = np.zeros(3)
-        self._out = np.zeros(sum(sl.stop - sl.start for sl in out_layout(m, n).values()))
-        lay = out_layout(m, n)
-        self._Jh = self._out[lay["Jh"]].reshape(m, n)  # Ĵ = L J (3.41)
+        self.spool_axis = buf[lay["B"]]
+        self.spool_axis_desired = buf[lay["B_d"]]
+        self._B_d_prev = buf[lay["B_d_prev"]]
+        self._result = buf[lay["result"]]  # ϑ*, α, feasible, distance of the step
+        buf[lay["config"]] = (1.0 / self.dt, 1.0 if self.orientation_feedforward else 0.0)
+        buf[lay["params"]] = params
+        self._out = buf[lay["out"]]
+        ol = out_layout(m, n)
+        self._Jh = self._out[ol["Jh"]].reshape(m, n)  # Ĵ = L J (3.41)
         self.task_jacobian = self._Jh
-        self.v = self._out[lay["v"]]  # virtual input (3.51)
-        self.drift = self._out[lay["drift"]]  # Ĵ̇q̇
-        self.xi = self._out[lay["xi"]]
-        self.tau = self._out[lay["tau"]]
-        self._scal = self._out[lay["scal"]]
-        self.eta = np.zeros(2)
-        self.spool_axis = np.zeros(3)
-        self.spool_axis_desired = np.zeros(3)
+        self.v = self._out[ol["v"]]  # virtual input (3.51)
+        self.drift = self._out[ol["drift"]]  # Ĵ̇q̇
+        self.xi = self._out[ol["xi"]]
+        self.tau = self._out[ol["tau"]]
+        self._scal = self._out[ol["scal"]]  # η₁, η₂, d, ϑ̇*, ‖σ′(ϑ*)‖
+        self.eta = self._scal[0:2]
         self.theta_star = 0.0
         self.alpha = 0.0
         self.feasible = True
         self.distance = 0.0
-        self._n1_prev = 0.0
+        # The arrays of pf_step that stay the same for the controller's lifetime (the
+        # workspace's arrays are overwritten in place by every update), in its order.
+        ws = self.ws
+        self._spline_table, self._proj_work = self.projector.kernel_arrays
+        self._kernel_args = (
+            ws.M, ws.nle, ws.J, ws.dJdq, ws.T, self._spline_table, self._proj_work,
+            self.pt.kernel_table, *spool.kernel_state, self._ref, buf, m,
+        )  # fmt: skip
+        # Another Curve than a QuarticSpline: Projector.step drives the iteration from Python
+        # (one curve evaluation per Newton step) and pf_step reads its result.
+        self._project_in_python = self._spline_table.shape[0] == 0
 
     def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Initialise the projection by global search (§4.6.2) and the spool generator.
@@ -184,10 +203,11 @@ class PathFollowingController:
         self.feasible = res.feasible
         self._B_d_prev[:] = self.spool.reset(res.theta_star)
         self.omega_d[:] = 0.0
-        # η₁ starts exact (3.25); each step adds the trapezoidal increment (see step()).
+        # η₁ starts exact (3.25); each step adds the trapezoidal increment (tfl_law), which
+        # also needs ‖σ′‖ of the previous step.
         self.eta[0] = self.curve.arc_length(res.theta_star)
         s1 = self.curve.derivatives(res.theta_star)[1]
-        self._n1_prev = math.sqrt(float(s1 @ s1))
+        self._scal[4] = math.sqrt(float(s1 @ s1))
 
     def step(
         self,
@@ -214,47 +234,13 @@ class PathFollowingController:
         """
         ws = self.ws
         ws.update(q, dq)  # one Pinocchio pass: M, n, J, J̇q̇, pose
-
-        # Orthogonal projection, Newton warm-started from the previous ϑ* (4.23); one
-        # derivative evaluation at ϑ* is shared by the projection, the frame and the spool.
-        th_prev = self.theta_star
-        ps = self.projector.step(ws.p, th_prev)
-        th = ps.theta_star
-        D = ps.derivs
-        self.pt.frame_and_derivative_at(th, D, self._F, self._dF)
-
-        # Desired spool axis and the error (4.20); B is the third column of R_base_tcp.
-        B = ws.R[:, 2]
-        B_d = self.spool.step_at(th, D)
-        if self.orientation_feedforward:
-            # ω_d = B_d × Ḃ_d, the smallest angular velocity that turns the axis with B_d.
-            _cross_rate(self._B_d_prev, B_d, 1.0 / self.dt, self.omega_d)
-            self._B_d_prev[:] = B_d
-        self.spool_axis_desired[:] = B_d
-        self.spool_axis[:] = B
-        self.e_r[:] = self.spool.axis_error_at(B)  # sign convention of (3.59)
-
-        tfl_law(
-            ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, D, self._G, self._ref,
-            self._params, th, th_prev, ps.alpha, self.eta[0], self._n1_prev,
-            eta1_d, eta2_d, eta1_dd, self.m, self._out,
-        )  # fmt: skip
-        sc = self._scal
-        self.theta_star = th
-        self.alpha = ps.alpha
-        self.feasible = ps.feasible
-        self.eta[0] = sc[0]
-        self.eta[1] = sc[1]
-        self.distance = sc[2]
-        self._n1_prev = sc[4]
+        if self._project_in_python:
+            self.projector.step(ws.p, self.theta_star)
+        # Projection (4.23), PT frame, B_d and e_r (4.20), ω_d, the law (3.49)-(3.59): one
+        # compiled call (control/_pf_step.py), results in the views of self._buf.
+        if not pf_step(*self._kernel_args, q, dq, tau_ext, self.theta_star, eta1_d, eta2_d,
+                       eta1_dd):  # fmt: skip
+            raise self.spool.on_axis_error(projection_derivs(self._proj_work))
+        self.theta_star, self.alpha, feasible, self.distance = self._result.tolist()
+        self.feasible = feasible != 0.0
         return self.tau
-
-
-def _cross_rate(b_prev: np.ndarray, b: np.ndarray, inv_dt: float, out: np.ndarray) -> None:
-    """out = b × (b − b_prev)/dt, with plain floats (3-vectors; cheaper than np.cross)."""
-    dx = (b[0] - b_prev[0]) * inv_dt
-    dy = (b[1] - b_prev[1]) * inv_dt
-    dz = (b[2] - b_prev[2]) * inv_dt
-    out[0] = b[1] * dz - b[2] * dy
-    out[1] = b[2] * dx - b[0] * dz
-    out[2] = b[0] * dy - b[1] * dx

@@ -178,6 +178,30 @@ def _project_spline(table, y, theta, w):  # pragma: no cover - compiled
         theta = w[_REQ]
 
 
+#: The table of projection_step_kernel for a curve that is not a QuarticSpline (of the same
+#: numba type as a spline's read-only table, so that the kernel is compiled once).
+_NO_TABLE = np.zeros((0, 0))
+_NO_TABLE.setflags(write=False)
+
+
+@njit(cache=True, nogil=True)
+def projection_step_kernel(table, y, theta_prev, w):  # pragma: no cover - compiled
+    """:meth:`Projector.step` for compiled callers (arrays: :attr:`Projector.kernel_arrays`):
+    the warm-started projection of y with a QuarticSpline ``table``; with an empty table (any
+    other Curve, whose iteration :meth:`Projector.step` has already driven from Python into
+    ``w``) the result found there. Returns :func:`_newton_result`."""
+    if table.shape[0] > 0:
+        return _project_spline(table, y, theta_prev, w)
+    return _newton_result(w)
+
+
+@njit(cache=True, nogil=True)
+def projection_derivs(w):  # pragma: no cover - compiled
+    """View of sigma to sigma''' at the last iterate of a work array, shape (4, 3): the
+    ``ProjectionState.derivs`` of :meth:`Projector.step` (for compiled callers)."""
+    return w[_D : _D + 12].reshape((4, 3))
+
+
 @dataclass(frozen=True, slots=True)
 class ProjectionResult:
     """Result of an orthogonal projection onto a path.
@@ -324,12 +348,23 @@ class Projector:
             raise InvalidInputError(f"alpha_max must be <= 1, got {alpha_max!r}")
         self.alpha_max = float(alpha_max)
         self._table = curve.kernel_table if isinstance(curve, QuarticSpline) else None
+        self._kernel_table = self._table if self._table is not None else _NO_TABLE
         self._w = self._work()  # the step's work array; holds the state's derivs buffer
         self._wp = self._work()  # the work array of project()
         self._state = ProjectionState(self._w[_D : _D + 12].reshape(4, 3))
         self._theta_samples = np.linspace(0.0, 1.0, self.n_global)
         self._samples = np.array(curve(self._theta_samples))
         self._samples.setflags(write=False)
+
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(table, w)``, the arrays of :func:`projection_step_kernel`, for a compiled caller
+        that projects in its own kernel (the path follower's fused step). ``table``: the
+        QuarticSpline's kernel table, or an empty one for another Curve (call :meth:`step`
+        first: the iteration is driven from Python); ``w``: the work array of :meth:`step`,
+        whose first 12 entries are the state's ``derivs`` (:func:`projection_derivs`). A
+        projection run by the kernel leaves the state's scalars as they were."""
+        return self._kernel_table, self._w
 
     def global_start(self, y: np.ndarray, n_candidates: int = 6) -> list[float]:
         """Starting parameters for the global search: local minima of the sampled distance.

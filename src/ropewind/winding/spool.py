@@ -243,6 +243,24 @@ def spool_step_pt_kernel(pt_tab, sp, theta, d):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def spool_step_kernel(fs_state, pt_tab, sp, theta, d):  # pragma: no cover - compiled
+    """Hot path: the step of either frame, :func:`spool_step_fs_kernel` if ``fs_state`` is not
+    empty (an FS spool), else :func:`spool_step_pt_kernel` (arrays of
+    :attr:`SpoolOrientation.kernel_state`). False: p on the base z axis (the caller raises)."""
+    if fs_state.shape[0] > 0:
+        return spool_step_fs_kernel(fs_state, sp, d)
+    return spool_step_pt_kernel(pt_tab, sp, theta, d)
+
+
+@njit(cache=True, nogil=True)
+def spool_outputs(sp):  # pragma: no cover - compiled
+    """Views of B_d of the last step and of the last e_r in the state (for compiled callers:
+    what :meth:`SpoolOrientation.step_at` and :meth:`~SpoolOrientation.axis_error_at`
+    return)."""
+    return sp[_BD_OUT : _BD_OUT + 3], sp[_ER_OUT : _ER_OUT + 3]
+
+
+@njit(cache=True, nogil=True)
 def spool_axis_error_kernel(B, sp):  # pragma: no cover - compiled
     """Hot path: e_r between the current axis B (3,) and the last B_d into the state."""
     bx, by, bz = B[0], B[1], B[2]
@@ -490,8 +508,9 @@ class SpoolOrientation:
         self._init_state()
         self._Bd_out = sp[_BD_OUT : _BD_OUT + 3]
         self._er_out = sp[_ER_OUT : _ER_OUT + 3]
-        self._fs_state = self._fs.state if self._fs is not None else None
-        self._pt_tab = self._pt.kernel_table if self._pt is not None else None
+        # The arrays of spool_step_kernel: the frame not used is an empty array of its kind.
+        self._fs_state = self._fs.state if self._fs is not None else np.zeros(0)
+        self._pt_tab = self._pt.kernel_table if self._pt is not None else np.zeros((0, 10))
 
     def _init_state(self) -> None:
         sp = self._sp
@@ -575,13 +594,24 @@ class SpoolOrientation:
         """
         if type(derivs) is not np.ndarray:
             derivs = as_derivs(derivs)
-        if self._fs_state is not None:
-            ok = spool_step_fs_kernel(self._fs_state, self._sp, derivs)
-        else:
-            ok = spool_step_pt_kernel(self._pt_tab, self._sp, theta_star, derivs)
-        if not ok:
-            raise _on_axis_error(float(derivs[0, 0]), float(derivs[0, 1]))
+        if not spool_step_kernel(self._fs_state, self._pt_tab, self._sp, theta_star, derivs):
+            raise self.on_axis_error(derivs)
         return self._Bd_out
+
+    @property
+    def kernel_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(fs_state, pt_tab, sp)``: the arrays of :func:`spool_step_kernel`, for a compiled
+        caller that steps the spool itself (the path follower's fused step). ``fs_state`` is
+        the FS generator state (empty for a PT spool), ``pt_tab`` the PT frame table (empty
+        for an FS spool), ``sp`` this object's state (read B_d and e_r with
+        :func:`spool_outputs`). The same array objects for the object's lifetime."""
+        return self._fs_state, self._pt_tab, self._sp
+
+    @staticmethod
+    def on_axis_error(derivs: np.ndarray) -> InvalidInputError:
+        """The error :meth:`step_at` raises when sigma(theta*) = ``derivs[0]`` lies on the base
+        z axis (for a caller of :func:`spool_step_kernel` whose step returned False)."""
+        return _on_axis_error(float(derivs[0, 0]), float(derivs[0, 1]))
 
     def axis_error_at(self, B: Any) -> np.ndarray:
         """Hot path: spool axis error e_r between the current axis B and the last B_d.
