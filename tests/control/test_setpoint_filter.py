@@ -193,3 +193,16 @@ def test_custom_coefficients_and_validation() -> None:
     ):
         with pytest.raises(InvalidInputError):
             SetpointFilter(**kwargs)  # type: ignore[arg-type]
+
+
+def test_step_scalar_is_step_of_a_one_channel_filter() -> None:
+    a = SetpointFilter(1, DT, rate_limit=V_MAX, pole=-5.0)
+    b = SetpointFilter(1, DT, rate_limit=V_MAX, pole=-5.0)
+    a.reset(0.2)
+    b.reset(0.2)
+    for k in range(3000):
+        target = 0.5 if k < 2000 else 0.1
+        y, dy, ddy = a.step(np.array([target]))
+        assert b.step_scalar(target) == [y[0], dy[0], ddy[0]]  # bit for bit, floats
+    with pytest.raises(InvalidInputError, match="one-channel"):
+        SetpointFilter(2, DT).step_scalar(1.0)

@@ -178,6 +178,8 @@ class SetpointFilter:
         self._r = np.zeros(self.n_channels)  # rate-limiter output (filter input)
         self._u = np.zeros(self.n_channels)
         self._du_max = self.rate_limit * dt_f  # max input change per step
+        self._x_flat = self._x.reshape(-1)  # view: y, ẏ, ÿ of a one-channel filter
+        self._kernel_args = (self.A_d, self.b_d, self._du_max, self._r, self._x, self._u)
 
     # ------------------------------------------------------------------ state
     @property
@@ -227,11 +229,29 @@ class SetpointFilter:
             filter's internal state buffer (no allocation) and are overwritten by the next call to
             :meth:`step` or :meth:`reset`; copy them to keep them.
         """
-        u = self._u
-        u[:] = u_target
-        _step_kernel(self.A_d, self.b_d, self._du_max, self._r, self._x, u)
+        self._u[:] = u_target
+        _step_kernel(*self._kernel_args)
         x = self._x
         return x[0], x[1], x[2]
+
+    def step_scalar(self, u_target: float) -> list[float]:
+        """Hot path of a one-channel filter: :meth:`step` towards the target [unit], returning
+        ``[y, ẏ, ÿ]`` as floats (one list instead of three array views to read).
+
+        Args:
+            u_target: target value, a float; not validated (hot path).
+
+        Returns:
+            ``[y, dy, ddy]`` at t_k + dt, floats.
+
+        Raises:
+            InvalidInputError: if the filter has more than one channel.
+        """
+        if self.n_channels != 1:
+            raise InvalidInputError("step_scalar is for a one-channel filter; use step()")
+        self._u[0] = u_target
+        _step_kernel(*self._kernel_args)
+        return self._x_flat.tolist()
 
     def trajectory(
         self, u0: float | np.ndarray, u1: float | np.ndarray, t: np.ndarray

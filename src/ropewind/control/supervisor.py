@@ -58,10 +58,17 @@ class SafetySupervisor:
 
     def __init__(self, robot, limits: SafetyLimits) -> None:
         self.limits = limits
-        self._tau_max = np.array(robot.tau_max, dtype=float)
-        self._dq_lim = limits.joint_velocity_ratio * np.array(robot.dq_max, dtype=float)
-        self._q_lo = np.array(robot.q_min, dtype=float) + limits.joint_position_margin_rad
-        self._q_hi = np.array(robot.q_max, dtype=float) - limits.joint_position_margin_rad
+        # One array of limits (rows τ_max, |q̇| bound, q_lo, q_hi), so that the compiled check
+        # of clip_and_check takes one argument for them.
+        self._joint_limits = np.array(
+            [
+                np.array(robot.tau_max, dtype=float),
+                limits.joint_velocity_ratio * np.array(robot.dq_max, dtype=float),
+                np.array(robot.q_min, dtype=float) + limits.joint_position_margin_rad,
+                np.array(robot.q_max, dtype=float) - limits.joint_position_margin_rad,
+            ]
+        )
+        self._tau_max, self._dq_lim, self._q_lo, self._q_hi = self._joint_limits
         self.saturated_steps = 0  # consecutive cycles with a clipped torque
         self.saturation_count = 0  # all clipped cycles of the run
         self.code = 0
@@ -75,7 +82,10 @@ class SafetySupervisor:
 
     def clip_torque(self, tau: np.ndarray) -> None:
         """Clip τ in place to ±τ_max and count saturated cycles."""
-        if _clip(tau, self._tau_max):
+        self._count_clipped(_clip(tau, self._tau_max))
+
+    def _count_clipped(self, clipped: bool) -> None:
+        if clipped:
             self.saturated_steps += 1
             self.saturation_count += 1
         else:
@@ -91,6 +101,7 @@ class SafetySupervisor:
         feasible: bool,
         tension_ratio: float | None,
         motor_saturated: bool,
+        clip: bool = False,
     ) -> int:
         """The stop code of this step (0: go on); the reason is in :data:`REASONS`.
 
@@ -102,9 +113,15 @@ class SafetySupervisor:
             feasible: the projection is in its feasible neighbourhood.
             tension_ratio: measured / set rope tension, or None while the spool is off.
             motor_saturated: the spool motor is at its torque limit.
+            clip: first :meth:`clip_torque` (τ in place), in the same compiled call as the
+                joint checks (the 1 kHz step: one call instead of two).
         """
+        if clip:
+            clipped, state = _clip_and_joint_state(q, dq, tau, self._joint_limits)
+            self._count_clipped(clipped)
+        else:
+            state = _joint_state_code(q, dq, tau, self._dq_lim, self._q_lo, self._q_hi)
         code = 0
-        state = _joint_state_code(q, dq, tau, self._dq_lim, self._q_lo, self._q_hi)
         if state == 1:
             code, self.detail = 1, ""
         elif self.saturated_steps >= self.limits.torque_saturation_steps:
@@ -164,6 +181,15 @@ def _joint_state_code(q, dq, tau, dq_lim, q_lo, q_hi):  # pragma: no cover - com
         if q[i] < q_lo[i] or q[i] > q_hi[i]:
             return 4
     return 0
+
+
+@njit(cache=True, nogil=True)
+def _clip_and_joint_state(q, dq, tau, joint_limits):  # pragma: no cover - compiled
+    """:func:`_clip` of τ, then :func:`_joint_state_code` of the clipped τ: (clipped, code).
+    ``joint_limits`` rows: τ_max, |q̇| bound, q_lo, q_hi."""
+    clipped = _clip(tau, joint_limits[0])
+    state = _joint_state_code(q, dq, tau, joint_limits[1], joint_limits[2], joint_limits[3])
+    return clipped, state
 
 
 class SafeStop:

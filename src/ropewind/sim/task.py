@@ -119,7 +119,6 @@ class WindingTask:
             pt_frame=setup.pt_frame,
             orientation_feedforward=sc.controller.orientation_feedforward, dt=dt,
         )  # fmt: skip
-        self._eta_target = np.zeros(1)
         self.eta_filter = SetpointFilter(
             1, dt, rate_limit=mo.v_max_m_s, pole=sc.controller.setpoint_filter_pole
         )
@@ -215,28 +214,30 @@ class WindingTask:
                 self.pf_started = True
             traverse = t >= mo.t_traversal_s
             self.phase = 2.0 if traverse else 1.0
-            self._eta_target[0] = self.length if traverse else self._hold
+            target = self.length if traverse else self._hold
             for _ in range(behind):
-                self.eta_filter.step(self._eta_target)
-            y, dy, ddy = self.eta_filter.step(self._eta_target)
-            self.eta1_d, self.eta2_d, self.eta1_dd = float(y[0]), float(dy[0]), float(ddy[0])
+                self.eta_filter.step_scalar(target)
+            self.eta1_d, self.eta2_d, self.eta1_dd = self.eta_filter.step_scalar(target)
             tau = pf.step(q_m, dq_m, tau_ext, self.eta1_d, self.eta2_d, self.eta1_dd)
+        tau_finite = False  # known to be finite (no test needed below)
         if self._stop_steps_left < 0:
             sup = self.supervisor
-            sup.clip_torque(tau)
             code = sup.check(
                 q_m, dq_m, tau, self.pf_started, pf.distance, pf.feasible,
                 (state.tension / self._tension_set) if t >= self._t_tension_check else None,
-                spool_on and state.motor_saturated,
+                spool_on and state.motor_saturated, clip=True,
             )  # fmt: skip
             if code:
                 self._abort(sup.reason, t)
                 self.safe_stop.start(tau, q_m)
+            tau_finite = code == 0  # code 1 is the first check: any non-finite q, dq or τ
         self.tau[:] = tau
         self.step_us = (_clock() - t0) * 1e6
 
         # When is the task over?
-        if self._stop_steps_left == 0 or not math.isfinite(float(self.tau @ self.tau)):
+        if self._stop_steps_left == 0 or not (
+            tau_finite or math.isfinite(float(self.tau @ self.tau))
+        ):
             self.finished = True  # the stop has held long enough (or nothing can be commanded)
         elif self._stop_steps_left > 0:
             self._stop_steps_left -= 1
