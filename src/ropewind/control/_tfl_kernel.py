@@ -3,8 +3,9 @@
 The law in NumPy costs ~60 small array operations, ~0.7 µs each in interpreter overhead
 (measured: ~60 µs of an ~85 µs step), for ~700 floating-point operations of actual work. This
 kernel does the same arithmetic compiled with numba (``benchmarks/bench_controller.py``). It is
-the only implementation of the law; ``PathFollowingController.step`` gathers the inputs
-(Pinocchio, projection, frames, spool axis) and calls it. Derivation: ``docs/path_following.md``.
+the only implementation of the law; ``control/_pf_step.pf_step`` (the controller's step after
+the Pinocchio update, one compiled call) gathers the inputs (projection, frames, spool axis) and
+calls it. Derivation: ``docs/path_following.md``.
 """
 
 from __future__ import annotations

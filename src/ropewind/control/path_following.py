@@ -87,7 +87,8 @@ class PathFollowingController:
     After :meth:`step`, these attributes hold the step's signals: ``theta_star``, ``alpha``,
     ``feasible``, ``eta`` (η₁, η₂), ``xi`` (ξ₁..ξ₄), ``distance`` [m], ``spool_axis`` (B),
     ``spool_axis_desired`` (B_d), ``e_r``, ``v`` (virtual input), ``drift``
-    (Ĵ̇q̇), ``task_jacobian`` (Ĵ), ``tau``.
+    (Ĵ̇q̇), ``task_jacobian`` (Ĵ), ``tau``, ``omega_d`` (ω_d). The arrays are views into one
+    buffer that the step overwrites in place (the same objects every step).
     """
 
     def __init__(
@@ -154,9 +155,9 @@ class PathFollowingController:
         lay = buffer_layout(m, n)
         buf = np.zeros(lay["out"].stop)
         self._buf = buf
-        self._G = buf[lay["G"]].reshape(8, 3)  # PT frame, its derivative, e_r, ω_d
-        self._F, self._dF, self.e_r = self._G[0:3], self._G[3:6], self._G[6]
-        self.omega_d = self._G[7]  # desired angular velocity (feed-forward), base frame
+        G = buf[lay["G"]].reshape(8, 3)  # PT frame, its ϑ-derivative, e_r, ω_d
+        self.e_r = G[6]
+        self.omega_d = G[7]  # desired angular velocity (feed-forward), base frame
         self.spool_axis = buf[lay["B"]]
         self.spool_axis_desired = buf[lay["B_d"]]
         self._B_d_prev = buf[lay["B_d_prev"]]
@@ -180,14 +181,14 @@ class PathFollowingController:
         # The arrays of pf_step that stay the same for the controller's lifetime (the
         # workspace's arrays are overwritten in place by every update), in its order.
         ws = self.ws
-        self._spline_table, self._proj_work = self.projector.kernel_arrays
+        spline_table, self._proj_work = self.projector.kernel_arrays
         self._kernel_args = (
-            ws.M, ws.nle, ws.J, ws.dJdq, ws.T, self._spline_table, self._proj_work,
+            ws.M, ws.nle, ws.J, ws.dJdq, ws.T, spline_table, self._proj_work,
             self.pt.kernel_table, *spool.kernel_state, self._ref, buf, m,
         )  # fmt: skip
         # Another Curve than a QuarticSpline: Projector.step drives the iteration from Python
         # (one curve evaluation per Newton step) and pf_step reads its result.
-        self._project_in_python = self._spline_table.shape[0] == 0
+        self._project_in_python = spline_table.shape[0] == 0
 
     def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Initialise the projection by global search (§4.6.2) and the spool generator.
