@@ -190,6 +190,18 @@ class PathFollowingController:
         # (one curve evaluation per Newton step) and pf_step reads its result.
         self._project_in_python = spline_table.shape[0] == 0
 
+    @property
+    def buffer(self) -> np.ndarray:
+        """The controller's state and signals in one float64 array (``signal_view`` and the
+        array attributes are views of it), for a logger that gathers them by index."""
+        return self._buf
+
+    def signal_view(self, name: str) -> np.ndarray:
+        """A view (1,) of a scalar signal of the last step in :attr:`buffer`: ``"theta_star"``,
+        ``"alpha"``, ``"feasible"`` (1.0 or 0.0) or ``"distance"`` [m]."""
+        i = ("theta_star", "alpha", "feasible", "distance").index(name)
+        return self._result[i : i + 1]
+
     def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Initialise the projection by global search (§4.6.2) and the spool generator.
 

@@ -19,6 +19,7 @@ import math
 from time import perf_counter as _clock
 
 import numpy as np
+from numba import njit
 
 from ropewind.control.computed_torque import ComputedTorqueController
 from ropewind.control.path_following import PathFollowingController, PathFollowingGains
@@ -161,6 +162,7 @@ class WindingTask:
         self._nan_scalars = np.full(_N_SCALARS, np.nan)
         self._q_last = setup.q_init
         self._t_prev = -self.dt
+        self._row_offs: dict[str, slice] | None = None  # the layout _bind_row was made for
 
     def start(self, state: RobotState) -> None:
         """Begin at the measured state: the approach starts where the arm is."""
@@ -259,15 +261,16 @@ class WindingTask:
         written by the caller."""
         pf = self.pf
         if self.pf_started:
-            row[:_N_SCALARS] = (
-                state.t, self.phase, pf.theta_star, pf.alpha, pf.eta[0], pf.eta[1],
-                self.eta1_d, self.eta2_d, self.eta1_dd, pf.distance, state.tau_m,
-                self.motor_cmd, self.step_us,
+            if offs is not self._row_offs:
+                self._bind_row(offs)
+            # One compiled call instead of ~12 slice assignments (the 1 kHz loop logs every
+            # step): the controller's signals are gathered from its buffer by index.
+            _fill_pf_row(
+                row, pf.buffer, self._row_cols, self._row_src, self.tau, state.tau_ext,
+                self._row_fixed, state.t, self.phase, self.eta1_d, self.eta2_d, self.eta1_dd,
+                state.tau_m, self.motor_cmd, self.step_us,
             )  # fmt: skip
-            row[offs["xi"]] = pf.xi
-            row[offs["B"]] = pf.spool_axis
-            row[offs["B_d"]] = pf.spool_axis_desired
-            row[offs["e_r"]] = pf.e_r
+            return
         else:
             row[:_N_SCALARS] = self._nan_scalars
             row[0] = state.t
@@ -281,9 +284,62 @@ class WindingTask:
         row[offs["tau"]] = self.tau
         row[offs["tau_ext_hat"]] = state.tau_ext
 
+    def _bind_row(self, offs: dict[str, slice]) -> None:
+        """The gather indices of :meth:`fill_row` for the row layout ``offs``: log columns and
+        the positions in the path follower's buffer of the signals it keeps there."""
+        pf = self.pf
+        cols, src = [], []
+        for name, view in (
+            ("theta_star", pf.signal_view("theta_star")), ("alpha", pf.signal_view("alpha")),
+            ("eta1", pf.eta[0:1]), ("eta2", pf.eta[1:2]), ("d", pf.signal_view("distance")),
+            ("xi", pf.xi), ("B", pf.spool_axis), ("B_d", pf.spool_axis_desired), ("e_r", pf.e_r),
+        ):  # fmt: skip
+            sl = offs[name]
+            cols.extend(range(sl.start, sl.stop))
+            src.extend(_index_in(pf.buffer, view))
+        self._row_cols = np.array(cols, dtype=np.int64)
+        self._row_src = np.array(src, dtype=np.int64)
+        self._row_fixed = np.array(
+            [offs[k].start for k in ("t", "phase", "eta1_d", "eta2_d", "eta1_dd", "tau_m",
+                                     "tau_m_d", "step_us", "tau", "tau_ext_hat")],
+            dtype=np.int64,
+        )  # fmt: skip
+        self._row_offs = offs
+
     def timed_out(self, t: float) -> None:
         """The task ran out of time without finishing (``t`` [s]): mark the run aborted."""
         if self.status == "completed" and self.t_end_s is None:
             self.status, self.abort_reason, self.abort_time = (
                 "aborted", "did not reach the path end in time", t
             )  # fmt: skip
+
+
+def _index_in(buf: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """Positions in the 1-D float64 array ``buf`` of the elements of its contiguous view."""
+    off, rem = divmod(view.ctypes.data - buf.ctypes.data, buf.itemsize)
+    if rem or view.ndim != 1 or view.strides != buf.strides or not (
+        0 <= off and off + view.size <= buf.size
+    ):  # fmt: skip
+        raise ValueError("not a contiguous view of the buffer")
+    return np.arange(off, off + view.size)
+
+
+@njit(cache=True, nogil=True)
+def _fill_pf_row(
+    row, buf, cols, src, tau, tau_hat, fixed, t, phase, e1d, e2d, e1dd, tau_m, tau_m_d, step_us
+):  # pragma: no cover - compiled
+    """row[cols] = buf[src]; the scalars and τ, τ̂_ext at the columns ``fixed`` (order of
+    WindingTask._bind_row)."""
+    for i in range(cols.shape[0]):
+        row[cols[i]] = buf[src[i]]
+    row[fixed[0]] = t
+    row[fixed[1]] = phase
+    row[fixed[2]] = e1d
+    row[fixed[3]] = e2d
+    row[fixed[4]] = e1dd
+    row[fixed[5]] = tau_m
+    row[fixed[6]] = tau_m_d
+    row[fixed[7]] = step_us
+    for j in range(tau.shape[0]):
+        row[fixed[8] + j] = tau[j]
+        row[fixed[9] + j] = tau_hat[j]
