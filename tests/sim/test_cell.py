@@ -30,7 +30,7 @@ def test_compiled_period_equals_the_pinocchio_path(monkeypatch):
     a = _drive(fused, setup, 3000)
     monkeypatch.setattr(cell_mod, "tcp_placement", lambda *args: None)  # no compiled chain
     slow = SimulatedRobot(setup)
-    assert not slow._fused and slow._kin is None
+    assert not slow._fused and not slow._kin
     b = _drive(slow, setup, 3000)
     assert np.isfinite(a).all()
     assert np.abs(a[-1, :7] - a[0, :7]).max() > 0.05  # the arm moved

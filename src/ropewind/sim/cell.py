@@ -75,13 +75,25 @@ class SimulatedRobot:
         pm = plant_model.pin_model
         chain = serial_chain(pm)
         tcp = tcp_placement(pm, plant_model.tcp_frame_id) if chain is not None else None
-        self._kin = None if tcp is None else (chain[0], chain[1], tcp)
-        self._fused = self._kin is not None and getattr(self.plant, "_chain", None) is not None
-        self.T = np.eye(4)
-        self.J = np.zeros((6, n))
-        self._kscr = np.zeros((n + 1, 4, 3))
-        # TCP position and spool axis for the rope tracker; [2, 0]: Σ q² + q̇² (finite or not)
-        self._pb = np.zeros((3, 3))
+        self._kin = tcp is not None
+        self._fused = self._kin and getattr(self.plant, "_chain", None) is not None
+        # The arrays of the compiled period in three buffers (constants, scratch, measured
+        # state): a compiled call costs ~55 ns per array argument, 40 of them would cost
+        # 2 µs per period. _cell_views defines the layout and gives the views.
+        self._const = np.zeros(49 * n + 22)
+        self._scr = np.zeros(175 * n + 145)
+        self._meas = np.zeros(3 * n)
+        views = _cell_views(self._const, self._scr, self._meas, n)
+        (E, p, inertia, arm, a0, tcp_v, _u, _ddq, _work, _ascr, _st, _kscr, pb, self._tau_hat,
+         self.T, self.J, q_m, dq_m, tau_ext_m) = views  # fmt: skip
+        if self._kin:
+            for dst, src in zip((E, p, inertia, arm, a0), chain, strict=True):
+                dst[...] = src
+            tcp_v[...] = tcp
+        self.T[...] = np.eye(4)
+        # pb: TCP position and spool axis for the rope tracker; [2, 0]: Σ q² + q̇² (finite
+        # or not, for diverged).
+        self._pb = pb
         lag_s = sc.robot.tau_ext_estimate_lag_s
         self._lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
         self._est_gain = sc.robot.tau_ext_estimate_gain
@@ -95,24 +107,17 @@ class SimulatedRobot:
         self._truth_p = self.truth[3 * n : 3 * n + 3]
         self.rope_force = self.truth[3 * n + 3 : 3 * n + 6]
         self._truth_wrap = self.truth[3 * n + 6 :]
-        self._tau_hat = np.zeros(n)  # the robot's lagged estimate, before the faults
         self._tau_plant = np.zeros(n)
-        self.state = RobotState(q=np.zeros(n), dq=np.zeros(n), tau_ext=np.zeros(n))
+        self.state = RobotState(q=q_m, dq=dq_m, tau_ext=tau_ext_m)
         self._fresh = False
-        self._sense_args = self._plant_args = ()
-        if self._kin is not None:  # the arrays of the compiled calls, gathered once
-            st = self.state
-            self._sense_args = (
-                self.plant.q, self.plant.dq, *self._kin, self.T, self.J, self._kscr, self._pb,
-                self.rope.leave_point, *self.rope.kernel_state, self._lag, self._est_gain,
-                self.rope_force, self.tau_ext_true, self._tau_hat, st.q, st.dq, st.tau_ext,
-                self.truth,
-            )  # fmt: skip
-        if self._fused:
-            pl = self.plant
-            _, _, inertia, arm, a0 = pl._chain
-            self._plant_args = (pl.dt / pl.substeps, pl.substeps, inertia, arm, a0, pl.ddq,
-                                pl._work, pl._scr, pl._st, pl._u)  # fmt: skip
+        # The arguments of the compiled calls after (t, tension, moment), gathered once.
+        self._sense_args = (
+            self._lag, self._est_gain, self.plant.q, self.plant.dq, self._const, self._scr,
+            self._meas, self.truth, self.rope.leave_point, *self.rope.kernel_state,
+        )  # fmt: skip
+        pl = self.plant
+        self._h = pl.dt / pl.substeps if self._fused else 0.0
+        self._substeps = pl.substeps if self._fused else 0
 
     # ------------------------------------------------------------------ truth for the log
     @property
@@ -182,8 +187,8 @@ class SimulatedRobot:
             return
         intact = ideal or f.rope_intact(t)
         ne = _rigid_period(
-            tau, extra, t, tau_m / self._r_a if intact else 0.0, -tau_m if intact else 0.0,
-            *self._plant_args, *self._sense_args,
+            tau, extra, self._h, self._substeps, t, tau_m / self._r_a if intact else 0.0,
+            -tau_m if intact else 0.0, *self._sense_args,
         )  # fmt: skip
         if ne:
             self.rope.record(ne)
@@ -199,7 +204,7 @@ class SimulatedRobot:
         tau_m = self.motor.torque
         tension = tau_m / self._r_a if intact else 0.0
         moment = -tau_m if intact else 0.0
-        if self._kin is None:
+        if not self._kin:
             ws = self._ws
             ws.update_kinematics(self.plant.q)
             self.T[:] = ws.T
@@ -273,20 +278,70 @@ def _rope_torque(
 
 
 @njit(cache=True, nogil=True)
+def _cell_views(const, scr, meas, n):  # pragma: no cover - compiled
+    """The views of the cell's three buffers (n joints), the one definition of their layout.
+
+    const: E (n, 3, 3), p (n, 3), inertia (n, 6, 6), armature (n), a0 (6) of the chain
+    (robot.chain.serial_chain), tcp (4, 4) (robot.chain.tcp_placement); scr: u (n),
+    ddq (n), work (4, n, 6, 6), aba scratch (3, 6, 6), RK4 stages (10, n), kinematics scratch
+    (n + 1, 4, 3), pb (3, 3), τ̂_ext before the faults (n), T (4, 4), J (6, n); meas: the
+    measured q, q̇, τ̂_ext (n each).
+    """
+    o = 0
+    E = const[o : o + 9 * n].reshape((n, 3, 3))
+    o += 9 * n
+    p = const[o : o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    inertia = const[o : o + 36 * n].reshape((n, 6, 6))
+    o += 36 * n
+    arm = const[o : o + n]
+    o += n
+    a0 = const[o : o + 6]
+    o += 6
+    tcp = const[o : o + 16].reshape((4, 4))
+    o = 0
+    u = scr[o : o + n]
+    o += n
+    ddq = scr[o : o + n]
+    o += n
+    work = scr[o : o + 144 * n].reshape((4, n, 6, 6))
+    o += 144 * n
+    ascr = scr[o : o + 108].reshape((3, 6, 6))
+    o += 108
+    st = scr[o : o + 10 * n].reshape((10, n))
+    o += 10 * n
+    kscr = scr[o : o + 12 * (n + 1)].reshape((n + 1, 4, 3))
+    o += 12 * (n + 1)
+    pb = scr[o : o + 9].reshape((3, 3))
+    o += 9
+    tau_hat = scr[o : o + n]
+    o += n
+    T = scr[o : o + 16].reshape((4, 4))
+    o += 16
+    J = scr[o : o + 6 * n].reshape((6, n))
+    return (E, p, inertia, arm, a0, tcp, u, ddq, work, ascr, st, kscr, pb, tau_hat, T, J,
+            meas[0:n], meas[n : 2 * n], meas[2 * n : 3 * n])  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
 def _sense_kernel(
-    t, tension, moment, q, dq, E, p, tcp, T, J, kscr, pb, leave, G, W, IW, S, prm, EV, wrapdeg,
-    lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
+    t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm, EV,
+    wrapdeg,
 ):  # pragma: no cover - compiled
     """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
-    (before the faults) and the truth block (force and tau_ext are views of it); returns the
-    rope tracker's number of events."""
+    (before the faults) and the truth block (rope force and τ_ext are views of it); returns
+    the rope tracker's number of events."""
+    n = q.shape[0]
+    (E, p, _, _, _, tcp, _, _, _, _, _, kscr, pb, tau_hat, T, J, q_meas, dq_meas,
+     tau_ext_meas) = _cell_views(const, scr, meas, n)  # fmt: skip
+    force = truth[3 * n + 3 : 3 * n + 6]
+    tau_ext = truth[2 * n : 3 * n]
     tcp_kinematics(q, E, p, tcp, T, J, kscr)
     for r in range(3):
         pb[0, r] = T[r, 3]
         pb[1, r] = T[r, 2]
     ne = rope_step_kernel(t, pb[0], pb[1], G, W, IW, S, prm, EV, wrapdeg)
     _rope_torque(T, J, leave, tension, moment, lag, gain, force, tau_ext, tau_hat)
-    n = q.shape[0]
     s = 0.0
     for j in range(n):
         q_meas[j] = q[j]
@@ -305,16 +360,18 @@ def _sense_kernel(
 
 @njit(cache=True, nogil=True)
 def _rigid_period(
-    tau, extra, t, tension, moment, h, substeps, inertia, arm, a0, ddq, work, scr, st, u,
-    q, dq, E, p, tcp, T, J, kscr, pb, leave, G, W, IW, S, prm, EV, wrapdeg, lag, gain, force,
-    tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
+    tau, extra, h, substeps, t, tension, moment, lag, gain, q, dq, const, scr, meas, truth,
+    leave, G, W, IW, S, prm, EV, wrapdeg,
 ):  # pragma: no cover - compiled
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
-    then :func:`_sense_kernel` at the new state (its arguments from q on)."""
-    for j in range(q.shape[0]):
+    then :func:`_sense_kernel` at the new state."""
+    n = q.shape[0]
+    E, p, inertia, arm, a0, _, u, ddq, work, ascr, st = _cell_views(const, scr, meas, n)[:11]
+    tau_ext = truth[2 * n : 3 * n]
+    for j in range(n):
         u[j] = tau[j] + tau_ext[j] + extra[j]
-    rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st)
+    rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, ascr, st)
     return _sense_kernel(
-        t, tension, moment, q, dq, E, p, tcp, T, J, kscr, pb, leave, G, W, IW, S, prm, EV,
-        wrapdeg, lag, gain, force, tau_ext, tau_hat, q_meas, dq_meas, tau_ext_meas, truth,
+        t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm,
+        EV, wrapdeg,
     )
