@@ -33,7 +33,14 @@ def test_every_option_documents_its_default_and_unit():
     parser = cli.build_parser()
     subs = _subparsers(parser)
     assert set(subs) == {
-        "run", "simulate", "plan", "view", "check-rope", "demo", "execute", "sim-server"
+        "run",
+        "simulate",
+        "plan",
+        "view",
+        "check-rope",
+        "demo",
+        "execute",
+        "sim-server",
     }
     for name, sp in subs.items():
         for a in sp._actions:

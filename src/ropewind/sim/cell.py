@@ -325,7 +325,24 @@ def _cell_views(const, scr, meas, n):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def _sense_kernel(
-    t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm, EV,
+    t,
+    tension,
+    moment,
+    lag,
+    gain,
+    q,
+    dq,
+    const,
+    scr,
+    meas,
+    truth,
+    leave,
+    G,
+    W,
+    IW,
+    S,
+    prm,
+    EV,
     wrapdeg,
 ):  # pragma: no cover - compiled
     """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
@@ -360,8 +377,29 @@ def _sense_kernel(
 
 @njit(cache=True, nogil=True)
 def _rigid_period(
-    tau, extra, h, substeps, t, tension, moment, lag, gain, q, dq, const, scr, meas, truth,
-    leave, G, W, IW, S, prm, EV, wrapdeg,
+    tau,
+    extra,
+    h,
+    substeps,
+    t,
+    tension,
+    moment,
+    lag,
+    gain,
+    q,
+    dq,
+    const,
+    scr,
+    meas,
+    truth,
+    leave,
+    G,
+    W,
+    IW,
+    S,
+    prm,
+    EV,
+    wrapdeg,
 ):  # pragma: no cover - compiled
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
     then :func:`_sense_kernel` at the new state."""
@@ -372,6 +410,23 @@ def _rigid_period(
         u[j] = tau[j] + tau_ext[j] + extra[j]
     rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, ascr, st)
     return _sense_kernel(
-        t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm,
-        EV, wrapdeg,
+        t,
+        tension,
+        moment,
+        lag,
+        gain,
+        q,
+        dq,
+        const,
+        scr,
+        meas,
+        truth,
+        leave,
+        G,
+        W,
+        IW,
+        S,
+        prm,
+        EV,
+        wrapdeg,
     )

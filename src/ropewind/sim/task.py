@@ -271,16 +271,16 @@ class WindingTask:
                 state.tau_m, self.motor_cmd, self.step_us,
             )  # fmt: skip
             return
-        else:
-            row[:_N_SCALARS] = self._nan_scalars
-            row[0] = state.t
-            row[1] = self.phase
-            row[offs["tau_m"]] = state.tau_m
-            row[offs["tau_m_d"]] = self.motor_cmd
-            row[offs["step_us"]] = self.step_us
-            row[offs["xi"]] = np.nan
-            row[offs["B_d"]] = np.nan
-            row[offs["e_r"]] = np.nan
+        # Before the path follower is on (the first seconds): its signals are NaN.
+        row[:_N_SCALARS] = self._nan_scalars
+        row[0] = state.t
+        row[1] = self.phase
+        row[offs["tau_m"]] = state.tau_m
+        row[offs["tau_m_d"]] = self.motor_cmd
+        row[offs["step_us"]] = self.step_us
+        row[offs["xi"]] = np.nan
+        row[offs["B_d"]] = np.nan
+        row[offs["e_r"]] = np.nan
         row[offs["tau"]] = self.tau
         row[offs["tau_ext_hat"]] = state.tau_ext
 

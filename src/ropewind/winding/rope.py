@@ -70,7 +70,6 @@ __all__ = [
     "RodResult",
     "RopeCheckResult",
     "check_rope",
-
     "render_mujoco",
     "DEFAULT_SNAG_ANGLE_DEG",
     "DEFAULT_TOLERANCE_DEG",
