@@ -1,12 +1,15 @@
 """Benchmark: the whole path-following controller step and the simulation speed.
 
-Run: python benchmarks/bench_controller.py
+Run: python benchmarks/bench_controller.py [--runs N]
 Prints median and p99 µs of PathFollowingController.step along the default scenario's path
-(FS and PT), the time of its parts, and the real-time factor of a full simulation.
+(FS and PT), the time of its parts, and the real-time factor of full simulations: N runs per
+frame, alternating (default 5), their median, min and max. A shared VM's speed varies by up
+to ±30 % over seconds, so one run says little.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -48,19 +51,31 @@ def bench_step(frame: str, n: int = 5000) -> None:
     print(f"  of which workspace.update:     {_stats(ts[100:])}")
 
 
-def bench_simulation(frame: str) -> None:
+def bench_simulation(frame: str) -> float:
     t0 = time.perf_counter()
     res = simulate(default_scenario(), frame=frame)
     wall = time.perf_counter() - t0
     s = res.summary
     print(
         f"simulation ({frame}): {s['duration_s']:.1f} s simulated in {wall:.1f} s wall "
-        f"(incl. setup) -> real-time factor {s['realtime_factor']:.1f} (loop only)"
+        f"(incl. setup) -> real-time factor {s['realtime_factor']:.1f} (loop only), "
+        f"max d {s['max_path_distance_mm']:.4f} mm"
     )
+    return float(s["realtime_factor"])
 
 
 if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=5, help="simulations per frame (default 5)")
+    args = ap.parse_args()
     for fr in ("fs", "pt"):
         bench_step(fr)
-    for fr in ("fs", "pt"):
-        bench_simulation(fr)
+    rtf: dict[str, list[float]] = {"fs": [], "pt": []}
+    for _ in range(args.runs):
+        for fr in ("fs", "pt"):
+            rtf[fr].append(bench_simulation(fr))
+    for fr, v in rtf.items():
+        print(
+            f"real-time factor ({fr}), {len(v)} runs: median {np.median(v):.1f}, "
+            f"min {min(v):.1f}, max {max(v):.1f}"
+        )
