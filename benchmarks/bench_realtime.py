@@ -2,12 +2,17 @@
 
 Run: python benchmarks/bench_realtime.py [--frame fs|pt] [--t-end S] [--out DIR]
          [--busy-poll] [--server-spin-us US] [--lenient] [--spin-us US]
+     python benchmarks/bench_realtime.py --probe S    (is this machine fit for 1 kHz?)
 
 Starts the simulated robot in its own process, runs the winding against it with the real-time
 loop runner (this process), then the same scenario in process (lockstep), and prints:
 cycles, deadline misses and their ratio, cycle computation time (median, p99, max), round
 trip, packets lost, and the path accuracy of both runs side by side. Writes the log, the
 summary and the cycle-time histogram (timing.png) to DIR (default: ./bench-realtime-out).
+
+``--probe S`` only spins for S seconds and counts the stalls of a spinning process (gaps
+between consecutive clock reads): on a machine where a spinning loop loses more than 100 µs in
+more than 0.1 % of the milliseconds, no loop on it meets the targets below.
 
 Targets (issue 8): deadline misses ≤ 0.1 % of cycles, p99 cycle computation ≤ 100 µs, path
 accuracy within 10 % of the in-process simulation.
@@ -42,8 +47,31 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def probe(seconds: float) -> None:
+    """Spin for ``seconds`` and print how often and how long the process was stalled."""
+    clk = time.monotonic_ns
+    gaps = []
+    last = t0 = clk()
+    end = t0 + int(seconds * 1e9)
+    while last < end:
+        now = clk()
+        if now - last > 20_000:  # a Python loop pass takes < 1 µs: anything longer is a stall
+            gaps.append(now - last)
+        last = now
+    periods = seconds * 1e3
+    print(f"spinning {seconds:.0f} s ({periods:.0f} periods of 1 ms), stalls of the process:")
+    for lo in (20, 100, 500, 1000):
+        n = sum(1 for g in gaps if g > lo * 1e3)
+        print(f"  > {lo:4d} µs: {n:6d}  ({100 * n / periods:.3f} % of the periods)")
+    print(f"  longest: {max(gaps, default=0) * 1e-3:.0f} µs")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument(
+        "--probe", type=float, default=None, metavar="S",
+        help="only count the stalls of a process spinning for S seconds",
+    )  # fmt: skip
     ap.add_argument("--frame", choices=["fs", "pt"], default="fs")
     ap.add_argument("--t-end", type=float, default=None, help="stop at this time [s]")
     ap.add_argument("--out", default="bench-realtime-out")
@@ -64,6 +92,9 @@ def main() -> int:
     )
     ap.add_argument("--spin-us", type=float, default=SPIN_S * 1e6, help="client spin [µs]")
     args = ap.parse_args()
+    if args.probe is not None:
+        probe(args.probe)
+        return 0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
