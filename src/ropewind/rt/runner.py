@@ -93,10 +93,13 @@ def warm_up(setup, steps: int = 5) -> None:
     st = RobotState(q=np.array(setup.q_init, dtype=float), dq=np.zeros(n), tau_ext=np.zeros(n))
     task = WindingTask(setup)
     task.start(st)
+    offs = signal_offsets(dict(SIGNALS, wrap_deg=len(setup.scenario.rods)))
     for t in (0.0, mo.t_controller_on_s, mo.t_traversal_s):
         st.t = t
         for _ in range(steps):
             task.step(st)
+        row = np.zeros(offs["wrap_deg"].stop)
+        task.fill_row(row, offs, st)  # loads the compiled row filler (ms) now, not at 2 s
     task.request_stop(9, "warm-up", st.t)
     for _ in range(steps):
         task.step(st)
@@ -156,6 +159,7 @@ def run_realtime(
     c_cycle, c_rtt = offs["cycle_us"].start, offs["rtt_us"].start
     c_late, c_missed = offs["wake_late_us"].start, offs["missed"].start
 
+    task.bind_row(offs)
     truth = robot if hasattr(robot, "wrap_deg") else _Observed(robot, setup)
     observe = getattr(truth, "update", None)
     bar = None

@@ -162,7 +162,7 @@ class WindingTask:
         self._nan_scalars = np.full(_N_SCALARS, np.nan)
         self._q_last = setup.q_init
         self._t_prev = -self.dt
-        self._row_offs: dict[str, slice] | None = None  # the layout _bind_row was made for
+        self._row_offs: dict[str, slice] | None = None  # the layout bind_row was made for
 
     def start(self, state: RobotState) -> None:
         """Begin at the measured state: the approach starts where the arm is."""
@@ -262,7 +262,7 @@ class WindingTask:
         pf = self.pf
         if self.pf_started:
             if offs is not self._row_offs:
-                self._bind_row(offs)
+                self.bind_row(offs)
             # One compiled call instead of ~12 slice assignments (the 1 kHz loop logs every
             # step): the controller's signals are gathered from its buffer by index.
             _fill_pf_row(
@@ -284,9 +284,11 @@ class WindingTask:
         row[offs["tau"]] = self.tau
         row[offs["tau_ext_hat"]] = state.tau_ext
 
-    def _bind_row(self, offs: dict[str, slice]) -> None:
+    def bind_row(self, offs: dict[str, slice]) -> None:
         """The gather indices of :meth:`fill_row` for the row layout ``offs``: log columns and
-        the positions in the path follower's buffer of the signals it keeps there."""
+        the positions in the path follower's buffer of the signals it keeps there. Made at the
+        first row of the path follower if not before; a real-time loop binds before its first
+        cycle, so that the switch to the path follower costs no more than another cycle."""
         pf = self.pf
         cols, src = [], []
         for name, view in (
@@ -329,7 +331,7 @@ def _fill_pf_row(
     row, buf, cols, src, tau, tau_hat, fixed, t, phase, e1d, e2d, e1dd, tau_m, tau_m_d, step_us
 ):  # pragma: no cover - compiled
     """row[cols] = buf[src]; the scalars and τ, τ̂_ext at the columns ``fixed`` (order of
-    WindingTask._bind_row)."""
+    WindingTask.bind_row)."""
     for i in range(cols.shape[0]):
         row[cols[i]] = buf[src[i]]
     row[fixed[0]] = t
