@@ -26,13 +26,12 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ropewind.robot.interface import RobotState
 from ropewind.rt.udp import RobotLinkError
 from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.closed_loop import SimulationResult, log_cell, run_meta, task_summary
 from ropewind.sim.log import LogWriter, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
-from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets
+from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets, warm_up_task
 from ropewind.winding.rope import RopeTracker
 
 __all__ = ["run_realtime", "TIMING_SIGNALS", "timing_summary", "SPIN_S"]
@@ -82,27 +81,6 @@ class _Observed:
     p = property(lambda self: self._ws.p)
     R = property(lambda self: self._ws.R)
     wrap_deg = property(lambda self: self._rope.wrap_deg)
-
-
-def warm_up(setup, steps: int = 5) -> None:
-    """Run every branch of a throwaway task a few times at the initial configuration, so that
-    the first real cycles do not pay for loading compiled code and first-call set-up (tens of
-    ms)."""
-    mo = setup.scenario.motion
-    n = setup.robot.dof
-    st = RobotState(q=np.array(setup.q_init, dtype=float), dq=np.zeros(n), tau_ext=np.zeros(n))
-    task = WindingTask(setup)
-    task.start(st)
-    offs = signal_offsets(dict(SIGNALS, wrap_deg=len(setup.scenario.rods)))
-    for t in (0.0, mo.t_controller_on_s, mo.t_traversal_s):
-        st.t = t
-        for _ in range(steps):
-            task.step(st)
-        row = np.zeros(offs["wrap_deg"].stop)
-        task.fill_row(row, offs, st)  # loads the compiled row filler (ms) now, not at 2 s
-    task.request_stop(9, "warm-up", st.t)
-    for _ in range(steps):
-        task.step(st)
 
 
 def run_realtime(
@@ -175,7 +153,7 @@ def run_realtime(
     blas = threadpool_limits(1)  # idle BLAS pool threads would spin on the other core
     # Before the handshake (the robot's watchdog runs from then on): first calls load compiled
     # code and set up caches, tens of ms.
-    warm_up(setup)
+    warm_up_task(setup)
     if isinstance(robot, SimulatedRobot):
         warm_up_cell(setup)
     else:

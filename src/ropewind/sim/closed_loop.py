@@ -23,11 +23,11 @@ import numpy as np
 
 from ropewind import __version__
 from ropewind.exceptions import InvalidInputError
-from ropewind.sim.cell import SimulatedRobot
+from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.log import LogWriter, RunLog, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
 from ropewind.sim.setup import WindingSetup, build_setup
-from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets
+from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets, warm_up_task
 
 __all__ = ["SimulationResult", "simulate", "run", "SIGNALS", "load_result", "summarise"]
 
@@ -118,6 +118,10 @@ def run(
     writer = LogWriter(log_path, signals, meta)
     offs = signal_offsets(signals)
 
+    # Load (on a fresh install: compile) the compiled code before the clock starts, so that
+    # the real-time factor is the loop's.
+    warm_up_task(setup)
+    warm_up_cell(setup)
     wall0 = time.perf_counter()
     bar = None
     if progress:

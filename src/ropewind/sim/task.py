@@ -28,7 +28,14 @@ from ropewind.control.supervisor import REASONS, SafeStop, SafetyLimits, SafetyS
 from ropewind.robot.interface import RobotState
 from ropewind.winding.tension import desired_motor_torque
 
-__all__ = ["WindingTask", "SIGNALS", "SETTLE_S", "JOINT_RATE_RAD_S", "TENSION_SETTLE_S"]
+__all__ = [
+    "WindingTask",
+    "SIGNALS",
+    "SETTLE_S",
+    "JOINT_RATE_RAD_S",
+    "TENSION_SETTLE_S",
+    "warm_up_task",
+]
 
 #: Logged signals and their widths (one row per control step). Units: SI (s, rad, N m, m).
 SIGNALS: dict[str, int] = {
@@ -314,6 +321,27 @@ class WindingTask:
             self.status, self.abort_reason, self.abort_time = (
                 "aborted", "did not reach the path end in time", t
             )  # fmt: skip
+
+
+def warm_up_task(setup, steps: int = 5) -> None:
+    """Run every branch of a throwaway task a few times at the initial configuration, so that
+    the first real cycles do not pay for loading compiled code and first-call set-up (tens of
+    ms; on a fresh install the compilation itself, tens of seconds)."""
+    mo = setup.scenario.motion
+    n = setup.robot.dof
+    st = RobotState(q=np.array(setup.q_init, dtype=float), dq=np.zeros(n), tau_ext=np.zeros(n))
+    task = WindingTask(setup)
+    task.start(st)
+    offs = signal_offsets(dict(SIGNALS, wrap_deg=len(setup.scenario.rods)))
+    for t in (0.0, mo.t_controller_on_s, mo.t_traversal_s):
+        st.t = t
+        for _ in range(steps):
+            task.step(st)
+        row = np.zeros(offs["wrap_deg"].stop)
+        task.fill_row(row, offs, st)  # loads the compiled row filler (ms) now, not at 2 s
+    task.request_stop(9, "warm-up", st.t)
+    for _ in range(steps):
+        task.step(st)
 
 
 def _index_in(buf: np.ndarray, view: np.ndarray) -> np.ndarray:
