@@ -56,6 +56,22 @@ def test_global_projection_matches_brute_force(rng):
         assert r.distance == pytest.approx(np.linalg.norm(y - S(r.theta_star)), rel=1e-12)
 
 
+def test_global_start_candidates_are_the_sampled_local_minima(rng):
+    """The compiled candidate search equals the plain NumPy statement of it: local minima of
+    the sampled squared distance (ends included), nearest first."""
+    S = _wavy_spline()
+    pr = Projector(S)
+    samples, thetas = pr._samples, pr._theta_samples
+    for _ in range(200):
+        y = rng.uniform(-0.3, 1.3, size=3)
+        d2 = np.sum((samples - y) ** 2, axis=1)
+        pad = np.concatenate(([np.inf], d2, [np.inf]))
+        loc = np.flatnonzero((d2 <= pad[:-2]) & (d2 <= pad[2:]))
+        loc = loc[np.argsort(d2[loc], kind="stable")][:6]
+        assert pr.global_start(y) == [float(thetas[i]) for i in loc]
+    assert len(pr.global_start(S(0.5) + np.array([0.0, 0.0, 0.5]))) >= 1
+
+
 def test_warm_start_tracks_moving_point(rng):
     S = _wavy_spline()
     P = Projector(S)

@@ -38,3 +38,20 @@ def test_fill_row_holds_the_signals_of_the_step():
         cell.send(tau, task.motor_cmd)
     assert checked > 3000  # path following from 2 s, traversal from 5 s
     assert task.phase == 2.0 and abs(task.pf.xi).max() > 0.0
+
+
+def test_prewarm_of_the_switch_on_leaves_the_run_unchanged(monkeypatch):
+    """The dry run of the path follower in the last approach cycles (WindingTask._prewarm)
+    only warms caches: the run is bit for bit the one without it."""
+    import ropewind.sim.task as task_mod
+    from ropewind.sim.closed_loop import simulate
+
+    sc = default_scenario()
+    warm = simulate(sc, t_end_s=2.5).signals
+    monkeypatch.setattr(task_mod, "_PREWARM_CYCLES", 0)
+    cold = simulate(sc, t_end_s=2.5).signals
+    assert warm.keys() == cold.keys()
+    for name in warm:
+        if name != "step_us":  # the wall-clock time of the steps
+            np.testing.assert_array_equal(warm[name], cold[name], err_msg=name)
+    assert np.isfinite(warm["xi"][-1]).all()  # the path follower ran

@@ -376,10 +376,7 @@ class Projector:
         Returns:
             parameters sorted by increasing sampled distance.
         """
-        d2 = np.sum((self._samples - y) ** 2, axis=1)
-        pad = np.concatenate(([np.inf], d2, [np.inf]))
-        loc = np.flatnonzero((d2 <= pad[:-2]) & (d2 <= pad[2:]))
-        loc = loc[np.argsort(d2[loc])][:n_candidates]
+        loc = _sampled_minima(self._samples, np.asarray(y, dtype=float), n_candidates)
         return [float(self._theta_samples[i]) for i in loc]
 
     def project(
@@ -487,6 +484,32 @@ class Projector:
                 best, best_key, best_w = r, key, wk
         w[:] = best_w
         return best
+
+
+@njit(cache=True, nogil=True)
+def _sampled_minima(samples, y, n):  # pragma: no cover - compiled
+    """Indices of the local minima of the squared distance from y to the samples (K, 3) (an
+    end counts as a minimum if it is no farther than its neighbour), the ``n`` nearest first.
+    Compiled: in NumPy these few passes over ~2000 samples took ~75 µs, most of a global
+    search, which the path follower makes in its switch-on control cycle."""
+    k = samples.shape[0]
+    d2 = np.empty(k)
+    for i in range(k):
+        a = samples[i, 0] - y[0]
+        b = samples[i, 1] - y[1]
+        c = samples[i, 2] - y[2]
+        d2[i] = a * a + b * b + c * c
+    loc = np.empty(k, dtype=np.int64)
+    m = 0
+    for i in range(k):
+        left = d2[i - 1] if i > 0 else np.inf
+        right = d2[i + 1] if i < k - 1 else np.inf
+        if d2[i] <= left and d2[i] <= right:
+            loc[m] = i
+            m += 1
+    loc = loc[:m]
+    order = np.argsort(d2[loc], kind="mergesort")  # stable, as a tie-break by index
+    return loc[order][:n]
 
 
 def project(curve: Curve, y: np.ndarray, theta_prev: float | None = None) -> ProjectionResult:

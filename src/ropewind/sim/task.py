@@ -74,6 +74,7 @@ JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approa
 TENSION_SETTLE_S = 0.05  # the tension check starts this long after the spool motor is on [s]
 TIME_MARGIN_S = 30.0  # a run that has not finished this long after its nominal end is stuck
 MAX_CATCH_UP_STEPS = 100  # at most this many missed robot periods are caught up at once
+_PREWARM_CYCLES = 4  # the last approach cycles warm the path follower up (WindingTask._prewarm)
 
 
 def signal_offsets(signals: dict[str, int]) -> dict[str, slice]:
@@ -170,6 +171,7 @@ class WindingTask:
         self._q_last = setup.q_init
         self._t_prev = -self.dt
         self._row_offs: dict[str, slice] | None = None  # the layout bind_row was made for
+        self._warm_theta = 0.0
 
     def start(self, state: RobotState) -> None:
         """Begin at the measured state: the approach starts where the arm is."""
@@ -217,10 +219,13 @@ class WindingTask:
                 self.joint_filter.step(self.setup.q_start)
             qd, dqd, ddqd = self.joint_filter.step(self.setup.q_start)
             tau = self.ct.step(q_m, dq_m, qd, dqd, ddqd, tau_ext)
+            cycles_left = int(round((mo.t_controller_on_s - t) / self.dt))
+            if 1 <= cycles_left <= _PREWARM_CYCLES:
+                self._prewarm(_PREWARM_CYCLES - cycles_left, q_m, dq_m, tau_ext)
         else:
             if not self.pf_started:
                 pf.reset(q_m, dq_m)
-                self._hold = self.setup.curve.arc_length(pf.theta_star)
+                self._hold = float(pf.eta[0])  # η₁ at the switch-on: the arc length at ϑ*
                 self.eta_filter.reset(np.array([self._hold]))
                 self.pf_started = True
             traverse = t >= mo.t_traversal_s
@@ -261,6 +266,27 @@ class WindingTask:
         elif self._t_reached is not None and t - self._t_reached >= SETTLE_S:
             self.finished = True
         return self.tau
+
+    def _prewarm(self, i: int, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> None:
+        """Piece ``i`` of a dry run of the path follower's switch-on, one per cycle in the
+        last approach cycles (its reset re-initialises all of its state at the switch).
+
+        Why: after seconds of the approach the path follower's code and data (Pinocchio
+        data, spline and projection tables) are out of the caches; measured, its switch-on
+        then took ~0.9 ms instead of ~0.1 ms, and a real-time cycle that late makes the robot
+        hold the approach's command for a period. In pieces, each cycle stays short.
+        """
+        pf = self.pf
+        if i == 0:
+            pf.ws.update(q, dq)
+            self._warm_theta = pf.projector.project(pf.ws.p, None).theta_star
+        elif i == 1:
+            pf.spool.reset(self._warm_theta)
+            self.setup.curve.arc_length(self._warm_theta)
+        elif i == 2:
+            pf.reset(q, dq)
+        else:
+            pf.step(q, dq, tau_ext, float(pf.eta[0]), 0.0, 0.0)
 
     def fill_row(self, row: np.ndarray, offs: dict[str, slice], state: RobotState) -> None:
         """Write the controller's signals of the last step into a log row. The robot side
