@@ -325,26 +325,9 @@ def _cell_views(const, scr, meas, n):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def _sense_kernel(
-    t,
-    tension,
-    moment,
-    lag,
-    gain,
-    q,
-    dq,
-    const,
-    scr,
-    meas,
-    truth,
-    leave,
-    G,
-    W,
-    IW,
-    S,
-    prm,
-    EV,
+    t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm, EV,
     wrapdeg,
-):  # pragma: no cover - compiled
+):  # pragma: no cover - compiled  # fmt: skip
     """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
     (before the faults) and the truth block (rope force and τ_ext are views of it); returns
     the rope tracker's number of events."""
@@ -377,30 +360,9 @@ def _sense_kernel(
 
 @njit(cache=True, nogil=True)
 def _rigid_period(
-    tau,
-    extra,
-    h,
-    substeps,
-    t,
-    tension,
-    moment,
-    lag,
-    gain,
-    q,
-    dq,
-    const,
-    scr,
-    meas,
-    truth,
-    leave,
-    G,
-    W,
-    IW,
-    S,
-    prm,
-    EV,
-    wrapdeg,
-):  # pragma: no cover - compiled
+    tau, extra, h, substeps, t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave,
+    G, W, IW, S, prm, EV, wrapdeg,
+):  # pragma: no cover - compiled  # fmt: skip
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
     then :func:`_sense_kernel` at the new state."""
     n = q.shape[0]
@@ -410,23 +372,6 @@ def _rigid_period(
         u[j] = tau[j] + tau_ext[j] + extra[j]
     rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, ascr, st)
     return _sense_kernel(
-        t,
-        tension,
-        moment,
-        lag,
-        gain,
-        q,
-        dq,
-        const,
-        scr,
-        meas,
-        truth,
-        leave,
-        G,
-        W,
-        IW,
-        S,
-        prm,
-        EV,
-        wrapdeg,
-    )
+        t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm,
+        EV, wrapdeg,
+    )  # fmt: skip
