@@ -69,14 +69,15 @@ class SimulatedRobot:
         self.motor = SpoolMotor(torque_limit_Nm=fl.spool_torque_limit_Nm, dt=dt)
         self._r_a = sc.rope.spool_radius_m
         self.rope = RopeTracker(sc.rope.anchor, sc.rods, spool_radius_m=self._r_a)
-        self._ws = robot.workspace()
         # The compiled kinematics of the plant's chain (same kinematics as the controller's
-        # model; only masses may differ), else Pinocchio's (in _sense).
+        # model; only masses may differ), else Pinocchio's (in _sense). A rigid plant of such
+        # a chain integrates with the same compiled chain (RigidPlant), here in one call.
         pm = plant_model.pin_model
         chain = serial_chain(pm)
         tcp = tcp_placement(pm, plant_model.tcp_frame_id) if chain is not None else None
         self._kin = tcp is not None
-        self._fused = self._kin and getattr(self.plant, "_chain", None) is not None
+        self._fused = self._kin and isinstance(self.plant, RigidPlant)
+        self._ws = None if self._kin else robot.workspace()
         # The arrays of the compiled period in three buffers (constants, scratch, measured
         # state): a compiled call costs ~55 ns per array argument, 40 of them would cost
         # 2 µs per period. _cell_views defines the layout and gives the views.
@@ -185,14 +186,13 @@ class SimulatedRobot:
             self.plant.step(tau, self._tau_plant)
             self._sense()
             return
-        intact = ideal or f.rope_intact(t)
+        tension, moment = self._rope_load(ideal or f.rope_intact(t), tau_m)
         ne = _rigid_period(
-            tau, extra, self._h, self._substeps, t, tau_m / self._r_a if intact else 0.0,
-            -tau_m if intact else 0.0, *self._sense_args,
+            tau, extra, self._h, self._substeps, t, tension, moment, *self._sense_args
         )  # fmt: skip
         if ne:
             self.rope.record(ne)
-        self._measure(intact, tau_m)
+        self._measure(tension, tau_m)
 
     def close(self) -> None:
         pass
@@ -200,10 +200,8 @@ class SimulatedRobot:
     def _sense(self) -> None:
         """Rope force, external torque and its estimate, the measured state at this instant."""
         st = self.state
-        intact = self.faults.rope_intact(st.t)
         tau_m = self.motor.torque
-        tension = tau_m / self._r_a if intact else 0.0
-        moment = -tau_m if intact else 0.0
+        tension, moment = self._rope_load(self.faults.rope_intact(st.t), tau_m)
         if not self._kin:
             ws = self._ws
             ws.update_kinematics(self.plant.q)
@@ -226,9 +224,14 @@ class SimulatedRobot:
             ne = _sense_kernel(st.t, tension, moment, *self._sense_args)
             if ne:
                 self.rope.record(ne)
-        self._measure(intact, tau_m)
+        self._measure(tension, tau_m)
 
-    def _measure(self, intact: bool, tau_m: float) -> None:
+    def _rope_load(self, intact: bool, tau_m: float) -> tuple[float, float]:
+        """The rope tension [N] (Eq. 4.1) and the motor's reaction moment about the spool axis
+        on the housing [N m] for the motor torque τ_m [N m]; both 0 once the rope broke."""
+        return (tau_m / self._r_a, -tau_m) if intact else (0.0, 0.0)
+
+    def _measure(self, tension: float, tau_m: float) -> None:
         """The faults of the measurement (on the true values already in the state)."""
         st = self.state
         f = self.faults
@@ -239,7 +242,7 @@ class SimulatedRobot:
             st.q[:] = q_m
             st.dq[:] = dq_m
         st.tau_m = tau_m
-        st.tension = tau_m / self._r_a if intact else 0.0
+        st.tension = tension
         st.motor_saturated = self.motor.saturated
         self._fresh = True
 
