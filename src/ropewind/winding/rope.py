@@ -645,6 +645,12 @@ class RopeTracker:
         self._EV = np.zeros((_MAX_EV_STEP, 4))
         self.wrap_deg = np.zeros(n)
         self.leave_point = self._S[_S_LEAVE : _S_LEAVE + 3]
+        # The arrays of the compiled step rope_step_kernel after (t, p, b), the same objects
+        # for the tracker's lifetime (reset() works in place), for step() and for a caller
+        # that steps the tracker from its own compiled code; that caller must then call
+        # record() with the kernel's return value when it is not 0.
+        self.kernel_state = (self._G, self._W, self._IW, self._S, self._prm, self._EV,
+                             self.wrap_deg)  # fmt: skip
         self.events: list[RopeEvent] = []
         self.reset()
 
@@ -679,13 +685,6 @@ class RopeTracker:
         if ne:
             self.record(ne)
         return self.leave_point
-
-    @property
-    def kernel_state(self) -> tuple:
-        """The arrays of the compiled step :func:`rope_step_kernel` after (t, p, b), for a
-        caller that steps the tracker from its own compiled code; it must then call
-        :meth:`record` with the kernel's return value when that is not 0."""
-        return (self._G, self._W, self._IW, self._S, self._prm, self._EV, self.wrap_deg)
 
     def record(self, ne: int) -> None:
         """Keep the ``ne`` events of the last compiled step (and raise for too many wraps)."""
