@@ -9,6 +9,7 @@ import json
 import socket
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -202,27 +203,39 @@ def test_view_serves_a_page_on_localhost(short_log):
         stdin=subprocess.DEVNULL,
         text=True,
     )  # fmt: skip
+    lines: list[str] = []
+    announced = threading.Event()
+    url = f"http://127.0.0.1:{port}"
+
+    def _read() -> None:  # the ready line is the contract; wait for it, not for a guess
+        for line in proc.stdout:
+            lines.append(line)
+            if url in line:
+                announced.set()
+
+    reader = threading.Thread(target=_read, daemon=True)
+    reader.start()
     try:
+        assert announced.wait(VIEW_START_TIMEOUT_S), "".join(lines)
         page = None
         deadline = time.monotonic() + VIEW_START_TIMEOUT_S
-        while time.monotonic() < deadline and proc.poll() is None:
+        while page is None and time.monotonic() < deadline and proc.poll() is None:
             try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as r:
+                with urllib.request.urlopen(url + "/", timeout=2) as r:
                     page = r.read().decode("utf-8", "replace")
-                    break
             except OSError:
                 time.sleep(0.5)
-        assert proc.poll() is None, proc.stdout.read()
+        assert proc.poll() is None, "".join(lines)
         assert page is not None and "<html" in page.lower()
     finally:
         proc.terminate()
         try:
-            output, _ = proc.communicate(timeout=20)
+            proc.wait(timeout=20)
         except subprocess.TimeoutExpired:
             proc.kill()
-            output, _ = proc.communicate()
-    assert f"http://127.0.0.1:{port}" in output
-    assert "Traceback" not in output
+            proc.wait()
+        reader.join(timeout=20)
+    assert "Traceback" not in "".join(lines)
 
 
 def test_view_missing_log_is_bad_input(tmp_path, capsys):

@@ -327,6 +327,8 @@ def serve(
 
     server = viser.ViserServer(host=host, port=port, label=f"ropewind {scene.title}", verbose=False)
     url = f"http://{host}:{server.get_port()}"
+    if ready is not None:  # the server listens from here; the scene streams to clients as built
+        ready(url)
     sc = server.scene
     sc.set_up_direction("+z")
     try:  # a view of the workspace like the report's animation
@@ -420,8 +422,6 @@ def serve(
             show(index_of(gui_t.value))
 
     show(0)
-    if ready is not None:
-        ready(url)
     if open_browser:
         import webbrowser
 
