@@ -133,8 +133,14 @@ def test_execute_over_loopback_end_to_end(tmp_path, rt_setup, lenient_scenario):
     ref = simulate(rt_setup.scenario, t_end_s=3.0)
     k = np.rint(res["t"] / 1e-3).astype(int)  # robot time -> the in-process step
     assert np.all(np.diff(k) >= 1) and k[-1] < len(ref["t"])
-    dq = np.abs(res["q"] - ref["q"][k]).max()
-    assert dq < 1e-3, f"the loopback run left the in-process one by {dq:.2e} rad"
+    err = np.abs(res["q"] - ref["q"][k]).max(axis=1)
+    timing = {key: s[key] for key in ("deadline_misses", "state_timeouts", "skipped_cycles",
+              "robot_missed_commands", "robot_rejected_commands", "rtt_us_p99")}  # fmt: skip
+    gaps = res["t"][1:][np.diff(k) > 3]  # robot steps with a command held for > 2 ms
+    assert err.max() < 1e-3, (
+        f"the loopback run left the in-process one by {err.max():.2e} rad at "
+        f"t = {res['t'][err.argmax()]:.3f} s; timing {timing}; held commands ended at {gaps[:20]}"
+    )
 
 
 def test_server_watchdog_holds_when_the_client_is_killed(tmp_path, lenient_scenario):
