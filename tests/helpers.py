@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -65,3 +66,13 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def eventually(condition: Callable[[], bool], what: str, timeout_s: float = 2.0) -> None:
+    """Wait until ``condition()`` holds (another thread or process has handled what was sent),
+    polling every ms; fail with ``what`` after ``timeout_s``. A fixed sleep instead fails when a
+    loaded machine stalls the other side for longer."""
+    end = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < end, what
+        time.sleep(1e-3)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import eventually
 from ropewind.robot.interface import RobotInterface
 from ropewind.rt.runner import run_realtime
 from ropewind.rt.udp import UdpRobot
@@ -260,7 +261,7 @@ def test_no_robot_or_a_busy_robot_is_a_clear_error(rt_setup, server, tmp_path):
             second.start()
     finally:
         first.close()  # BYE: the robot is free again
-    time.sleep(0.05)
+    eventually(lambda: server.client is None, "BYE frees the robot")
     wrong_dt = UdpRobot("127.0.0.1", server.port, 2e-3)
     with pytest.raises(RobotLinkError, match="refused: the cycle time"):
         wrong_dt.start()

@@ -10,20 +10,12 @@ import time
 import numpy as np
 import pytest
 
+from helpers import eventually
 from ropewind.rt import protocol as P
 from ropewind.rt.server import ACTIVE
 from ropewind.sim.cell import SimulatedRobot
 
 TIMEOUT_S = 2.0
-
-
-def _eventually(condition, what: str) -> None:
-    """Wait (up to TIMEOUT_S) until the server thread has handled what was sent: a fixed sleep
-    fails when a loaded machine stalls the thread for longer."""
-    end = time.monotonic() + TIMEOUT_S
-    while not condition():
-        assert time.monotonic() < end, what
-        time.sleep(1e-3)
 
 
 class RawClient:
@@ -132,7 +124,7 @@ def test_rejects_stale_out_of_order_non_finite_and_malformed(server, client, rt_
     wire[30] ^= 1
     client.sock.send(bytes(wire))
     counts = lambda: (c.stale, c.out_of_order, c.non_finite, c.malformed)  # noqa: E731
-    _eventually(lambda: sum(counts()) >= 5, f"5 packets rejected, counted {counts()}")
+    eventually(lambda: sum(counts()) >= 5, f"5 packets rejected, counted {counts()}")
     assert counts() == (1, 1, 1, 2)
     # None of them moved the arm by their content; the next good command is applied.
     client.seq += 1  # past the flipped-bit packet's seq
@@ -155,13 +147,13 @@ def test_one_client_at_a_time_and_checks(server, client, rt_setup):
         # Its commands are dropped as foreign.
         before = server.counters.foreign
         other.command(int(server._state_seq), np.zeros(7))
-        _eventually(lambda: server.counters.foreign > before, "the foreign command counted")
+        eventually(lambda: server.counters.foreign > before, "the foreign command counted")
         assert server.counters.foreign == before + 1
     finally:
         other.close()
     # After BYE the robot is free again; a mismatched scenario or cycle time is refused.
     client.sock.send(P.Packet(P.BYE).seal(1, 0))
-    _eventually(lambda: server.mode != ACTIVE, "BYE frees the robot")
+    eventually(lambda: server.mode != ACTIVE, "BYE frees the robot")
     third = RawClient(server.port)
     try:
         w = third.hello(fingerprint=b"x" * 16)
@@ -215,5 +207,5 @@ def test_watchdog_holds_the_arm_when_commands_stop(server, client, rt_setup):
     # Commands are ignored until a new HELLO.
     before = server.counters.foreign
     client.command(int(states[-1][0] * 0 + server._state_seq), g(q[-1]))
-    _eventually(lambda: server.counters.foreign > before, "the ignored command counted")
+    eventually(lambda: server.counters.foreign > before, "the ignored command counted")
     assert server.counters.foreign == before + 1
