@@ -12,11 +12,13 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
+# No per-example deadline: tests assert function, never speed (benchmarks/ measures that), and a
+# stall of a loaded machine or a first-call compilation would fail a property test on time alone.
 # CI runs the property tests deterministically (same examples every run), so that a landing
 # is never decided by a random draw; locally they explore new examples each run.
-settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("local", deadline=None)
+settings.register_profile("ci", deadline=None, derandomize=True, print_blob=True)
+settings.load_profile("ci" if os.environ.get("CI") else "local")
 
 SEED = 20181101  # the thesis was submitted in November 2018
 
