@@ -31,7 +31,7 @@ from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.closed_loop import SimulationResult, log_cell, run_meta, task_summary
 from ropewind.sim.log import LogWriter, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
-from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets, warm_up_task
+from ropewind.sim.task import WindingTask, run_signals, signal_offsets, warm_up_task
 from ropewind.winding.rope import RopeTracker
 
 __all__ = ["run_realtime", "TIMING_SIGNALS", "timing_summary", "SPIN_S"]
@@ -131,7 +131,7 @@ def run_realtime(
     if log_path is None:
         log_path = temp_log_path("ropewind-rt-")
     meta = run_meta(setup) | {"robot": type(robot).__name__, "realtime": True}
-    signals = dict(SIGNALS, wrap_deg=len(sc.rods)) | TIMING_SIGNALS
+    signals = run_signals(sc) | TIMING_SIGNALS
     writer = LogWriter(log_path, signals, meta, chunk_rows=LOG_CHUNK_ROWS)
     offs = signal_offsets(signals)
     c_cycle, c_rtt = offs["cycle_us"].start, offs["rtt_us"].start

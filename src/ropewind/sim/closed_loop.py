@@ -27,7 +27,7 @@ from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.log import LogWriter, RunLog, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
 from ropewind.sim.setup import WindingSetup, build_setup
-from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets, warm_up_task
+from ropewind.sim.task import SIGNALS, WindingTask, run_signals, signal_offsets, warm_up_task
 
 __all__ = ["SimulationResult", "simulate", "run", "SIGNALS", "load_result", "summarise"]
 
@@ -114,7 +114,7 @@ def run(
     if log_path is None:
         log_path = temp_log_path()
     meta = run_meta(setup)
-    signals = dict(SIGNALS, wrap_deg=len(sc.rods))
+    signals = run_signals(sc)
     writer = LogWriter(log_path, signals, meta)
     offs = signal_offsets(signals)
 

@@ -34,6 +34,7 @@ __all__ = [
     "SETTLE_S",
     "JOINT_RATE_RAD_S",
     "TENSION_SETTLE_S",
+    "run_signals",
     "warm_up_task",
 ]
 
@@ -75,6 +76,12 @@ TENSION_SETTLE_S = 0.05  # the tension check starts this long after the spool mo
 TIME_MARGIN_S = 30.0  # a run that has not finished this long after its nominal end is stuck
 MAX_CATCH_UP_STEPS = 100  # at most this many missed robot periods are caught up at once
 _PREWARM_CYCLES = 4  # the last approach cycles warm the path follower up (WindingTask._prewarm)
+
+
+def run_signals(scenario) -> dict[str, int]:
+    """The logged signals of a run of ``scenario``: :data:`SIGNALS`, then ``wrap_deg`` (one
+    column per rod) right after the robot side, the order of a simulated cell's truth block."""
+    return dict(SIGNALS, wrap_deg=len(scenario.rods))
 
 
 def signal_offsets(signals: dict[str, int]) -> dict[str, slice]:
@@ -358,7 +365,7 @@ def warm_up_task(setup, steps: int = 5) -> None:
     st = RobotState(q=np.array(setup.q_init, dtype=float), dq=np.zeros(n), tau_ext=np.zeros(n))
     task = WindingTask(setup)
     task.start(st)
-    offs = signal_offsets(dict(SIGNALS, wrap_deg=len(setup.scenario.rods)))
+    offs = signal_offsets(run_signals(setup.scenario))
     for t in (0.0, mo.t_controller_on_s, mo.t_traversal_s):
         st.t = t
         for _ in range(steps):
