@@ -5,6 +5,8 @@ simulation, ``view`` serving a page on 127.0.0.1."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import socket
 import subprocess
@@ -173,17 +175,124 @@ def test_plan_bad_row_names_the_line(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def short_log(tmp_path_factory):
     out = tmp_path_factory.mktemp("sim")
-    code = cli.main(["simulate", "--frame", "pt", "--t-end", "2.5", "--out", str(out)])
-    return out, code
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        code = cli.main(["simulate", "--frame", "pt", "--t-end", "2.5", "--out", str(out)])
+    return out, code, text.getvalue()
 
 
 def test_simulate_truncated(short_log):
-    out, code = short_log
-    assert code == 0
+    """A run cut short with --t-end is incomplete (exit 3): what ran passed, but the rope
+    was not checked, and the output says so instead of claiming success."""
+    out, code, text = short_log
+    assert code == cli.EXIT_INCOMPLETE, text
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "completed" and s["frame"] == "pt"
     assert s["duration_s"] == pytest.approx(2.5, abs=0.01)
+    assert s["truncated"] is True and s["verdict"] == "INCOMPLETE"
     assert (out / "figures" / "fig4_09_distance.png").is_file()
+    assert "[pt] INCOMPLETE: run cut short at t = 2.5 s: the rope (rods A, B, C)" in text
+    assert "not checked" in text and "PASS" not in text
+
+
+# --------------------------------------------------------------------------- verdicts, exit codes
+def _summary(frame="pt", rods_wound=(True, True, True), truncated=False, **changes):
+    """A run summary as the simulation writes it, verdict included (no simulation)."""
+    from ropewind.report import summary_verdict
+
+    rods = [
+        {"name": n, "wrap_deg": 380.0 if ok else 357.0, "turns_required": 1.0, "wound": ok,
+         "min_wrap_deg": 345.0, "snag_s": 0.0 if ok else 3.2,
+         "snag_intervals": [] if ok else [[18.0, 21.2]], "slid_off": False,
+         "reasons": [] if ok else ["snag 3.2 s (18.00-21.20 s)"]}
+        for n, ok in zip("ABC", rods_wound, strict=True)
+    ]  # fmt: skip
+    s = {
+        "frame": frame, "status": "completed", "abort_reason": "", "duration_s": 56.0,
+        "max_path_distance_mm": 0.1, "max_orientation_error_deg": 4.0, "max_torque_ratio": 0.5,
+        "max_joint_velocity_ratio": 0.5, "min_joint_limit_margin_deg": 5.0, "final_theta": 1.0,
+        "realtime_factor": 10.0, "rods": rods, "snag_intervals": [], "truncated": truncated,
+    }  # fmt: skip
+    s.update(changes)
+    s.update(summary_verdict(s))
+    return s
+
+
+def _fake_report(tmp_path, summaries):
+    from ropewind.report import FrameRun, Report, check_summary
+
+    runs = {fr: FrameRun(fr, tmp_path / fr, tmp_path / fr / "log.rwlog", s)
+            for fr, s in summaries.items()}  # fmt: skip
+    return Report(tmp_path, tmp_path / "report.html", tmp_path / "summary.json", runs,
+                  {fr: check_summary(s) for fr, s in summaries.items()}, 1.0,
+                  any(s["truncated"] for s in summaries.values()), {})  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("summaries", "code", "headline"),
+    [
+        ({"fs": {}, "pt": {}}, 0, "PASS: every check within its limit, every rod wound"),
+        ({"fs": {}, "pt": {"rods_wound": (True, False, True)}}, 1,
+         "FAIL: 1 check failed (1 rod not wound)"),
+        ({"fs": {"truncated": True, "duration_s": 8.0}, "pt": {"truncated": True,
+          "duration_s": 8.0}}, 3, "INCOMPLETE: run cut short at t = 8.0 s: the rope (rods A, "
+         "B, C) and final ϑ* were not checked; every check that ran passed"),
+        ({"fs": {"truncated": True, "duration_s": 8.0, "max_torque_ratio": 1.5},
+          "pt": {"truncated": True, "duration_s": 8.0}}, 1,
+         "FAIL: 1 check failed; not checked (run cut short at t = 8.0 s): the rope (rods A, B, "
+         "C) and final ϑ*"),
+    ],
+)  # fmt: skip
+def test_run_verdict_and_exit_code(summaries, code, headline, tmp_path, monkeypatch, capsys):
+    import ropewind.report as report
+
+    sums = {fr: _summary(fr, **kw) for fr, kw in summaries.items()}
+    monkeypatch.setattr(report, "run_report", lambda *a, **k: _fake_report(tmp_path, sums))
+    assert cli.main(["run", "--out", str(tmp_path), "--no-progress"]) == code
+    out = capsys.readouterr().out
+    assert headline in out
+    if code == 1 and "rods_wound" in summaries["pt"]:
+        assert (
+            "check failed: [pt] rope on rod B (357 deg): NOT wound: snag 3.2 s (18.00-21.20 s)"
+            in out
+        )
+    if code != 0:
+        assert "PASS" not in out and "all checks passed" not in out
+
+
+def test_simulate_exit_code_follows_the_verdict(tmp_path, monkeypatch, capsys):
+    """A completed run whose rope is not wound fails (exit 1) and names the rod and why."""
+    import ropewind.plotting
+    import ropewind.sim.closed_loop as closed_loop
+    from ropewind.sim.closed_loop import SimulationResult
+
+    summary = _summary("pt", rods_wound=(False, True, True))
+    fake = lambda *a, **k: SimulationResult({}, summary)  # noqa: E731
+    monkeypatch.setattr(closed_loop, "simulate", fake)
+    monkeypatch.setattr(ropewind.plotting, "save_all", lambda *a, **k: [])
+    assert cli.main(["simulate", "--frame", "pt", "--out", str(tmp_path), "--no-progress"]) == 1
+    out = capsys.readouterr().out
+    assert "[pt] check failed: rope on rod A (357 deg): NOT wound: snag 3.2 s" in out
+    assert "[pt] FAIL: 1 check failed (1 rod not wound)" in out
+    summary.update(_summary("pt"))
+    assert cli.main(["simulate", "--frame", "pt", "--out", str(tmp_path), "--no-progress"]) == 0
+    assert "[pt] PASS" in capsys.readouterr().out
+
+
+def test_execute_exit_code_follows_the_verdict(tmp_path, monkeypatch, capsys):
+    import ropewind.report as report
+
+    s = _summary("fs", rods_wound=(True, True, False), cycles=56000, deadline_misses=0)
+    monkeypatch.setattr(report, "execute_report",
+                        lambda *a, **k: _fake_report(tmp_path, {"fs": s}))  # fmt: skip
+    assert cli.main(["execute", "--robot", "sim", "--out", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert "[fs] check failed: rope on rod C" in out and "[fs] FAIL" in out
+    t = _summary("fs", truncated=True, cycles=3000, deadline_misses=0)
+    monkeypatch.setattr(report, "execute_report",
+                        lambda *a, **k: _fake_report(tmp_path, {"fs": t}))  # fmt: skip
+    assert cli.main(["execute", "--robot", "sim", "--out", str(tmp_path)]) == 3
+    assert "[fs] INCOMPLETE" in capsys.readouterr().out
 
 
 def _free_port() -> int:
@@ -193,7 +302,7 @@ def _free_port() -> int:
 
 
 def test_view_serves_a_page_on_localhost(short_log):
-    out, _ = short_log
+    out, *_ = short_log
     port = _free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "ropewind.cli", "view", str(out / "log.rwlog"), "--no-browser",

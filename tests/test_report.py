@@ -66,7 +66,7 @@ def expected_image_count() -> int:
 
 def test_run_writes_the_report_folder(quick_report):
     out, code = quick_report
-    assert code == 0
+    assert code == cli.EXIT_INCOMPLETE  # cut short: the checks so far pass, the rope unchecked
     for f in ("report.html", "summary.json"):
         assert (out / f).is_file()
     for fr in ("fs", "pt"):
@@ -101,7 +101,11 @@ def test_report_is_self_contained(quick_report):
         assert lim.label in text
     assert "Scenario parameters" in text and "rope.tension_N" in text
     assert "ropewind 0" in text and "wall time" in text
-    assert "Truncated run" in text
+    assert "Truncated run" in text and "the rope was not checked" in text
+    # the banner: incomplete, never PASS for a run whose rope was not checked
+    assert 'data-verdict="INCOMPLETE"' in text and "PASS" not in text
+    for rod in ("A", "B", "C"):
+        assert f"rope wound on rod {rod}" in text
 
 
 def _chromium_or_skip():
@@ -157,6 +161,15 @@ def test_report_figures_load_in_headless_chromium(quick_report, tmp_path):
 
 
 # --------------------------------------------------------------------------- the limits
+def _rods(*reasons):
+    """Rope summary rods A, B, ...: wound if its reasons are empty."""
+    return [
+        {"name": n, "wrap_deg": 350.0 if r else 380.0, "turns_required": 1.0, "wound": not r,
+         "min_wrap_deg": 345.0, "slid_off": False, "reasons": list(r)}
+        for n, r in zip("ABCDEF"[: len(reasons)], reasons, strict=True)
+    ]  # fmt: skip
+
+
 def _good_summary(**changes):
     s = {
         "status": "completed",
@@ -165,6 +178,7 @@ def _good_summary(**changes):
         "max_joint_velocity_ratio": 0.7,
         "min_joint_limit_margin_deg": 5.0,
         "final_theta": 1.0,
+        "rods": _rods((), ()),
     }
     s.update(changes)
     return s
@@ -202,6 +216,94 @@ def test_check_summary_truncated_and_missing():
     assert checks["max_torque_ratio"].passed is False
 
 
+def test_the_rope_is_a_check():
+    checks = report.check_summary(_good_summary())
+    assert [c.limit.key for c in checks][-2:] == ["rope.A", "rope.B"]
+    assert report.verdict_of(checks) == report.VERDICT_PASS
+    bad = report.check_summary(_good_summary(rods=_rods((), ["snag 2.5 s (51.50-54.00 s)"])))
+    rope_b = bad[-1]
+    assert rope_b.passed is False and rope_b.note == "snag 2.5 s (51.50-54.00 s)"
+    assert rope_b.describe() == "rope on rod B (350 deg): NOT wound: snag 2.5 s (51.50-54.00 s)"
+    assert report.verdict_of(bad) == report.VERDICT_FAIL
+    # the summary's truncated flag applies when no argument is given
+    cut = report.check_summary(_good_summary(truncated=True))
+    assert [c.passed for c in cut if c.is_rope] == [None, None]
+    assert report.verdict_of(cut) == report.VERDICT_INCOMPLETE
+
+
+@pytest.mark.parametrize(
+    ("changes", "note"),
+    [
+        ({"rods": []}, "no rope check in the summary"),
+        ({"rope_error": "rope check failed: ValueError: x"}, "rope check failed: ValueError: x"),
+    ],
+)
+def test_a_rope_that_was_not_checked_fails_a_whole_run(changes, note):
+    checks = report.check_summary(_good_summary(**changes))
+    assert checks[-1].limit.key == "rope" and checks[-1].passed is False
+    assert checks[-1].note == note
+    v = report.summary_verdict(_good_summary(**changes))
+    assert v["verdict"] == "FAIL" and v["wound_all"] is False
+    cut = report.check_summary(_good_summary(truncated=True, **changes))
+    assert cut[-1].passed is None and report.verdict_of(cut) == report.VERDICT_INCOMPLETE
+
+
+def test_an_invalid_physics_result_fails_the_rope():
+    v = report.summary_verdict(_good_summary(rope_method="mujoco", rope_valid=False))
+    assert v["verdict"] == "FAIL" and v["wound_all"] is False
+    notes = [c["note"] for c in v["checks"] if c["key"].startswith("rope.")]
+    assert notes == ["the physics check is invalid (its gates failed)"] * 2
+
+
+def _fake_report(tmp_path, summaries, truncated=False):
+    runs = {fr: report.FrameRun(fr, tmp_path / fr, tmp_path / fr / "log.rwlog", s)
+            for fr, s in summaries.items()}  # fmt: skip
+    return report.Report(tmp_path, tmp_path / "report.html", tmp_path / "summary.json", runs,
+                         {fr: report.check_summary(s) for fr, s in summaries.items()}, 1.0,
+                         truncated, {})  # fmt: skip
+
+
+def _banner(html_text):
+    m = re.search(r'<span class="verdict (\w+)" data-verdict="(\w+)">([^<]*)</span>(<ul '
+                  r'class="failed">.*?</ul>)?', html_text, re.S)  # fmt: skip
+    assert m, "no verdict banner"
+    return m.group(1), m.group(2), m.group(3), re.findall(r"<li>([^<]*)</li>", m.group(4) or "")
+
+
+def test_html_banner_names_each_rod_that_is_not_wound(tmp_path):
+    from ropewind.sim.scenario import default_scenario
+
+    fs = _good_summary(frame="fs", rods=_rods((), ["snag 6.4 s (25.10-30.60 s)"]))
+    pt = _good_summary(frame="pt", rods=_rods(["short by 40 deg (320 of 360 deg)"], ()))
+    rep = _fake_report(tmp_path, {"fs": fs, "pt": pt})
+    text = report.write_html(rep, default_scenario()).read_text(encoding="utf-8")
+    cls, verdict, head, items = _banner(text)
+    assert (cls, verdict) == ("fail", "FAIL")
+    assert head == "FAIL: 2 checks failed (2 rods not wound)"
+    assert items == [
+        "[fs] rope on rod B (350 deg): NOT wound: snag 6.4 s (25.10-30.60 s)",
+        "[pt] rope on rod A (350 deg): NOT wound: short by 40 deg (320 of 360 deg)",
+    ]
+    assert "PASS" not in text
+
+
+def test_html_banner_pass_and_incomplete(tmp_path):
+    from ropewind.sim.scenario import default_scenario
+
+    ok = _fake_report(tmp_path, {"pt": _good_summary(frame="pt")})
+    text = report.write_html(ok, default_scenario()).read_text(encoding="utf-8")
+    assert _banner(text) == ("pass", "PASS", "PASS: every check within its limit, every rod "
+                             "wound", [])  # fmt: skip
+    cut = _fake_report(tmp_path, {"pt": _good_summary(frame="pt", truncated=True,
+                                                      duration_s=8.0)}, truncated=True)  # fmt: skip
+    text = report.write_html(cut, default_scenario()).read_text(encoding="utf-8")
+    cls, verdict, head, items = _banner(text)
+    assert (cls, verdict, items) == ("na", "INCOMPLETE", [])
+    assert head == ("INCOMPLETE: run cut short at t = 8.0 s: the rope (rods A, B) and final ϑ* "
+                    "were not checked; every check that ran passed")  # fmt: skip
+    assert "PASS" not in text and "the rope was not checked" in text
+
+
 # --------------------------------------------------------------------------- end to end
 @pytest.mark.slow
 def test_ropewind_run_default_scenario_end_to_end(tmp_path):
@@ -216,12 +318,26 @@ def test_ropewind_run_default_scenario_end_to_end(tmp_path):
         timeout=600,
         stdin=subprocess.DEVNULL,
     )
-    assert p.returncode == 0, p.stdout + p.stderr
     assert "Traceback" not in p.stderr
     s = json.loads((out / "summary.json").read_text())
     for fr in ("fs", "pt"):
-        assert s[fr]["status"] == "completed"
+        assert s[fr]["status"] == "completed" and s[fr]["truncated"] is False
         assert s[fr]["final_theta"] >= report.MIN_FINAL_THETA
+        # a whole run: every check is judged, the rope included (PASS or FAIL, never n/a)
+        assert all(c["passed"] in (True, False) for c in s[fr]["checks"]), s[fr]["checks"]
+        assert s[fr]["verdict"] in ("PASS", "FAIL")
+        assert s[fr]["wound_all"] == all(r["wound"] for r in s[fr]["rods"])
+    # whether the rope winds is the scenario's business; the exit code and the banner must say
+    # what the summaries say
+    passed = all(s[fr]["verdict"] == "PASS" for fr in ("fs", "pt"))
+    assert p.returncode == (0 if passed else 1), p.stdout + p.stderr
     text = (out / "report.html").read_text(encoding="utf-8")
-    assert "PASS" in text and "Truncated run" not in text
+    assert _banner(text)[1] == ("PASS" if passed else "FAIL") and "Truncated run" not in text
+    assert (p.stdout.splitlines()[-1].startswith("PASS: ") if passed
+            else "FAIL: " in p.stdout.splitlines()[-1])  # fmt: skip
+    for fr in ("fs", "pt"):
+        for r in s[fr]["rods"]:
+            if not r["wound"]:  # each rod that is not wound is named, with its reasons
+                assert f"[{fr}] rope on rod {r['name']}" in p.stdout
+                assert "; ".join(r["reasons"]) in p.stdout
     assert len(re.findall(r"<img ", text)) == expected_image_count()

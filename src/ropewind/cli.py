@@ -1,7 +1,9 @@
 """The ``ropewind`` command line.
 
-Exit codes: 0 success, 1 a run that aborted or a check that failed, 2 bad input. Errors are one
-readable paragraph; ``--debug`` shows the traceback.
+Exit codes: 0 success, 1 a run that aborted or a check that failed (a rod not wound included),
+2 bad input, 3 incomplete (a run cut short with ``--t-end``, or a log that ends early, whose
+checks so far passed: the rope was not checked). Errors are one readable paragraph; ``--debug``
+shows the traceback.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 from ropewind import __version__
 from ropewind.exceptions import RopewindError
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INCOMPLETE = 0, 1, 2, 3
 
 _EPILOG = """\
 commands:
@@ -33,9 +35,11 @@ commands:
   view      interactive 3D view of a log in the browser
   demo      FK, IK and dynamics of a sample configuration
 
-exit codes: 0 success, 1 a run that aborted or a check that failed, 2 bad input.
-Errors are one paragraph; --debug shows the traceback. Run 'ropewind COMMAND --help' for the
-options of a command. Units: SI (m, s, N, N m, rad) unless an option says otherwise.
+exit codes: 0 success (every check passed, every rod wound), 1 a run that aborted or a check
+that failed (a rod not wound included), 2 bad input, 3 incomplete (cut short with --t-end or a
+log that ends early: the checks so far passed, the rope was not checked). Errors are one
+paragraph; --debug shows the traceback. Run 'ropewind COMMAND --help' for the options of a
+command. Units: SI (m, s, N, N m, rad) unless an option says otherwise.
 """
 
 
@@ -145,6 +149,35 @@ def _summary_line(fr: str, s: dict) -> str:
     )
 
 
+# --------------------------------------------------------------------------- verdicts
+_EXIT_FOR_VERDICT = {"PASS": EXIT_OK, "FAIL": EXIT_FAILED, "INCOMPLETE": EXIT_INCOMPLETE}
+
+
+def _exit_for(verdicts) -> int:
+    """The exit code of a command's verdicts: 1 if one failed, else 3 if one is incomplete,
+    else 0."""
+    codes = {_EXIT_FOR_VERDICT[v] for v in verdicts}
+    for code in (EXIT_FAILED, EXIT_INCOMPLETE):
+        if code in codes:
+            return code
+    return EXIT_OK
+
+
+def _print_verdict(fr: str, s: dict) -> str:
+    """Print a run's failed checks (rods with their reasons) and its verdict line; returns
+    the verdict (:func:`ropewind.report.check_summary`, as the summary's ``verdict``)."""
+    from ropewind.report import check_summary, verdict_headline, verdict_of
+
+    checks = check_summary(s)
+    verdict = verdict_of(checks)
+    for c in checks:
+        if c.passed is False:
+            print(f"[{fr}] check failed: {c.describe()}")
+    t_end = s.get("duration_s") if s.get("truncated") and s.get("status") == "completed" else None
+    print(f"[{fr}] {verdict_headline(verdict, checks, t_end)}")
+    return verdict
+
+
 # --------------------------------------------------------------------------- simulate
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from ropewind.plotting import save_all
@@ -156,7 +189,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         frames = ["fs", "pt"]
     else:
         frames = [args.frame] if args.frame else [sc.orientation.frame]
-    worst = EXIT_OK
+    verdicts = []
     for fr in frames:
         d = out if len(frames) == 1 else out / fr
         d.mkdir(parents=True, exist_ok=True)
@@ -170,9 +203,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         save_all(res, d / "figures", robot=_robot_for(sc), rods=sc.rods)
         (d / "summary.json").write_text(json.dumps(res.summary, indent=2))
         print(_summary_line(fr, res.summary) + f"; written to {d}")
-        if res.summary["status"] != "completed":
-            worst = EXIT_FAILED
-    return worst
+        verdicts.append(_print_verdict(fr, res.summary))
+    return _exit_for(verdicts)
 
 
 # --------------------------------------------------------------------------- run (report)
@@ -192,16 +224,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     for fr, r in rep.runs.items():
         print(_summary_line(fr, r.summary))
-        failed = [c for c in rep.checks[fr] if c.passed is False]
-        for c in failed:
-            print(
-                f"[{fr}] check failed: {c.limit.label} = {_fmt_value(c.value)} "
-                f"(limit {c.limit.text})"
-            )
-    verdict = "all checks passed" if rep.passed else "SOME CHECKS FAILED"
-    trunc = " (truncated run: quick check only)" if rep.truncated else ""
-    print(f"{verdict}{trunc}; {rep.elapsed_s:.1f} s; report: {rep.html_path}")
-    return EXIT_OK if rep.passed else EXIT_FAILED
+    for line in rep.problems():
+        print(f"check failed: {line}")
+    print(f"{rep.headline}; {rep.elapsed_s:.1f} s; report: {rep.html_path}")
+    return _exit_for([rep.verdict])
 
 
 def _fmt_gate(v) -> str:
@@ -251,8 +277,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from ropewind.path import QuarticSpline
     from ropewind.path import teach as teach_mod
     from ropewind.plotting import _save, fig_plan
-    from ropewind.sim.setup import REFERENCE_SAMPLES, plan_reference
-    from ropewind.winding.spool import spool_orientation_samples
+    from ropewind.sim.setup import REFERENCE_SAMPLES, plan_reference, plan_traversal
 
     src = Path(args.csv)
     kind = _csv_kind(src)
@@ -285,16 +310,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     _print_points(pts)
     np.savetxt(out / "plan_points.csv", pts, delimiter=",", header="x,y,z", comments="", fmt="%.6f")
 
-    # Spool vectors as the controller will see them: stepped at dt along theta (matters for FS).
-    n_steps = max(2, int(math.ceil(curve.length / sc.motion.v_max_m_s / sc.sim.dt_s)) + 1)
-    thetas = np.linspace(0.0, 1.0, n_steps)
-    ss = spool_orientation_samples(
-        curve, thetas, frame=fr, inclination_deg=sc.orientation.inclination_deg, dt=sc.sim.dt_s
-    )
+    # Spool vectors as the controller will see them: stepped at dt along the planned traversal
+    # (the timing matters for FS and for the rope model of the rope-plane law).
+    traversal = plan_traversal(sc, curve)
+    ss = traversal.spool
+    n_steps = ss.theta.size
     n_show = args.arrows
     idx = np.linspace(0, n_steps - 1, n_show).astype(int)
     print(
-        f"spool vectors ({fr.upper()} frame, inclination {sc.orientation.inclination_deg:g} deg)"
+        f"spool vectors ({fr.upper()} frame, inclination {sc.orientation.inclination_deg:g} deg, "
+        f"{'rope-plane law' if sc.orientation.rope_plane else 'thesis law'})"
         f" at {n_show} of {n_steps} samples:"
     )
     print("   theta |   x [m]    y [m]    z [m] |   B_x    B_y    B_z |  Bd_x   Bd_y   Bd_z")
@@ -310,7 +335,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     reach: dict = {"reachable": True}
     unreachable_at = None
     try:
-        ref = plan_reference(sc, robot, curve)
+        ref = plan_reference(sc, robot, curve, traversal)
     except UnreachableError as e:
         k = e.point_index
         theta = None if k is None else k / (REFERENCE_SAMPLES - 1)
@@ -349,7 +374,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
         from ropewind.sim.preflight import check_plan
 
-        pre = check_plan(sc, robot, curve, ref)
+        pre = check_plan(sc, robot, curve, ref, traversal)
         reach["preflight"] = pre.to_dict()
         print(f"pre-flight: {'all checks pass' if pre.ok else 'FAILED'}")
         for c in pre.checks:
@@ -397,7 +422,8 @@ def _print_points(pts: np.ndarray, head: int = 8) -> None:
 def _cmd_check_rope(args: argparse.Namespace) -> int:
     """The rope check of a saved log."""
     from ropewind.exceptions import InvalidInputError
-    from ropewind.sim.rope_check import check_rope_log
+    from ropewind.report import rope_checks, verdict_headline, verdict_of
+    from ropewind.sim.rope_check import check_rope_log_file
 
     if args.render and args.method != "mujoco":
         raise InvalidInputError("--render draws the MuJoCo rope: use it with --method mujoco")
@@ -409,38 +435,87 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
             raise InvalidInputError(
                 f"--render-times must be comma-separated times in s, got {args.render_times!r}"
             ) from None
-    res = check_rope_log(args.log, method=args.method)
-    summary = res.to_summary()
-    summary["method"] = res.method
-    summary["valid"] = bool(res.valid)
+    chk = check_rope_log_file(args.log, method=args.method)
+    res = chk.result
+    summary = chk.summary()
+    summary["method"] = res.method if res is not None else args.method
+    summary["valid"] = bool(res.valid) if res is not None else False
+    # A log that does not hold the whole winding (killed, or cut short with --t-end) is not
+    # judged: the rope checks are n/a and the verdict INCOMPLETE.
+    checks = rope_checks(summary, truncated=not chk.whole_run)
+    verdict = verdict_of(checks)
+    summary["verdict"] = verdict
+    summary["wound_all"] = bool(res is not None and res.all_wound and chk.whole_run)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"rope check ({res.method}) of {args.log}")
-        for rod in summary["rods"]:
-            verdict = "wound" if rod["wound"] else "NOT wound"
+        print(f"rope check ({summary['method']}) of {args.log}")
+        where = (
+            "no rows"
+            if chk.rows == 0
+            else f"{chk.rows} rows, t = {chk.t_first_s:.3f} to {chk.t_last_s:.3f} s"
+        )
+        if not chk.complete:
             print(
-                f"  rod {rod['name']}: {rod['wrap_deg']:7.1f} deg of "
-                f"{360.0 * rod['turns_required']:.0f} required: {verdict}"
+                textwrap.fill(
+                    f"log incomplete (no trailer: the run was killed or crashed); read only its "
+                    f"valid prefix: {where}. Not a verdict on the winding: the rope is checked "
+                    "up to there only.",
+                    width=100,
+                    initial_indent="  ",
+                    subsequent_indent="  ",
+                )
             )
+        elif chk.truncated:
+            print(
+                f"  the run was cut short with --t-end ({where}): the rope is checked up to there"
+            )
+        for rod in summary["rods"]:
+            head = (
+                f"  rod {rod['name']}: {rod['wrap_deg']:7.1f} deg of "
+                f"{360.0 * rod['turns_required']:.0f} required"
+            )
+            if not chk.whole_run:
+                print(f"{head} so far: not checked (the log ends at t = {chk.t_last_s:.1f} s)")
+            elif rod["wound"]:
+                print(f"{head}: wound")
+            else:
+                print(f"{head}: NOT wound: " + "; ".join(rod.get("reasons") or ["not wound"]))
         snags = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in summary["snag_intervals"]) or "none"
         print(f"  snags: {snags}")
-        for name, g in (res.gates or {}).items():  # the physics check's acceptance gates
+        gates = res.gates if res is not None else {}
+        for name, g in gates.items():  # the physics check's acceptance gates
             mark = "pass" if g.get("passed") else "FAIL"
             print(f"  gate {name}: {_fmt_gate(g.get('value'))} (limit {_fmt_gate(g.get('limit'))})"
                   f": {mark}")  # fmt: skip
-        if res.gates:
+        if gates:
             print("  physics result " + ("valid" if res.valid else "INVALID: do not use it"))
+        if chk.whole_run:
+            line = verdict_headline(verdict, checks)
+        elif not chk.complete:
+            line = (
+                f"INCOMPLETE: the log ends at t = {chk.t_last_s:.1f} s (valid prefix only): "
+                "the rope was not checked"
+                if chk.rows
+                else "INCOMPLETE: the log holds no rows: the rope was not checked"
+            )
+        else:
+            line = (
+                f"INCOMPLETE: the run was cut short at t = {chk.t_last_s:.1f} s (--t-end): "
+                "the rope was not checked"
+            )
+        print(f"  verdict: {line}")
     if args.render:
         from ropewind.winding.rope_mujoco import render_mujoco
 
+        if res is None:
+            raise InvalidInputError(f"{args.log}: too few rows to render ({chk.rows})")
         if times is None:
             t_end = float(np.asarray(res.t)[-1])
             times = [t_end * f for f in (0.25, 0.5, 0.75, 1.0)]
         paths = render_mujoco(res, times, args.render, animation=args.animation)
         print(f"  rendered: {', '.join(str(p) for p in paths)}")
-    ok = res.valid and all(r["wound"] for r in summary["rods"])
-    return EXIT_OK if ok else EXIT_FAILED
+    return _exit_for([verdict])
 
 
 # --------------------------------------------------------------------------- real time
@@ -463,15 +538,18 @@ def _cmd_execute(args: argparse.Namespace) -> int:
     ((fr, run),) = rep.runs.items()
     s = run.summary
     print(_summary_line(fr, s))
+    if "cycles" in s:  # at least one cycle ran
+        print(
+            f"[{fr}] {s.get('cycles')} cycles, {s.get('deadline_misses')} deadline misses "
+            f"({100 * (s.get('deadline_miss_ratio') or 0.0):.3f} %), cycle p99 "
+            f"{_fmt(s.get('cycle_us_p99'), 1)} us, round trip p99 "
+            f"{_fmt(s.get('rtt_us_p99'), 1)} us, {s.get('packets_lost')} packets lost"
+        )
+    verdict = _print_verdict(fr, s)
+    print(f"report: {rep.html_path}")
     if "cycles" not in s:  # not one cycle ran
         return EXIT_FAILED
-    print(
-        f"[{fr}] {s.get('cycles')} cycles, {s.get('deadline_misses')} deadline misses "
-        f"({100 * (s.get('deadline_miss_ratio') or 0.0):.3f} %), cycle p99 "
-        f"{_fmt(s.get('cycle_us_p99'), 1)} us, round trip p99 {_fmt(s.get('rtt_us_p99'), 1)} "
-        f"us, {s.get('packets_lost')} packets lost; report: {rep.html_path}"
-    )
-    return EXIT_OK if s.get("status") == "completed" else EXIT_FAILED
+    return _exit_for([verdict])
 
 
 def _cmd_sim_server(args: argparse.Namespace) -> int:
@@ -606,8 +684,10 @@ def build_parser() -> argparse.ArgumentParser:
         '  DIR/summary.json  {"fs": {...}, "pt": {...}}\n'
         "  DIR/fs/, DIR/pt/  log.rwlog, summary.json, figures/*.png, figures/arm_3d.gif\n"
         "  DIR/figures/      the FS-vs-PT figures of the report\n"
-        "Exit code 0 if both runs completed and every check passed, 1 otherwise, 2 for bad "
-        "input.",
+        "The rope is a check: a rod that is not wound fails the run (the report names it and "
+        "why). Exit code 0 if both runs completed, every check passed and every rod is wound; "
+        "1 if a run aborted or a check failed; 2 for bad input; 3 if cut short with --t-end "
+        "(incomplete: the checks that ran passed, the rope was not checked).",
     )
     _add_scenario_args(r)
     r.add_argument(
@@ -633,8 +713,10 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=_Formatter,
         description="Simulate one winding in closed loop and write the log (log.rwlog, format: "
         "docs/log_format.md), the figures of thesis Fig. 4.9-4.17, 4.25, 4.26 (figures/*.png) "
-        "and summary.json. Exit code 0 if every run completed, 1 if one aborted, 2 for bad "
-        "input.",
+        "and summary.json (with the verdict: 'verdict', 'wound_all', 'checks'). Exit code 0 "
+        "if every run completed, every check passed and every rod is wound; 1 if a run aborted "
+        "or a check failed (a rod not wound included); 2 for bad input; 3 if cut short with "
+        "--t-end (incomplete: the checks that ran passed, the rope was not checked).",
     )
     _add_scenario_args(s)
     s.add_argument(
@@ -666,8 +748,10 @@ def build_parser() -> argparse.ArgumentParser:
         "                    deadline_miss_ratio, cycle_us_p99, rtt_us_p99, packets_lost, ...\n"
         "  DIR/figures/      the figures of 'simulate' and timing.png (cycle-time histogram)\n"
         "  DIR/report.html   the report of this run\n"
-        "Exit code 0 if the winding completed, 1 if it aborted (a limit, missed deadlines, a "
-        "lost link), 2 for bad input.",
+        "Exit code 0 if the winding completed, every check passed and every rod is wound; 1 "
+        "if it aborted (a limit, missed deadlines, a lost link) or a check failed (a rod not "
+        "wound included); 2 for bad input; 3 if cut short with --t-end (incomplete: the rope "
+        "was not checked).",
     )
     _add_scenario_args(ex)
     ex.add_argument(
@@ -839,8 +923,12 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=_Formatter,
         description="Run the rope check on a saved log: per rod the final wrap angle [deg], "
         "the turns required, whether it is wound (wrap >= 360 deg x turns - 15 deg, no "
-        "unwinding afterwards, no snag), and the snag intervals [s]. Exit code 1 if a rod is "
-        "not wound or the physics result is invalid.",
+        "unwinding afterwards, no snag) and why not, and the snag intervals [s]. The rope and "
+        "spool values come from the scenario stored in the log (rope.tension_N, "
+        "rope.spool_radius_m, ...). A log that was not closed (the run was killed) is read up "
+        "to its last complete row and says so. Exit code 0 if every rod is wound, 1 if a rod is "
+        "not wound or the physics result is invalid, 3 if the log does not hold the whole "
+        "winding (killed, or cut short with --t-end: not checked), 2 for bad input.",
     )
     cr.add_argument("log", metavar="LOG", help="a log file written by run or simulate")
     cr.add_argument(

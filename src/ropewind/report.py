@@ -9,8 +9,10 @@ processes where cores allow, and writes into one folder::
     DIR/fs/, DIR/pt/     per frame: log.rwlog, summary.json, figures/*.png (incl. arm_3d.gif),
                          rope.json (if the rope check is available)
 
-The pass/fail limits are the named constants below (:data:`LIMITS`); :func:`check_summary`
-applies them to one summary. Layout of the page: ``docs/report.md``.
+The pass/fail limits are the named constants below (:data:`LIMITS`) and the rope check of every
+rod; :func:`check_summary` applies them to one summary, :func:`summary_verdict` gives the
+summary's ``verdict`` (PASS / FAIL / INCOMPLETE), ``wound_all`` and ``checks``. Layout of the
+page: ``docs/report.md``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,14 @@ __all__ = [
     "MIN_FINAL_THETA",
     "REQUIRED_STATUS",
     "LIMITS",
+    "ROPE_RULE",
+    "VERDICT_PASS",
+    "VERDICT_FAIL",
+    "VERDICT_INCOMPLETE",
+    "rope_checks",
+    "summary_verdict",
+    "verdict_of",
+    "verdict_headline",
     "Limit",
     "Check",
     "FrameRun",
@@ -77,12 +87,13 @@ class Limit:
     """A pass/fail limit on one summary key.
 
     Attributes:
-        key: the summary key.
+        key: the summary key (``rope.<rod>`` for the rope check of a rod).
         label: what is checked, in words.
-        op: "<=", ">=", ">" or "==".
+        op: "<=", ">=", ">", "==" or "wound" (the rope check's rule, :data:`ROPE_RULE`).
         value: the limit.
         unit: unit of the value ("" for none).
         needs_full_run: not applicable to a run truncated with ``t_end_s``.
+        rule: the limit in words when more than the value decides (the rope); "" otherwise.
     """
 
     key: str
@@ -91,9 +102,12 @@ class Limit:
     value: Any
     unit: str = ""
     needs_full_run: bool = False
+    rule: str = ""
 
     @property
     def text(self) -> str:
+        if self.rule:
+            return self.rule
         v = self.value if isinstance(self.value, str) else f"{self.value:g}"
         return f"{self.op} {v}" + (f" {self.unit}" if self.unit else "")
 
@@ -118,6 +132,14 @@ LIMITS: tuple[Limit, ...] = (
     ),
     Limit("final_theta", "final ϑ*", ">=", MIN_FINAL_THETA, needs_full_run=True),
 )
+"""The limits on summary values; the rope adds one check per rod (:func:`rope_checks`)."""
+
+ROPE_RULE = "wound: final wrap ≥ 360° × turns − tolerance, kept once reached, no snag"
+"""The rope check of a rod (``ropewind.winding.rope.check_rope``, geometric model)."""
+
+VERDICT_PASS, VERDICT_FAIL, VERDICT_INCOMPLETE = "PASS", "FAIL", "INCOMPLETE"
+"""The verdict of a run: every check passed; a check failed; none failed but some were not
+applicable (a run cut short with ``t_end_s``: the rope and the final ϑ* are not checked)."""
 
 
 @dataclass(frozen=True)
@@ -128,7 +150,7 @@ class Check:
         limit: the limit.
         value: the summary value (None if missing).
         passed: True / False, or None when not applicable (truncated run, no traversal).
-        note: why it is not applicable, or "".
+        note: why it failed (the rope: the rod's reasons) or why it is not applicable, or "".
     """
 
     limit: Limit
@@ -140,18 +162,58 @@ class Check:
     def verdict(self) -> str:
         return {True: "pass", False: "FAIL", None: "n/a"}[self.passed]
 
+    @property
+    def is_rope(self) -> bool:
+        return self.limit.op == "wound"
 
-def check_summary(summary: Mapping[str, Any], truncated: bool = False) -> list[Check]:
-    """Apply :data:`LIMITS` to one run's summary.
+    def to_dict(self) -> dict[str, Any]:
+        """``{name, key, value, limit, passed, note}`` (JSON-ready) for ``summary["checks"]``."""
+        return {
+            "name": self.limit.label,
+            "key": self.limit.key,
+            "value": _jsonable(self.value),
+            "limit": self.limit.text,
+            "passed": self.passed,
+            "note": self.note,
+        }
+
+    def describe(self) -> str:
+        """One line: what was checked, the value, the limit, the verdict and the note."""
+        if self.is_rope:
+            name = self.limit.key.split(".", 1)[-1]
+            head = f"rope on rod {name}" if self.limit.key.startswith("rope.") else "rope"
+            if self.passed is None:
+                return f"{head}: not checked ({self.note})"
+            state = "wound" if self.passed else "NOT wound"
+            w = "" if self.value is None else f" ({_fmt_num(self.value)} deg)"
+            return f"{head}{w}: {state}" + (f": {self.note}" if self.note else "")
+        line = f"{self.limit.label} = {_fmt_num(self.value)} (limit {self.limit.text})"
+        if self.passed is None:
+            return f"{line}: n/a" + (f" ({self.note})" if self.note else "")
+        return f"{line}: {self.verdict}" + (f" ({self.note})" if self.note else "")
+
+
+def _fmt_num(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return "–" if v is None else str(v)
+
+
+def check_summary(summary: Mapping[str, Any], truncated: bool | None = None) -> list[Check]:
+    """Apply :data:`LIMITS` and the rope check to one run's summary: the one definition of
+    a run's verdict (:func:`summary_verdict`, the report, the command line).
 
     Args:
         summary: a summary of :func:`ropewind.sim.closed_loop.simulate`.
-        truncated: the run was cut short (``t_end_s``): checks that need the whole run are
-            not applicable.
+        truncated: the run was cut short (``t_end_s``): checks that need the whole run (the
+            final ϑ*, the rope) are not applicable. None: the summary's ``truncated``.
 
     Returns:
-        One :class:`Check` per limit, in the order of :data:`LIMITS`.
+        One :class:`Check` per limit, in the order of :data:`LIMITS`, then the rope checks
+        (:func:`rope_checks`).
     """
+    if truncated is None:
+        truncated = bool(summary.get("truncated", False))
     out = []
     for lim in LIMITS:
         v = summary.get(lim.key)
@@ -176,7 +238,114 @@ def check_summary(summary: Mapping[str, Any], truncated: bool = False) -> list[C
         else:  # pragma: no cover - LIMITS are fixed above
             raise ValueError(lim.op)
         out.append(Check(lim, v, bool(ok)))
+    return out + rope_checks(summary, truncated)
+
+
+def rope_checks(summary: Mapping[str, Any], truncated: bool) -> list[Check]:
+    """The rope check of a summary: one :class:`Check` per rod (``summary["rods"]``, written by
+    :func:`ropewind.sim.rope_check.rope_summary`), value = the final wrap [deg].
+
+    A rod passes if it is wound (and a physics check's result is valid); the note of a rod
+    that fails gives its reasons. Not applicable (None) for a truncated run. A summary without
+    a rope result (the check could not run) gives one failing check ``rope``.
+    """
+    rods = summary.get("rods")
+    err = summary.get("rope_error")
+    if err or not isinstance(rods, list) or not rods:
+        lim = Limit("rope", "rope wound on every rod", "wound", None, "deg", True, ROPE_RULE)
+        why = err or "no rope check in the summary"
+        if truncated:
+            return [Check(lim, None, None, f"truncated run; {why}")]
+        return [Check(lim, None, False, why)]
+    valid = summary.get("rope_valid", summary.get("valid", True)) is not False
+    out = []
+    for r in rods:
+        name = str(r.get("name"))
+        need = r.get("min_wrap_deg")
+        if need is None:  # an older summary: the rule's default tolerance
+            need = 360.0 * float(r.get("turns_required") or 0.0) - 15.0
+        lim = Limit(f"rope.{name}", f"rope wound on rod {name}", "wound", float(need), "deg",
+                    True, f"≥ {float(need):.0f} deg, kept once reached, no snag")  # fmt: skip
+        w = r.get("wrap_deg")
+        if truncated:
+            out.append(Check(lim, w, None, "truncated run: the rope was not checked"))
+            continue
+        ok = bool(r.get("wound")) and valid
+        reasons = list(r.get("reasons") or [])
+        if not valid and not any("invalid" in x for x in reasons):
+            reasons.append("the physics check is invalid (its gates failed)")
+        if not ok and not reasons:
+            reasons = ["not wound"]
+        out.append(Check(lim, w, ok, "" if ok else "; ".join(reasons)))
     return out
+
+
+def verdict_of(checks: Sequence[Check]) -> str:
+    """:data:`VERDICT_FAIL` if a check failed, else :data:`VERDICT_INCOMPLETE` if one is not
+    applicable, else :data:`VERDICT_PASS`."""
+    if any(c.passed is False for c in checks):
+        return VERDICT_FAIL
+    if any(c.passed is None for c in checks):
+        return VERDICT_INCOMPLETE
+    return VERDICT_PASS
+
+
+def summary_verdict(summary: Mapping[str, Any], truncated: bool | None = None) -> dict[str, Any]:
+    """The verdict keys of a run summary, from :func:`check_summary`:
+
+    * ``verdict``: "PASS", "FAIL" or "INCOMPLETE" (:func:`verdict_of`),
+    * ``wound_all``: the rope check ran, its result is valid and every rod is wound (at the
+      end of the log; a truncated run's rope check is n/a nonetheless),
+    * ``checks``: ``[{name, key, value, limit, passed, note}]`` for every limit judged, the
+      rope included (``passed`` None: not applicable).
+    """
+    checks = check_summary(summary, truncated)
+    rods = summary.get("rods")
+    wound_all = bool(
+        isinstance(rods, list) and rods and not summary.get("rope_error")
+        and summary.get("rope_valid", summary.get("valid", True)) is not False
+        and all(bool(r.get("wound")) for r in rods)
+    )  # fmt: skip
+    return {
+        "verdict": verdict_of(checks),
+        "wound_all": wound_all,
+        "checks": [c.to_dict() for c in checks],
+    }
+
+
+def _and(items: Sequence[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def verdict_headline(verdict: str, checks: Sequence[Check], t_end_s: float | None = None) -> str:
+    """One line for a verdict: PASS / FAIL / INCOMPLETE and what it rests on.
+
+    ``checks``: the checks of every run (for the counts and what was not checked);
+    ``t_end_s``: where a run cut short with ``t_end_s`` stopped [s], or None.
+    """
+    failed = [c for c in checks if c.passed is False]
+    na = [c for c in checks if c.passed is None]
+    rods = sorted({c.limit.key.split(".", 1)[-1] for c in na if c.is_rope and "." in c.limit.key})
+    not_checked = []
+    if any(c.is_rope for c in na):
+        not_checked.append("the rope" + (f" (rods {', '.join(rods)})" if rods else ""))
+    not_checked += sorted({c.limit.label for c in na if not c.is_rope})
+    cut = f"run cut short at t = {t_end_s:.1f} s" if t_end_s is not None else ""
+    if verdict == VERDICT_PASS:
+        return "PASS: every check within its limit, every rod wound"
+    if verdict == VERDICT_FAIL:
+        n_rope = sum(1 for c in failed if c.is_rope)
+        what = f"{len(failed)} check{'s' if len(failed) != 1 else ''} failed"
+        if n_rope:
+            what += f" ({n_rope} rod{'s' if n_rope != 1 else ''} not wound)"
+        if na:
+            what += f"; not checked{f' ({cut})' if cut else ''}: {_and(not_checked)}"
+        return f"FAIL: {what}"
+    were = "were" if len(not_checked) > 1 else "was"
+    return (
+        f"INCOMPLETE: {cut + ': ' if cut else ''}{_and(not_checked)} {were} not checked; "
+        "every check that ran passed"
+    )
 
 
 # --------------------------------------------------------------------------- rope check
@@ -190,37 +359,19 @@ def rope_check_available() -> bool:
 
 
 def _rope_check(res, scenario):
-    """Run the rope check on a result; returns (RopeCheckResult or None, error text or "")."""
+    """The rope check of a result (:func:`ropewind.sim.rope_check.check_rope_signals`, the
+    scenario's rods and rope) for the figures and rope.json; returns (RopeCheckResult or None,
+    error text or "")."""
     try:
-        from ropewind.winding.rope import check_rope
+        from ropewind.sim.rope_check import check_rope_signals
     except ImportError as exc:
         return None, f"rope check not available ({exc})"
+    if np.asarray(res["t"]).size < 2:
+        return None, "rope check: fewer than 2 samples"
     try:
-        t = np.asarray(res["t"])
-        ok = np.all(np.isfinite(res["y_t"]), axis=1) & np.all(np.isfinite(res["B"]), axis=1)
-        args = (
-            t[ok],
-            np.asarray(res["y_t"])[ok],
-            np.asarray(res["B"])[ok],
-            np.asarray(scenario.rope.anchor),
-            scenario.rods,
-        )
-        try:  # snags count once the rope is taut (spool motor on), as check_rope_log does
-            rr = check_rope(
-                *args,
-                method="geometric",
-                spool_radius_m=scenario.rope.spool_radius_m,
-                t_taut_s=scenario.motion.t_spool_on_s,
-            )
-        except TypeError:
-            rr = check_rope(*args, method="geometric")
+        rr = check_rope_signals(scenario, res.signals)
     except Exception as exc:  # noqa: BLE001 - the report shows the failure instead of dying
         return None, f"rope check failed: {type(exc).__name__}: {exc}"
-    if getattr(rr, "t", None) is None:
-        try:
-            object.__setattr__(rr, "t", t[ok])
-        except Exception:  # noqa: BLE001 - read-only result: fig_rope_wrap gets t explicitly
-            pass
     return rr, ""
 
 
@@ -406,6 +557,8 @@ def simulate_frame(
     res = (simulate_fn or simulate)(
         scenario, frame=frame, log_path=d / "log.rwlog", progress=progress, t_end_s=t_end_s
     )
+    if "verdict" not in res.summary:  # a run that ended before its summary was built
+        res.summary.update(summary_verdict(res.summary))
     (d / "summary.json").write_text(json.dumps(_jsonable(res.summary), indent=2))
     lap("simulation")
     _stage(frame, "figures")
@@ -424,6 +577,8 @@ def simulate_frame(
     rr, note = _rope_check(res, scenario)
     rope_summary = None
     if rr is not None:
+        from ropewind.sim.rope_check import rod_failure_reasons
+
         rope_summary = _jsonable(rr.to_summary())
         rope_summary["details"] = [
             {
@@ -435,8 +590,9 @@ def simulate_frame(
                 "slid_off": bool(r.slid_off),
                 "snag_s": float(getattr(r, "snag_s", 0.0) or 0.0),
                 "wound": bool(r.wound),
+                "reasons": rod_failure_reasons(rr, i, scenario.rods),
             }
-            for r in rr.rods
+            for i, r in enumerate(rr.rods)
         ]
         (d / "rope.json").write_text(json.dumps(rope_summary, indent=2))
         figures["rope_wrap"] = _save(
@@ -517,9 +673,40 @@ class Report:
     comparison: dict[str, Path]
 
     @property
+    def verdict(self) -> str:
+        """ "PASS", "FAIL" or "INCOMPLETE" over every run's checks (:func:`verdict_of`)."""
+        return verdict_of([c for cs in self.checks.values() for c in cs])
+
+    @property
     def passed(self) -> bool:
-        """Every run completed and no check failed."""
-        return all(c.passed is not False for cs in self.checks.values() for c in cs)
+        """Every check of every run passed (the verdict is PASS: not for a truncated run)."""
+        return self.verdict == VERDICT_PASS
+
+    @property
+    def t_end_s(self) -> float | None:
+        """Where a truncated run stopped [s] (the longest of the runs), or None."""
+        ends = [
+            r.summary.get("duration_s") or 0.0
+            for r in self.runs.values()
+            if r.summary.get("status") == REQUIRED_STATUS
+        ]
+        return max(ends) if self.truncated and ends else None
+
+    @property
+    def headline(self) -> str:
+        """The verdict in one line (:func:`verdict_headline`)."""
+        checks = [c for cs in self.checks.values() for c in cs]
+        return verdict_headline(self.verdict, checks, self.t_end_s)
+
+    def problems(self, not_applied: bool = False) -> list[str]:
+        """One line per failed check (with ``not_applied`` also per check not applied),
+        prefixed by the frame: "[fs] rope on rod A (357 deg): NOT wound: snag 3.2 s (...)"."""
+        return [
+            f"[{fr}] {c.describe()}"
+            for fr, cs in self.checks.items()
+            for c in cs
+            if c.passed is False or (not_applied and c.passed is None)
+        ]
 
 
 def run_report(
@@ -585,13 +772,15 @@ def run_report(
 def _finish_report(scenario, out: Path, runs: dict[str, FrameRun], comparison, t_end_s, t0: float,
                    n_jobs: int = 1) -> Report:  # fmt: skip
     """Check every run's summary against the limits and write DIR/report.html."""
-    truncated = t_end_s is not None
+    truncated = any(
+        r.summary.get("truncated", t_end_s is not None) for r in runs.values()
+    )  # fmt: skip
     rep = Report(
         out_dir=out,
         html_path=out / "report.html",
         summary_path=out / "summary.json",
         runs=runs,
-        checks={fr: check_summary(r.summary, truncated=truncated) for fr, r in runs.items()},
+        checks={fr: check_summary(r.summary) for fr, r in runs.items()},
         elapsed_s=time.perf_counter() - t0,
         truncated=truncated,
         comparison=comparison,
@@ -845,6 +1034,9 @@ def _rod_infos(summary: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
 # --------------------------------------------------------------------------- HTML
 #: summary key -> (label, unit, digits)
 SUMMARY_LABELS: dict[str, tuple[str, str, int]] = {
+    "verdict": ("verdict", "", 0),
+    "wound_all": ("every rod wound (at the end of the log)", "", 0),
+    "truncated": ("truncated (--t-end)", "", 0),
     "status": ("status", "", 0),
     "abort_reason": ("abort reason", "", 0),
     "abort_time_s": ("abort time", "s", 3),
@@ -867,6 +1059,10 @@ SUMMARY_LABELS: dict[str, tuple[str, str, int]] = {
     "frame": ("frame", "", 0),
     "plant": ("plant", "", 0),
     "version": ("ropewind version", "", 0),
+    "rope_method": ("rope check method", "", 0),
+    "rope_valid": ("rope check result valid", "", 0),
+    "rope_tolerance_deg": ("rope check tolerance on the wrap", "deg", 1),
+    "rope_error": ("rope check error", "", 0),
 }
 
 _CSS = """
@@ -944,12 +1140,14 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
     e = html.escape
     runs, checks = report.runs, report.checks
     frames = list(runs)
-    overall = report.passed
+    cls = {VERDICT_PASS: "pass", VERDICT_FAIL: "fail"}.get(report.verdict, "na")
     verdict = (
-        '<span class="verdict pass">PASS: every check within its limit</span>'
-        if overall
-        else '<span class="verdict fail">FAIL: see the checks below</span>'
+        f'<span class="verdict {cls}" data-verdict="{e(report.verdict)}">'
+        f"{e(report.headline)}</span>"
     )
+    failed = report.problems()
+    if failed:  # every failed check by name, the rods with their reasons
+        verdict += '<ul class="failed">' + "".join(f"<li>{e(x)}</li>" for x in failed) + "</ul>"
     now = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M:%S %Z")
     parts = [
         "<!DOCTYPE html>",
@@ -970,7 +1168,8 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
         parts.append(
             f'<p class="note"><b>Truncated run</b> (stopped at t ≈ {t_end:.1f} s with '
             "<code>--t-end</code>, a quick check): the path was not traversed to its end; checks "
-            "that need the whole run are n/a.</p>"
+            "that need the whole run (the final ϑ*, the rope on every rod) are n/a: "
+            "<b>the rope was not checked</b>.</p>"
         )
     parts.append(
         '<nav><a href="#summary">summary</a><a href="#scenario">scenario</a>'
@@ -1008,8 +1207,7 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
                 note = f" ({e(c.note)})" if c.note else ""
                 cells += f'<td class="{cls}">{c.verdict}{note}</td>'
         rows.append(f"<tr><td>{e(label)}</td><td>{e(unit)}</td>{vals}{cells}</tr>")
-    for fr_rope in _rope_rows(runs, frames):
-        rows.append(fr_rope)
+    rows += _rope_rows(runs, frames, checks)
     stages = "".join(
         '<td class="num">'
         + e(", ".join(f"{k} {v:.1f}" for k, v in runs[fr].stage_s.items()) or "–")
@@ -1027,7 +1225,9 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
     rows.append(
         '<p class="note">Limits (constants in <code>ropewind.report</code>): '
         + "; ".join(e(f"{li.label} {li.text}") for li in LIMITS)
-        + ".</p>"
+        + "; rope on each rod "
+        + e(ROPE_RULE)
+        + " (<code>ropewind.winding.rope.check_rope</code>, geometric model).</p>"
     )
     parts += rows
     # --- scenario
@@ -1156,32 +1356,46 @@ def _is_rel(p: Path, base: Path) -> bool:
     return True
 
 
-def _rope_rows(runs: Mapping[str, FrameRun], frames: list[str]) -> list[str]:
-    """Table rows of the rope check: final wrap and state per rod (information, no limit)."""
-    infos = {fr: _rod_infos(runs[fr].rope_summary or {}) for fr in frames}
-    names = []
-    for fr in frames:
-        for n in infos[fr]:
-            if n not in names:
-                names.append(n)
-    out = []
+def _rope_rows(runs: Mapping[str, FrameRun], frames: list[str],
+               checks: Mapping[str, Sequence[Check]]) -> list[str]:  # fmt: skip
+    """Table rows of the rope check: per rod the final wrap and its state, the rule and the
+    verdict per frame with the reasons of a rod that is not wound."""
     e = html.escape
-    for n in names:
-        cells = ""
+    rope = {fr: [c for c in checks[fr] if c.is_rope] for fr in frames}
+    infos = {fr: _rod_infos(runs[fr].summary) for fr in frames}
+    keys: list[str] = []
+    for fr in frames:
+        for c in rope[fr]:
+            if c.limit.key not in keys:
+                keys.append(c.limit.key)
+    out = []
+    for key in keys:
+        name = key.split(".", 1)[-1]
+        by_fr = {fr: next((c for c in rope[fr] if c.limit.key == key), None) for fr in frames}
+        first = next(c for c in by_fr.values() if c is not None)
+        vals = ""
         for fr in frames:
-            i = infos[fr].get(n)
+            i = infos[fr].get(name)
             if i is None:
-                cells += '<td class="num">–</td>'
+                vals += '<td class="num">–</td>'
                 continue
             w = i.get("final_wrap_deg")
             state = (
                 "wound" if i.get("wound") else ("slid off" if i.get("slid_off") else "not wound")
             )
             w_txt = "–" if w is None else f"{float(w):.0f}°"
-            cells += f'<td class="num">{e(w_txt)} ({e(state)})</td>'
+            vals += f'<td class="num">{e(w_txt)} ({e(state)})</td>'
+        cells = ""
+        for fr in frames:
+            c = by_fr[fr]
+            if c is None:
+                cells += '<td class="na">–</td>'
+                continue
+            cls = {True: "pass", False: "fail", None: "na"}[c.passed]
+            note = f" ({e(c.note)})" if c.note else ""
+            cells += f'<td class="{cls}">{c.verdict}{note}</td>'
+        label = f"rope wound on rod {name} (final wrap)" if key != "rope" else first.limit.label
         out.append(
-            f"<tr><td>rope wrap on rod {e(n)} (final)</td><td>deg</td>{cells}"
-            + "<td></td>" * (1 + len(frames))
-            + "</tr>"
+            f"<tr><td>{e(label)}</td><td>deg</td>{vals}<td>{e(first.limit.text)}</td>{cells}</tr>"
         )
     return out

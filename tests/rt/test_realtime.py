@@ -104,7 +104,8 @@ def test_execute_over_loopback_end_to_end(tmp_path, rt_setup, lenient_scenario):
         out = tmp_path / "ex"
         cli = _execute(lenient_scenario, port, out, t_end_s=3.0)
         text, _ = cli.communicate(timeout=300)
-        assert cli.returncode == 0, text
+        assert cli.returncode == 3, text  # cut short (--t-end): incomplete, the rope unchecked
+        assert "INCOMPLETE" in text and "not checked" in text
     finally:
         srv_text = _stop(srv)
     assert srv.returncode == 0, srv_text

@@ -4,9 +4,10 @@ import json
 
 import pytest
 
-from ropewind.cli import main
+from ropewind.cli import EXIT_INCOMPLETE, main
+from ropewind.report import summary_verdict
 from ropewind.sim.closed_loop import simulate
-from ropewind.sim.rope_check import check_rope_log
+from ropewind.sim.rope_check import check_rope_log, rope_summary
 from ropewind.sim.scenario import default_scenario
 
 
@@ -20,25 +21,48 @@ def test_summary_has_rope_verdict(run):
     res, _ = run
     rods = res.summary["rods"]
     assert [r["name"] for r in rods] == ["A", "B", "C"]
-    assert set(rods[0]) == {"name", "wrap_deg", "turns_required", "wound"}
+    assert set(rods[0]) == {"name", "wrap_deg", "turns_required", "wound", "min_wrap_deg",
+                            "snag_s", "snag_intervals", "slid_off", "reasons"}  # fmt: skip
+    assert rods[2]["reasons"] == ["short by 360 deg (0 of 360 deg)"]
     assert rods[0]["wrap_deg"] > 90.0  # 12 s in, the rope is well around rod A
     assert rods[2]["wrap_deg"] == 0.0  # and has not reached rod C
     assert all(len(iv) == 2 and iv[0] <= iv[1] for iv in res.summary["snag_intervals"])
 
 
+def test_summary_has_the_verdict_of_a_truncated_run(run):
+    """12 s of a ~56 s winding: the rope is not judged (n/a), the verdict is INCOMPLETE."""
+    res, _ = run
+    s = res.summary
+    assert s["truncated"] is True and s["verdict"] == "INCOMPLETE" and s["wound_all"] is False
+    assert all(set(c) == {"name", "key", "value", "limit", "passed", "note"} for c in s["checks"])
+    by_key = {c["key"]: c for c in s["checks"]}
+    assert [by_key[f"rope.{n}"]["passed"] for n in "ABC"] == [None, None, None]
+    assert by_key["rope.A"]["value"] == s["rods"][0]["wrap_deg"]
+    assert by_key["final_theta"]["passed"] is None and by_key["status"]["passed"] is True
+    # the one definition of the verdict: recomputing it from the summary gives the same
+    assert summary_verdict(s) == {k: s[k] for k in ("verdict", "wound_all", "checks")}
+    # judged as a whole run, the same summary fails: rods B and C are not wound yet
+    whole = summary_verdict(s, truncated=False)
+    assert whole["verdict"] == "FAIL"
+    assert {c["key"] for c in whole["checks"] if c["passed"] is False} >= {"rope.B", "rope.C"}
+
+
 def test_check_of_the_log_agrees_with_the_summary(run):
     res, log = run
-    again = check_rope_log(log).to_summary()
+    again = rope_summary(check_rope_log(log), default_scenario().rods)
     assert again["rods"] == res.summary["rods"]
     assert again["snag_intervals"] == res.summary["snag_intervals"]
 
 
 def test_cli_check_rope(run, capsys):
-    _, log = run
+    res, log = run
     code = main(["check-rope", str(log), "--json"])
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "geometric" and out["valid"] is True
-    assert code == 1  # rods B and C are not wound 12 s into the run
+    # the run was cut short at 12 s (--t-end): not judged, although B and C have no rope yet
+    assert code == EXIT_INCOMPLETE and out["verdict"] == "INCOMPLETE"
+    assert out["log"] == {"complete": True, "rows": res.signals["t"].size, "t_first_s": 0.0,
+                          "t_last_s": float(res.signals["t"][-1]), "truncated": True}  # fmt: skip
     assert main(["check-rope", str(log.parent / "missing.rwlog")]) == 2
 
 

@@ -207,21 +207,33 @@ def log_cell(row: np.ndarray, offs: dict[str, slice], cell: SimulatedRobot, pf_o
 def task_summary(setup, signals: dict[str, np.ndarray], task: WindingTask, wall_s: float,
                  pre) -> dict[str, Any]:  # fmt: skip
     """The summary of a finished (or aborted) task: :func:`summarise`, the supervisor's
-    saturation count, the rope check, and the pre-flight report ``pre``."""
+    saturation count, the rope check, the pre-flight report ``pre``, ``truncated`` (stopped by
+    ``t_end_s`` before the winding's nominal end) and the verdict of every check
+    (``verdict``, ``wound_all``, ``checks``: :func:`ropewind.report.summary_verdict`)."""
+    from ropewind.report import summary_verdict  # the limits live with the report
+
     summary = summarise(setup, signals, task.status, task.abort_reason, task.abort_time, wall_s)
     summary["torque_saturation_cycles"] = task.supervisor.saturation_count
     summary.update(_rope_summary(setup.scenario, signals))
     summary["preflight"] = pre.to_dict()
+    summary["truncated"] = bool(task.t_end_s is not None and task.t_end_s < task.t_nominal_s)
+    summary.update(summary_verdict(summary))
     return summary
 
 
 def _rope_summary(scenario, signals: dict[str, np.ndarray]) -> dict[str, Any]:
-    """``rods`` (wrap angle, turns required, wound) and ``snag_intervals`` of the rope check."""
-    from ropewind.sim.rope_check import check_rope_signals  # the check imports this module
+    """``rods`` (wrap angle, turns required, wound, why not) and ``snag_intervals`` of the
+    rope check (:func:`ropewind.sim.rope_check.rope_summary`); ``rope_error`` if it could not
+    run (the verdict then fails the rope)."""
+    from ropewind.sim.rope_check import check_rope_signals, rope_summary  # imports this module
 
     if signals["t"].size < 2:
-        return {"rods": [], "snag_intervals": []}
-    return check_rope_signals(scenario, signals).to_summary()
+        return {"rods": [], "snag_intervals": [], "rope_error": "fewer than 2 samples"}
+    try:
+        return rope_summary(check_rope_signals(scenario, signals), scenario.rods)
+    except Exception as exc:  # noqa: BLE001 - the summary says so and the rope check fails
+        return {"rods": [], "snag_intervals": [],
+                "rope_error": f"rope check failed: {type(exc).__name__}: {exc}"}  # fmt: skip
 
 
 def summarise(

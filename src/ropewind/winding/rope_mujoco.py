@@ -288,7 +288,11 @@ def check_rope_mujoco(
     Bn = B / np.linalg.norm(B, axis=1, keepdims=True)
     anchor = np.asarray(anchor, dtype=float)
     if rope_length_m is None:
-        geo = check_rope(t, P, B, anchor, rods, rope_radius_m=rope_radius_m)
+        # the same rope as this check: its paid-out length sizes the store
+        geo = check_rope(
+            t, P, B, anchor, rods, rope_radius_m=rope_radius_m, spool_radius_m=spool_radius_m,
+            friction_coefficient=friction_coefficient,
+        )  # fmt: skip
         rope_length_m = 1.3 * float(np.max(geo.paid_out_m)) + 0.3
     L0 = float(node_spacing_m)
     N = int(math.ceil(rope_length_m / L0)) + 1  # nodes, the anchor included
