@@ -2,7 +2,8 @@
 
 Run: python benchmarks/bench_controller.py [--runs N]
 Prints median and p99 µs of PathFollowingController.step along the default scenario's path
-(FS and PT), the time of its parts, and the real-time factor of full simulations: N runs per
+(FS and PT; with the rope-plane spool law, the default, and with the thesis' law,
+``rope_plane = false``, in the same process), the time of its parts, and the real-time factor of full simulations: N runs per
 frame, alternating (default 5), their median, min and max. A shared VM's speed varies by up
 to ±30 % over seconds, so one run says little.
 """
@@ -10,6 +11,7 @@ to ±30 % over seconds, so one run says little.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -25,8 +27,12 @@ def _stats(ts):
     return f"median {np.median(a):7.2f} µs   p99 {np.percentile(a, 99):7.2f} µs"
 
 
-def bench_step(frame: str, n: int = 5000) -> None:
-    s = build_setup(default_scenario().with_frame(frame))
+def bench_step(frame: str, rope_plane: bool = True, n: int = 5000) -> None:
+    sc = default_scenario().with_frame(frame)
+    sc = dataclasses.replace(
+        sc, orientation=dataclasses.replace(sc.orientation, rope_plane=rope_plane)
+    )
+    s = build_setup(sc)
     ctrl = PathFollowingController(
         s.robot, s.curve, s.spool, PathFollowingGains(), q_ref=s.reference
     )
@@ -41,7 +47,8 @@ def bench_step(frame: str, n: int = 5000) -> None:
         t0 = time.perf_counter()
         ctrl.step(qs[k], dqs[k], zeros, 0.0, 0.0, 0.0)
         ts.append(time.perf_counter() - t0)
-    print(f"controller step ({frame}):        {_stats(ts[100:])}")
+    law = "rope plane" if rope_plane else "thesis law"
+    print(f"controller step ({frame}, {law}): {_stats(ts[100:])}")
     ws = ctrl.ws
     ts = []
     for k in range(n):
@@ -69,7 +76,8 @@ if __name__ == "__main__":
     ap.add_argument("--runs", type=int, default=5, help="simulations per frame (default 5)")
     args = ap.parse_args()
     for fr in ("fs", "pt"):
-        bench_step(fr)
+        for rope_plane in (True, False, True, False):  # alternating: the machine drifts
+            bench_step(fr, rope_plane)
     rtf: dict[str, list[float]] = {"fs": [], "pt": []}
     for _ in range(args.runs):
         for fr in ("fs", "pt"):

@@ -150,10 +150,21 @@ def test_feedforward_angular_velocity_is_finite_difference_of_B_d(rng):
 TOL_FUSED = 1e-12  # fused step against the separate pieces, relative to each signal's size
 
 
-def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3):
+def _rope_plane():
+    """A rope model for the set-up's path: an upright rod inside its loop, the anchor behind
+    the rod as seen from σ(0.3), so that the rope touches the rod at once."""
+    from ropewind.winding.rope import SimpleRod
+    from ropewind.winding.rope_plane import RopePlane
+
+    rod = SimpleRod("R", base=(0.5, 0.0, -0.31), axis=(0, 0, 1), length_m=0.3, radius_m=0.015)
+    return RopePlane([0.476, -0.148, -0.1], [rod], inclination_deg=10.0, dt=1e-3)
+
+
+def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_plane=None):
     """The step rebuilt from the public pieces, with objects of its own: Projector.project,
     ParallelTransportFrame.frame_and_derivative, SpoolOrientation.step, spool_axis_error,
-    np.cross for ω_d, and the law tfl_law."""
+    np.cross for ω_d, and the law tfl_law. With ``rope_plane``: SpoolOrientation.step_at with
+    the TCP, its velocity J_v q̇ and axis, and ω_d = B_d × Ḃ_d from the rope plane."""
     from ropewind.control._tfl_kernel import out_layout, tfl_law
     from ropewind.control.poles import pd_gains
     from ropewind.frames import ParallelTransportFrame
@@ -164,7 +175,7 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3):
     ws = robot.workspace()
     projector = Projector(curve)
     pt = ParallelTransportFrame(curve)
-    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0)
+    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0, rope_plane=rope_plane)
     g = PathFollowingGains()
     params = np.array([*pd_gains(g.pole_tangential), *pd_gains(g.pole_transversal),
                        *pd_gains(g.pole_rotational), g.nullspace_k0, g.nullspace_k1,
@@ -186,9 +197,14 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3):
         res = projector.project(ws.p, st["th"])
         th = res.theta_star
         F, dF = pt.frame_and_derivative(th)
-        B_d = spool.step(th)
-        omega_d = np.cross(B_d, (B_d - st["B_d"]) / dt)
         B = ws.R[:, 2].copy()
+        if rope_plane is None:
+            B_d = spool.step(th)
+            omega_d = np.cross(B_d, (B_d - st["B_d"]) / dt)
+        else:
+            pdot = ws.J[:3] @ dq
+            B_d = spool.step_at(th, curve.derivatives(th), ws.p.copy(), pdot, B).copy()
+            omega_d = np.cross(B_d, rope_plane.spool_axis_desired_rate)
         e_r = spool_axis_error(B, B_d)
         out = np.zeros(lay["scal"].stop)
         tfl_law(ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, curve.derivatives(th),
@@ -245,6 +261,39 @@ def test_fused_step_matches_the_separate_pieces(frame, spool_rotation, curve_kin
                 f"{name} at step {k}: {got} != {value}"
             )
     assert ctrl.feasible is True
+
+
+@pytest.mark.parametrize("frame", ["pt", "fs"])
+def test_fused_step_with_the_rope_plane_matches_the_pieces(frame, rng):
+    """The rope-plane law in the fused step (rope model, prior, projection, Ḃ_d for ω_d) gives
+    the numbers of SpoolOrientation.step_at with the TCP and its velocity, one by one."""
+    robot, curve, _, q_ref = _setup(frame)
+    rp_ctrl = _rope_plane()
+    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0, rope_plane=rp_ctrl)
+    ctrl = PathFollowingController(robot, curve, spool, PathFollowingGains(), q_ref=q_ref)
+    rp_ref = _rope_plane()
+    ref_reset, ref_step = _reference_controller(curve, frame, "free", q_ref, rope_plane=rp_ref)
+    q0, _ = _state_near_path(robot, curve, q_ref, rng)
+    a = 0.05 * rng.normal(size=7)
+    w = 2.0 + rng.random(7)
+    ctrl.reset(q0, np.zeros(7))
+    ref_reset(q0, np.zeros(7))
+    for k in range(1, 300):
+        t = 1e-3 * k
+        q, dq = q0 + a * np.sin(w * t), a * w * np.cos(w * t)
+        tau_ext = 0.3 * rng.normal(size=7)
+        ctrl.step(q, dq, tau_ext, 0.1 + 0.01 * t, 0.01, 0.001)
+        want = ref_step(q, dq, tau_ext, 0.1 + 0.01 * t, 0.01, 0.001)
+        for name, value in want.items():
+            got = getattr(ctrl, name)
+            scale = max(float(np.max(np.abs(value))), 1e-300)
+            assert np.max(np.abs(np.asarray(got, float) - value)) <= TOL_FUSED * scale, (
+                f"{name} at step {k}: {got} != {value}"
+            )
+    assert rp_ctrl.tracker.n_wraps == 1  # the rope model really wraps the rod
+    assert np.linalg.norm(ctrl.omega_d) > 0.0
+    np.testing.assert_allclose(ctrl.spool_axis_desired @ rp_ctrl.leaving_direction, 0.0,
+                               atol=1e-12)  # fmt: skip
 
 
 def test_step_raises_where_the_path_point_is_on_the_base_axis():

@@ -42,7 +42,11 @@ CASES = [
         ("aborted", "spool_motor_saturated", 2.8, 2.9),
     ),
     ("huge noise", {"noise_q_rad": 1e-2, "seed": 7}, ("aborted", "path_distance", 2.0, 3.0)),
-    ("mass mismatch", {"mass_scale": 1.2}, ("aborted", "joint_position_limit", 2.0, 4.0)),
+    # the plant 20 % heavier than the controller's model: the approach ends > 20 mm off the
+    # path and the supervisor stops at the switch to the path follower (the start pose follows
+    # the planned reference; with the thesis' spool law it was another one, and the stop came
+    # from joint 2's limit at 2.7 s)
+    ("mass mismatch", {"mass_scale": 1.2}, ("aborted", "path_distance", 2.0, 4.0)),
 ]
 
 

@@ -105,7 +105,7 @@ def test_minimal_file_gets_all_defaults(tmp_path: Path) -> None:
     np.testing.assert_allclose(rod.tip, [0.45, 0.30, -0.0105])
     assert rod.turns == 1.0
     assert (sc.orientation.frame, sc.orientation.inclination_deg) == ("fs", 10.0)
-    np.testing.assert_allclose(sc.rope.anchor, [0.36, 0.40, -0.16])
+    np.testing.assert_allclose(sc.rope.anchor, [0.43, 0.44, -0.16])
     assert (sc.rope.tension_N, sc.rope.spool_radius_m) == (6.0, 0.03)
     assert sc.rope.motor_torque_Nm == pytest.approx(0.18)
     m = sc.motion
@@ -159,7 +159,7 @@ def test_default_scenario_three_rods() -> None:
     np.testing.assert_allclose(sc.rods[1].base, [0.80, 0.00, -0.10])
     np.testing.assert_allclose(sc.rods[1].axis, [-1, 0, 0])
     assert sc.rods[1].length_m == 0.22
-    np.testing.assert_allclose(sc.rope.anchor, [0.36, 0.40, -0.16])
+    np.testing.assert_allclose(sc.rope.anchor, [0.43, 0.44, -0.16])
     assert (sc.rope.tension_N, sc.rope.spool_radius_m) == (6.0, 0.03)
     assert sc.path.teach_file is not None and sc.path.teach_file.name == "three_rods_teach.csv"
     assert sc.path.teach_file.parent == sc.source_file.parent

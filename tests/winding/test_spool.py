@@ -352,8 +352,7 @@ def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
     from ropewind.winding.spool import (
         _SP_SIZE,
         spool_axis_error_kernel,
-        spool_step_fs_kernel,
-        spool_step_pt_kernel,
+        spool_step_kernel,
     )
 
     S = shipped_path
@@ -375,10 +374,9 @@ def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
         th = st.theta_star
         Bd = hot.step_at(th, st.derivs)
         er = hot.axis_error_at(B)
-        if frame == "fs":
-            assert spool_step_fs_kernel.py_func(twin._fs.state, sp, st.derivs)
-        else:
-            assert spool_step_pt_kernel.py_func(twin._pt.kernel_table, sp, th, st.derivs)
+        fs_state, pt_tab, _, rope = twin.kernel_state
+        p = st.derivs[0]
+        assert spool_step_kernel.py_func(fs_state, pt_tab, sp, rope, th, st.derivs, 0.0, p, p, B)
         spool_axis_error_kernel.py_func(B, sp)
         np.testing.assert_allclose(twin._Bd_out, Bd, atol=TOL, rtol=0)
         np.testing.assert_allclose(twin._er_out, er, atol=TOL, rtol=0)

@@ -19,6 +19,7 @@ from numba import njit
 from ropewind.control._tfl_kernel import out_layout, tfl_law
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.path.projection import projection_derivs, projection_step_kernel
+from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
 
 __all__ = ["pf_step", "buffer_layout"]
@@ -75,7 +76,8 @@ def pf_step(
     pt_tab,  # the controller's ParallelTransportFrame.kernel_table
     fs_state,
     spool_pt_tab,
-    sp,  # SpoolOrientation.kernel_state
+    sp,
+    rope,  # SpoolOrientation.kernel_state
     ref,  # null-space reference table of tfl_law
     buf,  # controller buffer (buffer_layout)
     m,  # task rows (5 or 6)
@@ -106,15 +108,31 @@ def pf_step(
     D = projection_derivs(w)
     pt_frame_and_derivative_kernel(pt_tab, th, D, G[0:3], G[3:6])
 
-    # Desired spool axis and the error (4.20); B is the third column of R_base_tcp.
-    if not spool_step_kernel(fs_state, spool_pt_tab, sp, th, D):
+    # Desired spool axis and the error (4.20); B is the third column of R_base_tcp. The
+    # rope-plane law also needs the spool centre and its velocity ṗ = J_v q̇ (the model's).
+    B = T[:3, 2]
+    p = T[:3, 3]
+    rp = rope[0]
+    on = rope_plane_on(rp)
+    _, B_d_rate, pdot = rope_plane_outputs(rp)
+    if on:
+        for i in range(3):
+            acc = 0.0
+            for j in range(n):
+                acc += J[i, j] * dq[j]
+            pdot[i] = acc
+    if not spool_step_kernel(fs_state, spool_pt_tab, sp, rope, th, D, 0.0, p, pdot, B):
         return False
     B_d, e_r = spool_outputs(sp)
-    if buf[_FF] != 0.0:
+    if buf[_FF] != 0.0 and on:
+        # ω_d = B_d × Ḃ_d with the rope-plane law's own Ḃ_d (winding/rope_plane.py)
+        G[7, 0] = B_d[1] * B_d_rate[2] - B_d[2] * B_d_rate[1]
+        G[7, 1] = B_d[2] * B_d_rate[0] - B_d[0] * B_d_rate[2]
+        G[7, 2] = B_d[0] * B_d_rate[1] - B_d[1] * B_d_rate[0]
+    elif buf[_FF] != 0.0:
         # ω_d = B_d × Ḃ_d, the smallest angular velocity that turns the axis with B_d.
         _cross_rate(buf[_BD_PREV : _BD_PREV + 3], B_d, buf[_INV_DT], G[7])
         buf[_BD_PREV : _BD_PREV + 3] = B_d
-    B = T[:3, 2]
     spool_axis_error_kernel(B, sp)  # sign convention of (3.59)
     for i in range(3):
         buf[_B + i] = B[i]

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError, UnreachableError
-from ropewind.winding.spool import desired_rotation
+from ropewind.winding.spool import spool_rotation
 
 __all__ = ["JointReference", "plan_joint_reference"]
 
@@ -85,7 +85,7 @@ def _poses(curve, thetas, B_d):
     P = curve(thetas)
     T = np.zeros((thetas.size, 4, 4))
     for k in range(thetas.size):
-        T[k, :3, :3] = desired_rotation(B_d[k], P[k])  # Eq. (4.19)
+        T[k, :3, :3] = spool_rotation(B_d[k], P[k])  # Eq. (4.19)
         T[k, :3, 3] = P[k]
     T[:, 3, 3] = 1.0
     return T

@@ -16,7 +16,8 @@ The model:
     settles from 0.10 to 0.08 m (a flat spiral, so the loop does not cross itself);
   - transition rising smoothly to z ~ -0.05 and over to rod B;
   - rod B (horizontal, axis along x through y = 0, z = -0.10, free end at x = 0.58): 1.25 turns
-    at radius 0.08 m in the y-z plane, drifting from x = 0.66 to 0.70 (a helix about the rod);
+    at radius 0.08 m in the y-z plane, drifting from x = 0.63 to 0.66 (a helix about the rod):
+    where the rope from rod A lands on it, so that the rope is laid normal to the rod;
   - transition down to rod C (vertical through (0.45, -0.30));
   - rod C: 1.25 turns counter-clockwise at radius 0.08 m, z descending from -0.15 to -0.17
     (a helix, the "torsion in the end part" of §4.4); then a 0.1 m lead-out.
@@ -56,7 +57,9 @@ ROD_B_YZ = np.array([0.0, -0.10])  # horizontal axis along x (y, z)
 ROD_C = np.array([0.45, -0.30])
 LOOP_R = 0.08
 Z_LOOP = -0.16
-TURNS = 1.35  # turns around rods A and C
+TURNS = 1.35  # turns around rod C
+TURNS_A = 1.35  # turns around rod A
+X_B = (0.63, 0.66)  # x of the loop about rod B, start and end [m]: where the rope from A lands
 TURNS_B = 1.25  # turns around rod B (exit heading down towards rod C)
 VIA_AB, VIA_AB_DIR = (0.62, 0.26, -0.05), (0.7, -0.6, 0.3)
 VIA_BC, VIA_BC_DIR = (0.63, -0.21, -0.12), (-0.6, -0.6, -0.3)
@@ -72,17 +75,18 @@ def _smoothstep5(u: np.ndarray) -> np.ndarray:
 def loop_a(n: int = 4000) -> np.ndarray:
     """Rod A: flat spiral about the vertical axis, radius 0.10 -> 0.08 m, counter-clockwise."""
     u = np.linspace(0.0, 1.0, n)
-    phi = math.radians(180.0) + 2.0 * math.pi * TURNS * u
+    phi = math.radians(180.0) + 2.0 * math.pi * TURNS_A * u
     r = 0.10 - 0.015 * _smoothstep5(u / 0.8)
     return np.c_[ROD_A[0] + r * np.cos(phi), ROD_A[1] + r * np.sin(phi), np.full(n, Z_LOOP)]
 
 
 def loop_b(n: int = 4000) -> np.ndarray:
-    """Rod B: loop in the y-z plane about the horizontal axis, x drifting 0.66 -> 0.70 m."""
+    """Rod B: loop in the y-z plane about the horizontal axis, x drifting along X_B."""
     u = np.linspace(0.0, 1.0, n)
     psi = math.radians(45.0) + 2.0 * math.pi * TURNS_B * u
     r = 0.095 - 0.01 * _smoothstep5(u / 0.8)
-    return np.c_[0.66 + 0.04 * u, ROD_B_YZ[0] + r * np.cos(psi), ROD_B_YZ[1] + r * np.sin(psi)]
+    x = X_B[0] + (X_B[1] - X_B[0]) * u
+    return np.c_[x, ROD_B_YZ[0] + r * np.cos(psi), ROD_B_YZ[1] + r * np.sin(psi)]
 
 
 def loop_c(n: int = 4000) -> np.ndarray:

@@ -12,9 +12,14 @@ Over the whole path, sampled densely, with the planned joint reference (IK of th
 - the feasible neighbourhood of the projection (Eq. 3.24): 1 − α ≥ 1 − κ·d at the largest
   deviation d the supervisor allows (α is largest for a deviation towards the centre of
   curvature, α = d·κ),
-- estimated peak joint torques and velocities at the planned speed (inverse dynamics of the
-  reference traversed at v_max, with the rope's pull towards the anchor), against the limits,
-- and the geometry of the cell: rods that intersect each other or the robot's base.
+- estimated peak joint torques and velocities at the planned timing (inverse dynamics of the
+  reference traversed as the setpoint filter will drive it, with the rope's pull towards where
+  it leaves its last contact), against the limits,
+- the geometry of the cell: rods that intersect each other or the robot's base,
+- and the winding: the taut-rope tracker (``ropewind.winding.rope``) run along the planned
+  traversal with the spool orientation the controller will ask for (the rope-plane law steps
+  its own rope model along the same path): per rod the predicted wrap, its margin over what the
+  rod needs, and the snags. A rod predicted not to be wound fails the pre-flight.
 """
 
 from __future__ import annotations
@@ -25,6 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ropewind.exceptions import RopewindError
+from ropewind.sim.rope_check import rod_failure_reasons, scenario_rope_options
+from ropewind.sim.setup import PlannedTraversal, plan_traversal
+from ropewind.winding.rope import DEFAULT_TOLERANCE_DEG, RopeCheckResult, check_rope
 
 __all__ = [
     "Check",
@@ -33,6 +41,7 @@ __all__ = [
     "preflight",
     "check_plan",
     "segment_distance",
+    "predict_winding",
 ]
 
 SPOOL_CLEARANCE_MARGIN_M = 0.005  # required gap between spool and rod surface [m]
@@ -111,11 +120,45 @@ def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 def preflight(setup) -> PreflightReport:
     """Run every check on a prepared ``WindingSetup`` (its joint reference is already planned:
     an unreachable path fails earlier, in the planner, with the first bad sample)."""
-    return check_plan(setup.scenario, setup.robot, setup.curve, setup.reference)
+    return check_plan(setup.scenario, setup.robot, setup.curve, setup.reference, setup.traversal)
 
 
-def check_plan(sc, robot, curve, ref) -> PreflightReport:
-    """Every check for a scenario, its robot, its path and the planned joint reference."""
+def predict_winding(sc, traversal: PlannedTraversal) -> RopeCheckResult:
+    """The rope check of the planned traversal: the spool on the path with the planned spool
+    axis B_d (the orientation tracked exactly), the scenario's rope and rods; snags count from
+    the start of the traversal (the rope is taut then)."""
+    opts = scenario_rope_options(sc)
+    opts["t_taut_s"] = None
+    sp = traversal.spool
+    return check_rope(
+        traversal.t, sp.position, sp.spool_axis_desired, sc.rope.anchor, sc.rods, **opts
+    )
+
+
+def _winding_checks(sc, pred: RopeCheckResult) -> list[Check]:
+    tol = float(pred.options.get("tolerance_deg", DEFAULT_TOLERANCE_DEG))
+    out = []
+    for i, rod in enumerate(pred.rods):
+        need = 360.0 * float(rod.turns_required)
+        final = float(rod.final_wrap_deg)
+        if rod.wound:
+            detail = (
+                f"rod {rod.name}: predicted wrap {final:.0f} deg of {need:.0f} deg required "
+                f"(margin {final - need:+.0f} deg), no snag"
+            )
+        else:
+            detail = f"rod {rod.name}: not wound as planned: " + "; ".join(
+                rod_failure_reasons(pred, i, sc.rods)
+            )
+        out.append(Check(f"winding_{rod.name}", bool(rod.wound), final, need - tol, "deg", detail))
+    return out
+
+
+def check_plan(sc, robot, curve, ref, traversal: PlannedTraversal | None = None) -> PreflightReport:
+    """Every check for a scenario, its robot, its path, the planned joint reference and the
+    planned traversal (:func:`ropewind.sim.setup.plan_traversal`, computed if None)."""
+    if traversal is None:
+        traversal = plan_traversal(sc, curve)
     checks: list[Check] = []
 
     # Joint limits, wrist and elbow singularities along the planned reference.
@@ -205,8 +248,12 @@ def check_plan(sc, robot, curve, ref) -> PreflightReport:
                 )
             )
 
-    # Peak joint torques and velocities at the planned speed (inverse dynamics of the reference).
-    tau_r, dq_r = _planned_dynamics(sc, robot, curve, ref)
+    # The winding along the planned traversal.
+    pred = predict_winding(sc, traversal)
+    checks.extend(_winding_checks(sc, pred))
+
+    # Peak joint torques and velocities at the planned timing (inverse dynamics of the reference).
+    tau_r, dq_r = _planned_dynamics(sc, robot, ref, traversal, pred)
     checks.append(
         Check(
             "planned_torque_ratio",
@@ -214,7 +261,7 @@ def check_plan(sc, robot, curve, ref) -> PreflightReport:
             tau_r,
             1.0,
             "-",
-            f"max |tau|/tau_max = {tau_r:.2f} along the reference at v_max",
+            f"max |tau|/tau_max = {tau_r:.2f} along the reference at the planned timing",
         )
     )
     checks.append(
@@ -224,35 +271,35 @@ def check_plan(sc, robot, curve, ref) -> PreflightReport:
             dq_r,
             sc.safety.joint_velocity_ratio,
             "-",
-            f"max |dq|/dq_max = {dq_r:.2f} along the reference at v_max",
+            f"max |dq|/dq_max = {dq_r:.2f} along the reference at the planned timing",
         )
     )
-    return PreflightReport(tuple(checks), {"max_curvature_1_m": float(kappa.max())})
+    extras = {
+        "max_curvature_1_m": float(kappa.max()),
+        "winding": pred.to_summary(),
+        "predicted_snag_intervals": [list(iv) for iv in pred.snag_intervals],
+    }
+    return PreflightReport(tuple(checks), extras)
 
 
-def _planned_dynamics(sc, robot, curve, ref) -> tuple[float, float]:
-    """Max |τ|/τ_max and |q̇|/q̇_max of the reference traversed at v_max (arc length s(t)
-    linear in t; the rope pulls towards the anchor with the set tension)."""
-    v = sc.motion.v_max_m_s
-    dt = 0.02
-    # ϑ(s) from a dense table of the arc length (trapezoidal ‖σ′‖; 2e-5 steps in ϑ make it
-    # exact far below what 20 ms samples of a planning estimate need).
-    th_fine = np.linspace(0.0, 1.0, 50001)
-    speed = np.linalg.norm(curve(th_fine, order=1), axis=1)
-    s_fine = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(th_fine))])
-    s = np.arange(0.0, s_fine[-1], v * dt)
-    th = np.interp(s, s_fine, th_fine)
+def _planned_dynamics(sc, robot, ref, traversal: PlannedTraversal, pred) -> tuple[float, float]:
+    """Max |τ|/τ_max and |q̇|/q̇_max of the reference traversed at the planned timing (every
+    20 ms of the planned traversal); the rope pulls with the set tension towards the point
+    where it leaves its last contact (the predicted winding ``pred``)."""
+    k = max(1, round(0.02 / sc.sim.dt_s))
+    dt = k * sc.sim.dt_s
+    th = traversal.theta[::k]
+    leave = pred.leave_point[::k]
     q = np.array([ref(t) for t in th])
     dq = np.gradient(q, dt, axis=0)
     ddq = np.gradient(dq, dt, axis=0)
-    anchor = np.asarray(sc.rope.anchor, dtype=float)
     tau_ratio = 0.0
-    for k in range(q.shape[0]):
-        T = robot.fk(q[k])
-        f = anchor - T[:3, 3]
+    for i in range(q.shape[0]):
+        T = robot.fk(q[i])
+        f = leave[i] - T[:3, 3]
         f *= sc.rope.tension_N / max(float(np.linalg.norm(f)), 1e-9)
-        tau_ext = robot.jacobian(q[k])[:3].T @ f
-        tau = robot.inverse_dynamics(q[k], dq[k], ddq[k]) - tau_ext
+        tau_ext = robot.jacobian(q[i])[:3].T @ f
+        tau = robot.inverse_dynamics(q[i], dq[i], ddq[i]) - tau_ext
         tau_ratio = max(tau_ratio, float(np.max(np.abs(tau) / robot.tau_max)))
     dq_ratio = float(np.max(np.abs(dq) / robot.dq_max))
     return tau_ratio, dq_ratio if math.isfinite(dq_ratio) else math.inf

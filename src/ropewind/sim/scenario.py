@@ -85,7 +85,7 @@ SCHEMA: dict[str, tuple[str, ...]] = {
     ),
     "path": ("points", "points_file", "teach_file", "select_tolerance_m", "flatten"),
     "rods": ("name", "base", "axis", "length_m", "radius_m", "turns"),
-    "orientation": ("frame", "inclination_deg"),
+    "orientation": ("frame", "inclination_deg", "rope_plane"),
     "rope": ("anchor", "tension_N", "spool_radius_m"),
     "motion": (
         "v_max_m_s",
@@ -283,10 +283,15 @@ class OrientationConfig:
         frame: moving frame the spool axis is derived from: ``"fs"`` (Frenet–Serret) or
             ``"pt"`` (parallel transport).
         inclination_deg: inclination of the spool vector (§4.5.3) [deg], in [0, 45].
+        rope_plane: True (default): the rope-plane law (``ropewind.winding.rope_plane``): B_d
+            normal to the rope leaving the spool, from §4.5.3 restated about the rods' axes;
+            False: the thesis' law exactly (§4.5.3 about the base z axis), for the thesis'
+            FS-vs-PT comparison.
     """
 
     frame: str = "fs"
     inclination_deg: float = 10.0
+    rope_plane: bool = True
 
     @property
     def inclination_rad(self) -> float:
@@ -304,7 +309,7 @@ class RopeConfig(_ArrayEq):
         spool_radius_m: average spool radius r_a [m], > 0.
     """
 
-    anchor: np.ndarray = field(default_factory=lambda: np.array([0.36, 0.40, -0.16]))
+    anchor: np.ndarray = field(default_factory=lambda: np.array([0.43, 0.44, -0.16]))
     tension_N: float = 6.0
     spool_radius_m: float = 0.03
 
@@ -991,6 +996,7 @@ class _Parser:
         return OrientationConfig(
             frame=self.choice(t, "frame", "orientation", "fs", FRAMES),
             inclination_deg=self.number(t, "inclination_deg", "orientation", 10.0, "deg", 0, 45),
+            rope_plane=self.boolean(t, "rope_plane", "orientation", True),
         )
 
     def rope(self, t: Mapping[str, Any]) -> RopeConfig:
@@ -998,7 +1004,7 @@ class _Parser:
         anchor = (
             self.vec3(t["anchor"], "rope.anchor", "m")
             if "anchor" in t
-            else np.array([0.36, 0.40, -0.16])
+            else np.array([0.43, 0.44, -0.16])
         )
         r_a = self.number(t, "spool_radius_m", "rope", 0.03, "m", 0.0, 0.5, lo_open=True)
         f_max = EC90_TORQUE_LIMIT_NM / r_a  # inverse of Eq. (4.1)

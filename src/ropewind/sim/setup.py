@@ -15,14 +15,26 @@ from dataclasses import dataclass
 import numpy as np
 
 from ropewind.control.reference import JointReference, plan_joint_reference
+from ropewind.control.setpoint_filter import SetpointFilter
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
 from ropewind.path import QuarticSpline
 from ropewind.path import teach as teach_mod
 from ropewind.robot import lwr4
-from ropewind.winding.spool import SpoolOrientation, desired_rotation
+from ropewind.winding.rope_plane import RopePlane
+from ropewind.winding.spool import SpoolOrientation, SpoolSamples, spool_rotation
 
-__all__ = ["WindingSetup", "build_setup", "build_path", "plan_reference", "robot_for"]
+__all__ = [
+    "WindingSetup",
+    "build_setup",
+    "build_path",
+    "build_spool",
+    "plan_reference",
+    "plan_traversal",
+    "PlannedTraversal",
+    "theta_of_arc_length",
+    "robot_for",
+]
 
 #: The initial configuration is the start configuration moved by this much per joint [rad],
 #: towards the middle of each joint's range, so that the computed-torque approach of the first
@@ -47,6 +59,7 @@ class WindingSetup:
         added_inertia: B̃ of Eq. (2.61) used by the controllers [kg m²], shape (7,).
         reference: the planned null-space reference q_ref(ϑ).
         pt_frame: the precomputed parallel transport frame of the path (controller frame).
+        traversal: the planned traversal (timing and spool orientation along the path).
     """
 
     scenario: object
@@ -60,6 +73,7 @@ class WindingSetup:
     added_inertia: np.ndarray
     reference: JointReference
     pt_frame: ParallelTransportFrame
+    traversal: PlannedTraversal
 
 
 def build_path(scenario) -> QuarticSpline:
@@ -77,25 +91,107 @@ def build_path(scenario) -> QuarticSpline:
     return QuarticSpline(pts)
 
 
-def plan_reference(scenario, robot, curve, n_samples: int = REFERENCE_SAMPLES) -> JointReference:
+@dataclass(frozen=True)
+class PlannedTraversal:
+    """The traversal as planned before the run: the path parameter at each control period
+    from the start of the traversal, with the spool orientation the controller will ask for.
+
+    Attributes:
+        t: time from the start of the traversal [s], shape (K,).
+        eta1_d: desired arc length η₁ᵈ(t) [m] (the setpoint filter, Eq. 4.21), shape (K,).
+        theta: ϑ(η₁ᵈ) on the path, shape (K,), non-decreasing.
+        spool: the spool orientation along ``theta`` (:class:`SpoolSamples`; the spool on the
+            path, the rope model stepped with it when the rope plane is on).
+    """
+
+    t: np.ndarray
+    eta1_d: np.ndarray
+    theta: np.ndarray
+    spool: SpoolSamples
+
+
+def theta_of_arc_length(curve, s: np.ndarray) -> np.ndarray:
+    """ϑ at arc lengths s [m] from a dense table of the arc length (trapezoidal ‖σ′‖ on 50 001
+    samples: exact far below what planning needs), shape like s."""
+    th_fine = np.linspace(0.0, 1.0, 50001)
+    speed = np.linalg.norm(curve(th_fine, order=1), axis=1)
+    s_fine = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(th_fine))])
+    return np.interp(s, s_fine, th_fine)
+
+
+def plan_traversal(scenario, curve) -> PlannedTraversal:
+    """The nominal traversal: η₁ᵈ(t) from the run's own setpoint filter (rate limit v_max, the
+    scenario's pole) from the path start to its length, until it is within 1 µm of the end,
+    and the spool orientation generator of the run (:func:`build_spool`) stepped along it.
+
+    The Frenet-Serret repairs (Eq. 4.9-4.11) and the rope model depend on the timing, not only
+    on ϑ: planning at the run's timing makes B_d of the plan the one the controller will
+    produce on a path it follows closely."""
+    sc = scenario
+    dt = sc.sim.dt_s
+    f = SetpointFilter(
+        1, dt, rate_limit=sc.motion.v_max_m_s, pole=sc.controller.setpoint_filter_pole
+    )
+    f.reset(np.array([0.0]))
+    L = curve.length
+    eta = [0.0]
+    n_max = math.ceil((L / sc.motion.v_max_m_s + 60.0) / dt)
+    for _ in range(n_max):
+        y = f.step_scalar(L)[0]
+        eta.append(min(y, L))
+        if L - y < 1e-6:
+            break
+    eta1 = np.array(eta)
+    theta = np.maximum.accumulate(theta_of_arc_length(curve, eta1))
+    theta[-1] = 1.0
+    spool = build_spool(sc, curve).run(theta)
+    t = np.arange(eta1.size) * dt
+    for a in (t, eta1, theta):
+        a.flags.writeable = False
+    return PlannedTraversal(t, eta1, theta, spool)
+
+
+def plan_reference(
+    scenario,
+    robot,
+    curve,
+    traversal: PlannedTraversal | None = None,
+    n_samples: int = REFERENCE_SAMPLES,
+) -> JointReference:
     """Plan the null-space reference q_ref(ϑ) (``ropewind.control.reference``).
 
-    B_d(ϑ) is generated as the controller will see it: the spool-orientation generator stepped
-    at the control period along ϑ at the nominal traversal speed (this matters for the
-    Frenet-Serret frame, whose repairs depend on time), then sampled at ``n_samples`` ϑ.
+    B_d(ϑ) is taken from the planned traversal (:func:`plan_traversal`, computed here if not
+    given): the spool-orientation generator stepped at the control period at the run's
+    timing, then sampled at ``n_samples`` ϑ (the last sample of the plan at or before each).
     """
+    tr = traversal if traversal is not None else plan_traversal(scenario, curve)
+    thetas = np.linspace(0.0, 1.0, n_samples)
+    idx = np.searchsorted(tr.theta, thetas, side="right") - 1
+    B_d = tr.spool.spool_axis_desired[np.clip(idx, 0, tr.theta.size - 1)]
+    return plan_joint_reference(robot, curve, B_d)
+
+
+def build_spool(scenario, curve) -> SpoolOrientation:
+    """The spool-orientation generator of a scenario: its frame and inclination, and with
+    ``[orientation] rope_plane`` the rope-plane law with a rope model of the scenario's rope
+    and rods (``ropewind.winding.rope_plane``)."""
     sc = scenario
-    t_traverse = curve.length / sc.motion.v_max_m_s
-    k = max(1, math.ceil(t_traverse / sc.sim.dt_s / (n_samples - 1)))
-    thetas = np.linspace(0.0, 1.0, (n_samples - 1) * k + 1)
-    gen = SpoolOrientation(
+    rope_plane = None
+    if sc.orientation.rope_plane:
+        rope_plane = RopePlane(
+            sc.rope.anchor,
+            sc.rods,
+            inclination_deg=sc.orientation.inclination_deg,
+            dt=sc.sim.dt_s,
+            spool_radius_m=sc.rope.spool_radius_m,
+        )
+    return SpoolOrientation(
         curve,
         frame=sc.orientation.frame,
         inclination_deg=sc.orientation.inclination_deg,
         dt=sc.sim.dt_s,
+        rope_plane=rope_plane,
     )
-    B_d = gen.run(thetas).spool_axis_desired[::k]
-    return plan_joint_reference(robot, curve, B_d)
 
 
 def robot_for(scenario):
@@ -115,12 +211,7 @@ def build_setup(scenario) -> WindingSetup:
     sc = scenario
     robot = robot_for(sc)
     curve = build_path(sc)
-    spool = SpoolOrientation(
-        curve,
-        frame=sc.orientation.frame,
-        inclination_deg=sc.orientation.inclination_deg,
-        dt=sc.sim.dt_s,
-    )
+    spool = build_spool(sc, curve)
     pt = ParallelTransportFrame(curve)
     spool.reset(0.0)
     B_d0 = np.array(spool.step(0.0))
@@ -128,9 +219,10 @@ def build_setup(scenario) -> WindingSetup:
     e_perp0 = pt.frame(0.0)[:, 1]
     p_start = sigma0 + sc.motion.initial_offset_m * e_perp0
     T = np.eye(4)
-    T[:3, :3] = desired_rotation(B_d0, sigma0)
+    T[:3, :3] = spool_rotation(B_d0, sigma0)
     T[:3, 3] = p_start
-    reference = plan_reference(sc, robot, curve)
+    traversal = plan_traversal(sc, curve)
+    reference = plan_reference(sc, robot, curve, traversal)
     psi = reference.psi
     q_start = np.array(robot.ik(T, psi, q_ref=reference(0.0)))
     q_start[6] = reference.q[0, 6]  # joint 7 turns about the spool axis: free (reference.py)
@@ -145,5 +237,5 @@ def build_setup(scenario) -> WindingSetup:
     else:
         added = np.zeros(robot.dof)
     return WindingSetup(
-        sc, robot, curve, spool, q_start, psi, q_init, p_start, added, reference, pt
+        sc, robot, curve, spool, q_start, psi, q_init, p_start, added, reference, pt, traversal
     )

@@ -67,6 +67,9 @@ __all__ = [
     "RopeEvent",
     "RopeTracker",
     "rope_step_kernel",
+    "leave_velocity_kernel",
+    "empty_kernel_state",
+    "leave_point_view",
     "RodResult",
     "RopeCheckResult",
     "check_rope",
@@ -435,6 +438,61 @@ def rope_step_kernel(t, p, b, G, W, IW, S, prm, EV, wrapdeg):
         S[_S_ARM] = 0.0
         S[_S_SNAG] = 1.0 if d <= ra else 0.0
     return int(S[_S_NEV])
+
+
+@njit(cache=True, nogil=True)
+def leave_velocity_kernel(p, pdot, G, W, IW, S, prm, out):  # pragma: no cover - compiled
+    """Velocity [m/s] of the rope's leave point (``S[_S_LEAVE]``) for a spool moving at pdot.
+
+    The anchor does not move: 0. The exit point of the last wrap on rod i is
+    ``X = c + r (cos a_x e1 + sin a_x e2) + h_x a`` with ``a_x = atan2(s_v, s_u) − s acos(r/ρ_s)``
+    (the tangent from the spool centre (s_u, s_v, s_h) in the rod frame, see ``_update_last``),
+    so ``ȧ_x = (s_u ṡ_v − s_v ṡ_u)/ρ_s² − s r ρ̇_s / (ρ_s l_out)``, ``l_out = √(ρ_s² − r²)``.
+    Along the axis, rope being laid (φ̇ = s ȧ_x > 0) climbs with the laid slope ψ:
+    ``ḣ_x = r ψ φ̇``; a wrap that is not being laid keeps its height (the friction slide of a
+    wrap along the rod is a rare, sudden event and is left out). Used by the rope-plane spool
+    orientation for the feed-forward Ḃ_d (:mod:`ropewind.winding.rope_plane`).
+    """
+    nw = int(S[_S_NW])
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    if nw == 0:
+        return
+    j = nw - 1
+    i = IW[j]
+    r = G[i, _G_R]
+    su, sv, _ = _local(G, i, p[0], p[1], p[2])
+    du = pdot[0] * G[i, _G_E1] + pdot[1] * G[i, _G_E1 + 1] + pdot[2] * G[i, _G_E1 + 2]
+    dv = pdot[0] * G[i, _G_E2] + pdot[1] * G[i, _G_E2 + 1] + pdot[2] * G[i, _G_E2 + 2]
+    rho2 = su * su + sv * sv
+    if rho2 <= r * r * (1.0 + 1e-9):
+        return  # the spool touches the rod: the tangent is degenerate
+    rho = math.sqrt(rho2)
+    l_out = math.sqrt(rho2 - r * r)
+    s = W[j, _W_SIGN]
+    rho_dot = (su * du + sv * dv) / rho
+    ax_dot = (su * dv - sv * du) / rho2 - s * r * rho_dot / (rho * l_out)
+    phi_dot = s * ax_dot
+    hx_dot = r * W[j, _W_PSI] * phi_dot if phi_dot > 0.0 else 0.0
+    cx = math.cos(W[j, _W_AX])
+    sx = math.sin(W[j, _W_AX])
+    for k in range(3):
+        tang = -sx * G[i, _G_E1 + k] + cx * G[i, _G_E2 + k]
+        out[k] = r * ax_dot * tang + hx_dot * G[i, _G_AXIS + k]
+
+
+@njit(cache=True, nogil=True)
+def leave_point_view(S):  # pragma: no cover - compiled
+    """The tracker's leave point (3,) as a view of its scalar state S (for compiled callers)."""
+    return S[_S_LEAVE : _S_LEAVE + 3]
+
+
+def empty_kernel_state() -> tuple:
+    """Tracker arrays of the kernels' shapes and types with no rod (for a compiled caller
+    whose rope model is switched off): ``(G, W, IW, S, prm, EV, wrapdeg)``."""
+    return (np.zeros((0, _G_N)), np.zeros((1, _W_N)), np.zeros(1, dtype=np.int64),
+            np.zeros(_S_N), np.zeros(_P_N), np.zeros((_MAX_EV_STEP, 4)), np.zeros(0))  # fmt: skip
 
 
 @njit(cache=True, nogil=True)

@@ -46,6 +46,13 @@ from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelT
 from ropewind.frames._common import as_derivs, check_theta, check_thetas
 from ropewind.frames.frenet_serret import FS_FRAME, fs_step
 from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES, pt_frame_kernel
+from ropewind.winding.rope_plane import (
+    RopePlane,
+    disabled_rope_plane_state,
+    rope_plane_on,
+    rope_plane_outputs,
+    rope_plane_step_kernel,
+)
 
 __all__ = [
     "P_AXIS_TOL",
@@ -55,6 +62,7 @@ __all__ = [
     "radial_vector",
     "modify_spool_vector",
     "desired_rotation",
+    "spool_rotation",
     "spool_axis_error",
     "SpoolOrientation",
     "SpoolSamples",
@@ -223,33 +231,48 @@ def spool_finish_kernel(sp, bx, by, bz, px, py, pz, limit):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
-def spool_step_fs_kernel(fs_state, sp, d):  # pragma: no cover - compiled
-    """Hot path, FS frame: generator step (:func:`~ropewind.frames.frenet_serret.fs_step`) and
-    B_d, from the curve derivatives d (4, 3) at theta*."""
-    fs_step(fs_state, d)
-    k = FS_FRAME
-    return spool_finish_kernel(
-        sp, fs_state[k + 2], fs_state[k + 5], fs_state[k + 8], d[0, 0], d[0, 1], d[0, 2], True
-    )
-
-
-@njit(cache=True, nogil=True)
-def spool_step_pt_kernel(pt_tab, sp, theta, d):  # pragma: no cover - compiled
-    """Hot path, PT frame: the frame at theta (:func:`~ropewind.frames.parallel_transport.
-    pt_frame_kernel`) and B_d, from the curve derivatives d (4, 3) at theta*."""
+def spool_frame_kernel(fs_state, pt_tab, theta, d):  # pragma: no cover - compiled
+    """The frame's spool vector B (third column) at theta*: the FS generator's step
+    (:func:`~ropewind.frames.frenet_serret.fs_step`) if ``fs_state`` is not empty, else the PT
+    frame at theta (:func:`~ropewind.frames.parallel_transport.pt_frame_kernel`), from the curve
+    derivatives d (4, 3) at theta*."""
+    if fs_state.shape[0] > 0:
+        fs_step(fs_state, d)
+        k = FS_FRAME
+        return fs_state[k + 2], fs_state[k + 5], fs_state[k + 8]
     R = np.empty((3, 3))
     pt_frame_kernel(pt_tab, theta, d, R)
-    return spool_finish_kernel(sp, R[0, 2], R[1, 2], R[2, 2], d[0, 0], d[0, 1], d[0, 2], True)
+    return R[0, 2], R[1, 2], R[2, 2]
 
 
 @njit(cache=True, nogil=True)
-def spool_step_kernel(fs_state, pt_tab, sp, theta, d):  # pragma: no cover - compiled
-    """Hot path: the step of either frame, :func:`spool_step_fs_kernel` if ``fs_state`` is not
-    empty (an FS spool), else :func:`spool_step_pt_kernel` (arrays of
-    :attr:`SpoolOrientation.kernel_state`). False: p on the base z axis (the caller raises)."""
-    if fs_state.shape[0] > 0:
-        return spool_step_fs_kernel(fs_state, sp, d)
-    return spool_step_pt_kernel(pt_tab, sp, theta, d)
+def spool_rope_finish_kernel(sp, rope, bx, by, bz, d, t, p, pdot, b):  # pragma: no cover
+    """B_d of the rope-plane law (:mod:`ropewind.winding.rope_plane`) from the frame's B, the
+    path point ``d[0]`` and the spool (centre p, velocity pdot, axis b); records B, sigma, B_d."""
+    rp = rope[0]
+    rope_plane_step_kernel(rp, rope[1], rope[2], rope[3], rope[4], rope[5], rope[6], rope[7],
+                           t, bx, by, bz, d, p, pdot, b)  # fmt: skip
+    sp[_B], sp[_B + 1], sp[_B + 2] = bx, by, bz
+    sp[_P], sp[_P + 1], sp[_P + 2] = d[0, 0], d[0, 1], d[0, 2]
+    bd = rope_plane_outputs(rp)[0]
+    for i in range(3):
+        sp[_BD + i] = bd[i]
+        sp[_BD_OUT + i] = bd[i]
+
+
+@njit(cache=True, nogil=True)
+def spool_step_kernel(fs_state, pt_tab, sp, rope, theta, d, t, p, pdot, b):  # pragma: no cover
+    """Hot path: the step of either frame and either law (arrays of
+    :attr:`SpoolOrientation.kernel_state`): the frame's B (:func:`spool_frame_kernel`), then
+    §4.5.3 as in the thesis (:func:`spool_finish_kernel`) or, if the rope plane ``rope`` is on,
+    :func:`spool_rope_finish_kernel` (which needs the spool centre p [m], its velocity pdot
+    [m/s] and axis b, and steps the rope model at time t [s]). False: the thesis' law with p on
+    the base z axis (the caller raises)."""
+    bx, by, bz = spool_frame_kernel(fs_state, pt_tab, theta, d)
+    if rope_plane_on(rope[0]):
+        spool_rope_finish_kernel(sp, rope, bx, by, bz, d, t, p, pdot, b)
+        return True
+    return spool_finish_kernel(sp, bx, by, bz, d[0, 0], d[0, 1], d[0, 2], True)
 
 
 @njit(cache=True, nogil=True)
@@ -385,6 +408,36 @@ def desired_rotation(B_d: Any, p: Any) -> np.ndarray:
     return np.array([[kx, yx, dx], [ky, yy, dy], [0.0, yz, dz]])  # Eq. (4.19)
 
 
+def spool_rotation(B_d: Any, p: Any) -> np.ndarray:
+    """A rotation R_base_tcp with the spool axis B_d for any unit B_d: Eq. (4.19) generalised.
+
+    ``R = [x, B_d × x, B_d]`` with x the tangent κ(p) = z × r(p) (4.15) made orthogonal to B_d
+    (``x = normalise(κ − (κ·B_d) B_d)``); for a B_d orthogonal to κ (the thesis' law) this is
+    :func:`desired_rotation`. The rope-plane law's B_d need not be orthogonal to κ. B_d
+    (anti)parallel to κ: x from the radial vector r instead. The first column is arbitrary
+    anyway: joint 7 turns about the spool axis freely (thesis, after Eq. 4.19).
+
+    Args:
+        B_d: desired spool axis, shape (3,), nonzero (normalised here).
+        p: point on the path [m], shape (3,), not on the base z axis.
+
+    Returns:
+        Rotation matrix R_base_tcp, shape (3, 3), det +1, third column B_d.
+    """
+    d = np.array(_unit3(B_d, "B_d"))
+    px, py, _ = _vec3(p, "p")
+    rx, ry = _radial(px, py)
+    x = np.array([-ry, rx, 0.0])  # Eq. (4.15)
+    x -= (x @ d) * d
+    n = float(np.linalg.norm(x))
+    if n < 1e-6:
+        x = np.array([rx, ry, 0.0])
+        x -= (x @ d) * d
+        n = float(np.linalg.norm(x))
+    x /= n
+    return np.column_stack([x, np.cross(d, x), d])
+
+
 def spool_axis_error(B: Any, B_d: Any) -> np.ndarray:
     """Orientation error e_r of the spool axis for the control law (3.59), from Eq. (4.20).
 
@@ -461,6 +514,12 @@ class SpoolOrientation:
             ``"pt"``. Default 1 rad/s: below the wrist joint speed limits (2-3.6 rad/s), above
             the B rates of smooth winding at the nominal speed.
         fs_params: complete FS parameters instead of ``k_q``, ``dt`` and ``max_rate_rad_s``.
+        rope_plane: the rope model of the rope-plane law
+            (:class:`~ropewind.winding.rope_plane.RopePlane`): B_d normal to the rope leaving
+            the spool, from a prior that restates §4.5.3 about the rods' axes; None (default):
+            the thesis' law (§4.5.3 about the base z axis). With a rope plane the B_d rate limit
+            of the thesis' law is not used (the FS generator's own bound still applies), and
+            :meth:`step_at` needs the spool's state.
 
     Attributes:
         inclination_rad: alpha [rad].
@@ -479,6 +538,7 @@ class SpoolOrientation:
         e_perp0: Any = None,
         max_rate_rad_s: float | None = 1.0,
         fs_params: FrenetSerretParams | None = None,
+        rope_plane: RopePlane | None = None,
     ) -> None:
         if frame not in ("fs", "pt"):
             raise InvalidInputError(f"frame must be 'fs' or 'pt', got {frame!r}")
@@ -501,7 +561,8 @@ class SpoolOrientation:
         sp = np.zeros(_SP_SIZE)
         sp[_TAN_A] = self._tan_a
         # B_d rate limit (FS only, see _limit_rate): per-step angle, last (r_x, r_y, phi)
-        limit = frame == "fs" and self._fs.params.max_rate_rad_s is not None
+        self.rope_plane = rope_plane
+        limit = frame == "fs" and self._fs.params.max_rate_rad_s is not None and rope_plane is None
         sp[_LIM] = 1.0 if limit else 0.0
         sp[_MAXA] = self._fs.params.max_rate_rad_s * self._fs.params.dt if limit else math.pi
         self._sp = sp
@@ -511,6 +572,10 @@ class SpoolOrientation:
         # The arrays of spool_step_kernel: the frame not used is an empty array of its kind.
         self._fs_state = self._fs.state if self._fs is not None else np.zeros(0)
         self._pt_tab = self._pt.kernel_table if self._pt is not None else np.zeros((0, 10))
+        self._rope = (
+            rope_plane.kernel_state if rope_plane is not None else disabled_rope_plane_state()
+        )
+        self._zero3 = np.zeros(3)
 
     def _init_state(self) -> None:
         sp = self._sp
@@ -526,7 +591,8 @@ class SpoolOrientation:
         return int(self._sp[_NLIM])
 
     def reset(self, theta0: float) -> np.ndarray:
-        """Start at theta0 (resets the FS generator).
+        """Start at theta0 (resets the FS generator and the rope model: the rope straight from
+        the anchor, the spool at sigma(theta0), at rest).
 
         Args:
             theta0: initial path parameter in [0, 1].
@@ -543,7 +609,14 @@ class SpoolOrientation:
             p = self._pt.last_position
         self._ready = True
         self._sp[_NLIM] = 0.0
-        self._finish(R[0, 2], R[1, 2], R[2, 2], p, limit=False)
+        if self.rope_plane is not None:
+            self.rope_plane.reset()
+            d = as_derivs(self.curve.derivatives(th))
+            b = np.array([0.0, 0.0, -1.0])
+            spool_rope_finish_kernel(self._sp, self._rope, R[0, 2], R[1, 2], R[2, 2], d, 0.0,
+                                     d[0], self._zero3, b)  # fmt: skip
+        else:
+            self._finish(R[0, 2], R[1, 2], R[2, 2], p, limit=False)
         return self._Bd_out.copy()
 
     def _finish(self, bx: float, by: float, bz: float, p: Any, limit: bool) -> None:
@@ -575,37 +648,59 @@ class SpoolOrientation:
         """
         return np.array(self.step_tuple(theta_star))
 
-    def step_at(self, theta_star: float, derivs: Any) -> np.ndarray:
+    def step_at(
+        self,
+        theta_star: float,
+        derivs: Any,
+        p: np.ndarray | None = None,
+        pdot: np.ndarray | None = None,
+        spool_axis: np.ndarray | None = None,
+        t: float = 0.0,
+    ) -> np.ndarray:
         """Hot path: :meth:`step` from given curve derivatives at theta* (no curve evaluation).
 
         Same result and state update as ``step(theta_star)``: ``p = sigma(theta*)`` is taken
         from ``derivs[0]``; the FS frame from sigma', sigma'' (the PT frame from sigma'). No
         validation (except that p on the base z axis still raises), no allocation; one compiled
-        call (:func:`spool_step_fs_kernel` / :func:`spool_step_pt_kernel`).
+        call (:func:`spool_step_kernel`).
 
         Args:
             theta_star: path parameter theta* in [0, 1] at which ``derivs`` were evaluated.
-            derivs: curve derivatives at theta* [m]: float64 array of shape (4, 3) (rows sigma,
-                sigma', sigma'', sigma'''; e.g. ``ProjectionState.derivs``), or the same 12
-                floats as a row-major tuple.
+            derivs: curve derivatives at theta* [m]: float64 array of shape (4, 3) (rows σ, σ′,
+                σ″, σ‴; e.g. ``ProjectionState.derivs``), or the same 12 floats as a row-major
+                tuple.
+            p: rope plane only: the spool centre (TCP) [m], float64 (3,); None: sigma(theta*).
+            pdot: rope plane only: its velocity [m/s], float64 (3,); None: at rest.
+            spool_axis: rope plane only: the current spool axis (for the rope model's snag
+                test), float64 (3,); None: the last B_d.
+            t: rope plane only: time [s] (recorded with the rope model's events).
 
         Returns:
             B_d, shape (3,): a buffer owned by this object, overwritten by the next call.
         """
         if type(derivs) is not np.ndarray:
             derivs = as_derivs(derivs)
-        if not spool_step_kernel(self._fs_state, self._pt_tab, self._sp, theta_star, derivs):
+        if p is None:
+            p = derivs[0]
+        if pdot is None:
+            pdot = self._zero3
+        if spool_axis is None:
+            spool_axis = self._sp[_BD : _BD + 3].copy()
+        if not spool_step_kernel(self._fs_state, self._pt_tab, self._sp, self._rope,
+                                 theta_star, derivs, t, p, pdot, spool_axis):  # fmt: skip
             raise self.on_axis_error(derivs)
         return self._Bd_out
 
     @property
-    def kernel_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(fs_state, pt_tab, sp)``: the arrays of :func:`spool_step_kernel`, for a compiled
-        caller that steps the spool itself (the path follower's fused step). ``fs_state`` is
-        the FS generator state (empty for a PT spool), ``pt_tab`` the PT frame table (empty
-        for an FS spool), ``sp`` this object's state (read B_d and e_r with
-        :func:`spool_outputs`). The same array objects for the object's lifetime."""
-        return self._fs_state, self._pt_tab, self._sp
+    def kernel_state(self) -> tuple:
+        """``(fs_state, pt_tab, sp, rope)``: the arrays of :func:`spool_step_kernel`, for a
+        compiled caller that steps the spool itself (the path follower's fused step).
+        ``fs_state`` is the FS generator state (empty for a PT spool), ``pt_tab`` the PT frame
+        table (empty for an FS spool), ``sp`` this object's state (read B_d and e_r with
+        :func:`spool_outputs`), ``rope`` the tuple of the rope plane's arrays (switched off
+        without one; B_d's rate with :func:`~ropewind.winding.rope_plane.rope_plane_outputs`).
+        The same array objects for the object's lifetime."""
+        return self._fs_state, self._pt_tab, self._sp, self._rope
 
     @staticmethod
     def on_axis_error(derivs: np.ndarray) -> InvalidInputError:
@@ -654,7 +749,8 @@ class SpoolOrientation:
 
         Args:
             thetas: path parameters in [0, 1], shape (M,), non-decreasing (``dt`` apart in time
-                for the FS frame).
+                for the FS frame and the rope plane). With a rope plane, the spool is taken on
+                the path (sigma(theta)), moving with it, with the axis of the previous B_d.
 
         Returns:
             :class:`SpoolSamples` with raw and desired spool vectors.
@@ -667,9 +763,21 @@ class SpoolOrientation:
         Bd[0] = self.reset(float(th[0]))
         sp = self._sp
         B[0], P[0] = sp[_B : _B + 3], sp[_P : _P + 3]
-        for k in range(1, m):
-            Bd[k] = self.step_tuple(float(th[k]))
-            B[k], P[k] = sp[_B : _B + 3], sp[_P : _P + 3]
+        if self.rope_plane is None:
+            for k in range(1, m):
+                Bd[k] = self.step_tuple(float(th[k]))
+                B[k], P[k] = sp[_B : _B + 3], sp[_P : _P + 3]
+        else:
+            # The spool on the path (p = sigma), its velocity sigma' * dtheta/dt, its axis at
+            # B_d of the step before (the orientation tracked exactly).
+            inv_dt = 1.0 / self.rope_plane.dt
+            pdot = np.zeros(3)
+            for k in range(1, m):
+                d = as_derivs(self.curve.derivatives(float(th[k])))
+                np.multiply(d[1], (th[k] - th[k - 1]) * inv_dt, out=pdot)
+                Bd[k] = self.step_at(float(th[k]), d, d[0], pdot, Bd[k - 1],
+                                     float(k) / inv_dt)  # fmt: skip
+                B[k], P[k] = sp[_B : _B + 3], sp[_P : _P + 3]
         for a in (th, P, B, Bd):
             a.flags.writeable = False
         return SpoolSamples(theta=th, position=P, spool_axis=B, spool_axis_desired=Bd)

@@ -1,0 +1,411 @@
+"""Rope-plane spool orientation: the spool axis normal to the rope that leaves the spool.
+
+The thesis derives B_d from the path alone (§4.5) and assumes "the stretched rope is orthogonal
+to the spool axis" (§4.3). Nothing in its law keeps that true: the rope leaves the spool towards
+its last contact (the anchor, or the exit tangent of the last wrap), and on the default path it
+leaves 40-74° out of the spool plane, rides over the flange and does not wind. This module
+supplies the missing constraint (derivation in ``docs/frames.md``, "Rope-plane orientation"):
+
+1. **Prior** B_t: the frame's spool vector B (FS binormal or PT e⋔) modified as in §4.5.3,
+   with Eq. (4.13)-(4.18) restated about the axis of a rod instead of the base z axis, so that
+   a horizontal or tilted rod is treated like the thesis' vertical one. For rod i with unit
+   axis a (base to free end): a replaces z (4.14'), r_i is the robot's radial direction (4.13)
+   made normal to a, κ_i = a × r_i (4.15'); projection onto the r_i-a plane (4.16'), the range
+   between −a and r_i (a positive a-component reversed, 4.17'), and the reflection of a
+   negative r_i-component (4.18'). For an upright rod this is the thesis' step. The thesis
+   normalises the projection B_p (4.16b), which is undefined for B along κ_i (its fallback -z,
+   here −a) and jumps near it - and between two rods the frame's B is often near κ_i; r_i
+   vanishes for a rod pointing at the robot. So the fallback is blended in:
+   ``m_i = normalise(ρ (|B·r_i| r_i − |B·a| a) − (1 − ρ ‖B_p‖) a)``, ρ the length of the robot's
+   radial direction normal to a: continuous in B and p, and −a for a rod pointing at the robot
+   (the thesis' "spool antiparallel to the rod", §4.5). Where the path hardly curves
+   (curvature κ < κ₀) the frame's B has no meaning (no osculating plane; the thesis keeps the
+   previous frame there) and counts by κ/κ₀ only: ``m_i ← normalise((κ/κ₀) m_i − (1 − κ/κ₀) a)``.
+   The rods are blended by their distance d_i from the path point,
+   ``w_i = exp(−(d_i − min d)/ℓ)``, ``B_t = normalise(Σ w_i m_i)``: B_t turns towards the
+   next rod as the path approaches it (before the rope touches it; the thesis names a late turn
+   as the PT frame's weakness, §4.9), and is continuous along the path (no switch).
+   Last, the inclination of Eq. (4.17) (corrected as in :mod:`ropewind.winding.spool`) about
+   the base z axis: B_t at least α below the horizontal - the thesis' margin from the wrist
+   singularity, which is about the arm (its forearm reaches out near the horizontal radial
+   line), not about a rod.
+2. **Rope plane**: with u the unit vector from the spool centre p to the rope's leave point P
+   (from the taut-rope tracker run on the controller's side, :class:`ropewind.winding.rope.
+   RopeTracker`, fed with the model's TCP - no truth from a plant), B_d is the unit vector
+   normal to u closest to B_t: ``B_d = normalise(B_t − (B_t·u) u)``. The inclination is kept
+   as far as the rope allows: where the rope runs straight down to a horizontal rod the spool
+   plane must be vertical, whatever α asks. B_t along u (the spool would face the rope, not
+   seen on a winding path): the last B_d is kept, projected.
+
+At contact events (first contact with a rod, a wrap released) the leave point is continuous
+(the rope touches the rod on the straight segment, and unwinds to a straight segment), so B_d
+is continuous there; only a slide off a rod's free end (a failure) moves P at once.
+
+Rate: ``Ḃ_d`` for the angular-velocity feed-forward ω_d = B_d × Ḃ_d is derived from the map
+above: ``u̇ = (I − uuᵀ)(Ṗ − ṗ)/‖P − p‖`` with ṗ = J_v q̇ (model) and Ṗ from
+:func:`~ropewind.winding.rope.leave_velocity_kernel`; the prior's rate Ḃ_t is the backward
+difference of B_t over one step (the FS frame is itself a discrete-time filter, Eq. 4.9-4.11;
+B_t has no jumps). Tested against finite differences of B_d.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numba import njit
+
+from ropewind.exceptions import InvalidInputError
+from ropewind.winding.rope import (
+    RodLike,
+    RopeTracker,
+    empty_kernel_state,
+    leave_point_view,
+    leave_velocity_kernel,
+    rope_step_kernel,
+)
+
+__all__ = [
+    "DEFAULT_BLEND_LENGTH_M",
+    "DEFAULT_STRAIGHT_CURVATURE_1_M",
+    "RopePlane",
+    "rope_plane_layout",
+    "prior_kernel",
+    "rope_plane_kernel",
+    "rope_plane_step_kernel",
+    "disabled_rope_plane_state",
+    "rope_plane_on",
+    "rope_plane_outputs",
+]
+
+DEFAULT_STRAIGHT_CURVATURE_1_M = 5.0
+"""κ₀ [1/m]: on a path curving less than this the frame's B counts only by κ/κ₀, the rest is
+−a (a straight path has no osculating plane; the loops about a rod curve 10-15 1/m)."""
+DEFAULT_BLEND_LENGTH_M = 0.05
+"""ℓ of the rod blend [m]: a rod 3ℓ farther from the path point than the nearest weighs 5 %."""
+
+_TINY = 1e-9
+
+
+# Layout of the rope-plane state ``rp`` (float64): a head, then _RP_ROD_N entries per rod.
+_RP_ON = 0  # 1.0: rope-plane law on (0.0: the thesis' law, rp unused)
+_RP_TAN_A = 1  # tan(alpha), alpha = inclination (Eq. 4.17)
+_RP_ELL = 2  # blend length [m]
+_RP_N_RODS = 3
+_RP_INV_DT = 4  # 1/dt [1/s] (backward difference of the prior)
+_RP_BT = 5  # 3: prior B_t of the step
+_RP_BT_PREV = 8  # 3: prior of the previous step
+_RP_BT_OK = 11  # 1.0 once BT_PREV holds a value
+_RP_BD = 12  # 3: B_d of the step
+_RP_BD_DOT = 15  # 3: its time derivative [1/s]
+_RP_U = 18  # 3: unit leaving direction spool centre -> leave point
+_RP_NEAREST = 21  # index of the rod nearest to the path point
+_RP_DEGENERATE = 22  # 1.0 if the prior pointed along the rope (last B_d kept)
+_RP_KAPPA0 = 29  # curvature [1/m] from which on the frame's B counts fully
+_RP_PDOT = 23  # 3: scratch, TCP velocity [m/s]
+_RP_LDOT = 26  # 3: scratch, leave point velocity [m/s]
+_RP_HEAD = 30
+_RP_ROD_AXIS, _RP_ROD_BASE, _RP_ROD_LEN, _RP_ROD_N = 0, 3, 6, 7
+
+
+def rope_plane_layout(n_rods: int) -> dict[str, slice]:
+    """Named slices of the state array of :class:`RopePlane` for ``n_rods`` rods."""
+    return {
+        "prior": slice(_RP_BT, _RP_BT + 3),
+        "spool_axis_desired": slice(_RP_BD, _RP_BD + 3),
+        "spool_axis_desired_rate": slice(_RP_BD_DOT, _RP_BD_DOT + 3),
+        "leaving_direction": slice(_RP_U, _RP_U + 3),
+        "rods": slice(_RP_HEAD, _RP_HEAD + _RP_ROD_N * n_rods),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# kernels
+# ---------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True)
+def _rod_distance(rp, i, px, py, pz):  # pragma: no cover - compiled
+    """(distance of p from the axis segment of rod i, radial vector q_r from the axis)."""
+    o = _RP_HEAD + _RP_ROD_N * i
+    ax, ay, az = rp[o], rp[o + 1], rp[o + 2]
+    qx, qy, qz = px - rp[o + 3], py - rp[o + 4], pz - rp[o + 5]
+    h = qx * ax + qy * ay + qz * az
+    rx, ry, rz = qx - h * ax, qy - h * ay, qz - h * az
+    hc = min(max(h, 0.0), rp[o + 6])
+    dx, dy, dz = qx - hc * ax, qy - hc * ay, qz - hc * az
+    return math.sqrt(dx * dx + dy * dy + dz * dz), rx, ry, rz
+
+
+@njit(cache=True, nogil=True)
+def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compiled
+    """Prior B_t from the frame's unit spool vector B at the path point p where the path's
+    curvature is kappa [1/m] (module docstring, step 1: Eq. 4.13-4.18 restated about each rod's
+    axis, blended by distance); into rp[BT]."""
+    conf = min(kappa / rp[_RP_KAPPA0], 1.0)
+    n = int(rp[_RP_N_RODS])
+    dmin = 1e300
+    for i in range(n):
+        d, _, _, _ = _rod_distance(rp, i, px, py, pz)
+        if d < dmin:
+            dmin = d
+            rp[_RP_NEAREST] = i
+    ell = rp[_RP_ELL]
+    # the robot's radial direction (4.13), horizontal
+    hxy = math.hypot(px, py)
+    gx, gy = (px / hxy, py / hxy) if hxy > _TINY else (0.0, 0.0)
+    sx = sy = sz = 0.0
+    for i in range(n):
+        o = _RP_HEAD + _RP_ROD_N * i
+        ax, ay, az = rp[o], rp[o + 1], rp[o + 2]
+        d, _, _, _ = _rod_distance(rp, i, px, py, pz)
+        w = math.exp(-(d - dmin) / ell)
+        # (4.13') r_i: the robot's radial direction made normal to the rod axis a (which takes
+        # the place of z, 4.14'); kappa_i = a x r_i (4.15'). For an upright rod this is the
+        # thesis' r; for a rod pointing at the robot r_i vanishes (rho -> 0).
+        ga = gx * ax + gy * ay
+        rx, ry, rz = gx - ga * ax, gy - ga * ay, -ga * az
+        rho = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if rho > _TINY:
+            rx, ry, rz = rx / rho, ry / rho, rz / rho
+        # (4.16'): the kappa_i component dropped; (4.18'): b_r >= 0; (4.17'): the a-component
+        # <= 0. The thesis normalises the projection (4.16b), undefined for B along kappa_i
+        # (its fallback: -z, here -a) and jumping near it - and between two rods the frame's
+        # B is often near kappa_i. So the fallback -a is blended in by how short the
+        # projection is and by how defined r_i is: m_i = rho (|b_r| r_i - |b_a| a)
+        # - (1 - rho |B_p|) a, continuous, and the thesis' step for an upright rod with B in
+        # the r-z plane.
+        br = bx * rx + by * ry + bz * rz
+        ba = bx * ax + by * ay + bz * az
+        nn = math.sqrt(br * br + ba * ba)
+        br = rho * abs(br)
+        ba = rho * abs(ba) + (1.0 - rho * nn)
+        mx = br * rx - ba * ax
+        my = br * ry - ba * ay
+        mz = br * rz - ba * az
+        nn = math.sqrt(mx * mx + my * my + mz * mz)
+        # a path that hardly curves has no osculating plane (the thesis keeps the previous
+        # frame on straight segments, §4.5.1): the frame's B fades out towards -a there
+        mx, my, mz = (
+            conf * mx / nn - (1.0 - conf) * ax,
+            conf * my / nn - (1.0 - conf) * ay,
+            (conf * mz / nn - (1.0 - conf) * az),
+        )
+        nn = math.sqrt(mx * mx + my * my + mz * mz)
+        sx += w * mx / nn
+        sy += w * my / nn
+        sz += w * mz / nn
+    if sx * sx + sy * sy + sz * sz < _TINY:  # opposing priors cancel (two antiparallel rods
+        sx, sy, sz = bx, by, bz  # at one distance): keep B
+    # Eq. (4.17) about the base z axis (corrected as in ropewind.winding.spool): B at least
+    # alpha below the horizontal, the thesis' margin from the wrist singularity (the forearm
+    # of an arm reaching out to a rod is near the horizontal radial line).
+    lim = -rp[_RP_TAN_A] * math.hypot(sx, sy)
+    if sz > lim:
+        sz = lim
+    nn = math.sqrt(sx * sx + sy * sy + sz * sz)
+    rp[_RP_BT] = sx / nn
+    rp[_RP_BT + 1] = sy / nn
+    rp[_RP_BT + 2] = sz / nn
+
+
+@njit(cache=True, nogil=True)
+def rope_plane_kernel(rp, p, pdot, leave, ldot):  # pragma: no cover - compiled
+    """B_d and Ḃ_d from the prior rp[BT] (and its backward difference), the spool centre p and
+    its velocity pdot, the leave point and its velocity (module docstring, steps 2-3)."""
+    # the prior's rate: backward difference over one step (0 on the first step)
+    tx, ty, tz = rp[_RP_BT], rp[_RP_BT + 1], rp[_RP_BT + 2]
+    if rp[_RP_BT_OK] != 0.0:
+        k = rp[_RP_INV_DT]
+        tdx, tdy, tdz = (
+            (tx - rp[_RP_BT_PREV]) * k,
+            (ty - rp[_RP_BT_PREV + 1]) * k,
+            (tz - rp[_RP_BT_PREV + 2]) * k,
+        )
+    else:
+        tdx = tdy = tdz = 0.0
+    rp[_RP_BT_PREV], rp[_RP_BT_PREV + 1], rp[_RP_BT_PREV + 2] = tx, ty, tz
+    rp[_RP_BT_OK] = 1.0
+    # leaving direction u and its rate
+    wx, wy, wz = leave[0] - p[0], leave[1] - p[1], leave[2] - p[2]
+    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if wn < _TINY:  # leave point at the spool centre: no constraint
+        rp[_RP_BD], rp[_RP_BD + 1], rp[_RP_BD + 2] = tx, ty, tz
+        rp[_RP_BD_DOT], rp[_RP_BD_DOT + 1], rp[_RP_BD_DOT + 2] = tdx, tdy, tdz
+        rp[_RP_DEGENERATE] = 0.0
+        return
+    ux, uy, uz = wx / wn, wy / wn, wz / wn
+    rx_, ry_, rz_ = ldot[0] - pdot[0], ldot[1] - pdot[1], ldot[2] - pdot[2]
+    c = rx_ * ux + ry_ * uy + rz_ * uz
+    udx, udy, udz = (rx_ - c * ux) / wn, (ry_ - c * uy) / wn, (rz_ - c * uz) / wn
+    rp[_RP_U], rp[_RP_U + 1], rp[_RP_U + 2] = ux, uy, uz
+    # step 2: projection of the prior onto the plane normal to u
+    kt = tx * ux + ty * uy + tz * uz
+    vx, vy, vz = tx - kt * ux, ty - kt * uy, tz - kt * uz
+    nv = math.sqrt(vx * vx + vy * vy + vz * vz)
+    rp[_RP_DEGENERATE] = 1.0 if nv < 1e-6 else 0.0
+    if nv < 1e-6:  # the prior points along the rope: keep the last B_d, projected
+        tx, ty, tz = rp[_RP_BD], rp[_RP_BD + 1], rp[_RP_BD + 2]
+        tdx = tdy = tdz = 0.0
+        kt = tx * ux + ty * uy + tz * uz
+        vx, vy, vz = tx - kt * ux, ty - kt * uy, tz - kt * uz
+        nv = max(math.sqrt(vx * vx + vy * vy + vz * vz), _TINY)
+    ktd = tdx * ux + tdy * uy + tdz * uz + tx * udx + ty * udy + tz * udz
+    vdx = tdx - ktd * ux - kt * udx
+    vdy = tdy - ktd * uy - kt * udy
+    vdz = tdz - ktd * uz - kt * udz
+    bx, by, bz = vx / nv, vy / nv, vz / nv
+    kb = bx * vdx + by * vdy + bz * vdz
+    bdx, bdy, bdz = (vdx - kb * bx) / nv, (vdy - kb * by) / nv, (vdz - kb * bz) / nv
+    rp[_RP_BD], rp[_RP_BD + 1], rp[_RP_BD + 2] = bx, by, bz
+    rp[_RP_BD_DOT], rp[_RP_BD_DOT + 1], rp[_RP_BD_DOT + 2] = bdx, bdy, bdz
+
+
+@njit(cache=True, nogil=True)
+def rope_plane_step_kernel(
+    rp, G, W, IW, S, prm, EV, wrapdeg, t, bx, by, bz, d, p, pdot, b
+):  # pragma: no cover - compiled
+    """One step of the rope-plane law: the controller's rope tracker at the spool (p, axis b),
+    the prior from the frame's B at the path point with the curve derivatives d (4, 3) (rows
+    σ, σ′, σ″, σ‴), then B_d and Ḃ_d into rp."""
+    # curvature |σ′ × σ″| / |σ′|³
+    cx = d[1, 1] * d[2, 2] - d[1, 2] * d[2, 1]
+    cy = d[1, 2] * d[2, 0] - d[1, 0] * d[2, 2]
+    cz = d[1, 0] * d[2, 1] - d[1, 1] * d[2, 0]
+    s1 = math.sqrt(d[1, 0] * d[1, 0] + d[1, 1] * d[1, 1] + d[1, 2] * d[1, 2])
+    kappa = math.sqrt(cx * cx + cy * cy + cz * cz) / max(s1 * s1 * s1, 1e-300)
+    rope_step_kernel(t, p, b, G, W, IW, S, prm, EV, wrapdeg)
+    leave = leave_point_view(S)
+    ldot = rp[_RP_LDOT : _RP_LDOT + 3]
+    leave_velocity_kernel(p, pdot, G, W, IW, S, prm, ldot)
+    prior_kernel(rp, bx, by, bz, d[0, 0], d[0, 1], d[0, 2], kappa)
+    rope_plane_kernel(rp, p, pdot, leave, ldot)
+
+
+@njit(cache=True, nogil=True)
+def rope_plane_on(rp):  # pragma: no cover - compiled
+    """Whether the rope-plane state ``rp`` has the law switched on."""
+    return rp[_RP_ON] != 0.0
+
+
+@njit(cache=True, nogil=True)
+def rope_plane_outputs(rp):  # pragma: no cover - compiled
+    """Views (B_d, Ḃ_d, scratch TCP velocity) of the rope-plane state, for compiled callers."""
+    return rp[_RP_BD : _RP_BD + 3], rp[_RP_BD_DOT : _RP_BD_DOT + 3], rp[_RP_PDOT : _RP_PDOT + 3]
+
+
+def disabled_rope_plane_state() -> tuple:
+    """``(rp, G, W, IW, S, prm, EV, wrapdeg)`` of a switched-off rope plane (the thesis' law)."""
+    return (np.zeros(_RP_HEAD), *empty_kernel_state())
+
+
+# ---------------------------------------------------------------------------------------------
+# the object
+# ---------------------------------------------------------------------------------------------
+class RopePlane:
+    """The rope model of the rope-plane law on the controller's side (set up once).
+
+    Args:
+        anchor: fixed rope end [m], shape (3,), base frame.
+        rods: the rods (:class:`~ropewind.winding.rope.RodLike`), any orientation.
+        inclination_deg: inclination α [deg] (Eq. 4.17), in [0, 90).
+        dt: control period [s] (backward difference of the prior).
+        blend_length_m: ℓ of the rod blend [m], > 0.
+        straight_curvature_1_m: κ₀ [1/m], > 0: below this path curvature the frame's B is
+            faded out towards −a.
+        **tracker_options: options of :class:`~ropewind.winding.rope.RopeTracker`
+            (``spool_radius_m``, ``rope_radius_m``, ``snag_angle_deg``, ...).
+
+    Attributes:
+        dt: control period [s].
+        tracker: the controller's :class:`~ropewind.winding.rope.RopeTracker` (a model: fed
+            with the controller's TCP, never with a plant's truth).
+        state: the float64 state array (layout :func:`rope_plane_layout`).
+    """
+
+    def __init__(
+        self,
+        anchor,
+        rods: Sequence[RodLike],
+        *,
+        inclination_deg: float,
+        dt: float,
+        blend_length_m: float = DEFAULT_BLEND_LENGTH_M,
+        straight_curvature_1_m: float = DEFAULT_STRAIGHT_CURVATURE_1_M,
+        **tracker_options,
+    ) -> None:
+        a = float(inclination_deg)
+        if not 0.0 <= a < 90.0:
+            raise InvalidInputError(f"inclination_deg must lie in [0, 90), got {inclination_deg!r}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
+        if not (math.isfinite(blend_length_m) and blend_length_m > 0.0):
+            raise InvalidInputError(f"blend_length_m must be > 0 [m], got {blend_length_m!r}")
+        self.tracker = RopeTracker(anchor, rods, **tracker_options)
+        self.dt = float(dt)
+        n = len(self.tracker.rods)
+        rp = np.zeros(_RP_HEAD + _RP_ROD_N * n)
+        rp[_RP_ON] = 1.0
+        rp[_RP_TAN_A] = math.tan(math.radians(a))
+        rp[_RP_ELL] = float(blend_length_m)
+        if not (math.isfinite(straight_curvature_1_m) and straight_curvature_1_m > 0.0):
+            raise InvalidInputError(
+                f"straight_curvature_1_m must be > 0 [1/m], got {straight_curvature_1_m!r}"
+            )
+        rp[_RP_KAPPA0] = float(straight_curvature_1_m)
+        rp[_RP_N_RODS] = n
+        rp[_RP_INV_DT] = 1.0 / float(dt)
+        for i, rod in enumerate(self.tracker.rods):
+            o = _RP_HEAD + _RP_ROD_N * i
+            axis = np.asarray(rod.axis, dtype=float)
+            rp[o : o + 3] = axis / np.linalg.norm(axis)
+            rp[o + 3 : o + 6] = np.asarray(rod.base, dtype=float)
+            rp[o + 6] = float(rod.length_m)
+        self.state = rp
+        lay = rope_plane_layout(n)
+        self.prior = rp[lay["prior"]]
+        self.spool_axis_desired = rp[lay["spool_axis_desired"]]
+        self.spool_axis_desired_rate = rp[lay["spool_axis_desired_rate"]]
+        self.leaving_direction = rp[lay["leaving_direction"]]
+        self.reset()
+
+    @property
+    def kernel_state(self) -> tuple:
+        """``(rp, G, W, IW, S, prm, EV, wrapdeg)``: the arrays of
+        :func:`rope_plane_step_kernel` (the same objects for the object's lifetime)."""
+        return (self.state, *self.tracker.kernel_state)
+
+    @property
+    def nearest_rod(self) -> int:
+        """Index of the rod nearest to the path point in the last step (the prior's main
+        rod)."""
+        return int(self.state[_RP_NEAREST])
+
+    def reset(self) -> None:
+        """Start again: the rope straight from the anchor, no prior history."""
+        self.tracker.reset()
+        rp = self.state
+        rp[_RP_BT_OK] = 0.0
+        rp[_RP_BD : _RP_BD + 3] = (0.0, 0.0, -1.0)
+        rp[_RP_BD_DOT : _RP_BD_DOT + 3] = 0.0
+
+    def step(self, t, B_frame, derivs, p, pdot, b) -> np.ndarray:
+        """One step (library form of the compiled call; no validation beyond numba's).
+
+        Args:
+            t: time [s] (recorded with the tracker's events).
+            B_frame: the frame's unit spool vector B, shape (3,).
+            derivs: the curve derivatives at ϑ*, shape (4, 3): rows σ, σ′, σ″, σ‴ (the prior is
+                a function of the path point and its curvature).
+            p: the spool centre (the controller's TCP) [m], shape (3,).
+            pdot: its velocity [m/s], shape (3,).
+            b: the current spool axis (for the tracker's snag test), shape (3,).
+
+        Returns:
+            B_d, shape (3,): a view of the state, overwritten by the next step.
+        """
+        f = np.asarray
+        rope_plane_step_kernel(*self.kernel_state, float(t), float(B_frame[0]),
+                               float(B_frame[1]), float(B_frame[2]),
+                               np.ascontiguousarray(derivs, float), f(p, float), f(pdot, float),
+                               f(b, float))  # fmt: skip
+        return self.spool_axis_desired
