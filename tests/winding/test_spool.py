@@ -374,9 +374,11 @@ def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
         th = st.theta_star
         Bd = hot.step_at(th, st.derivs)
         er = hot.axis_error_at(B)
-        fs_state, pt_tab, _, rope = twin.kernel_state
+        fs_state, pt_tab, _, rp, arena = twin.kernel_state
         p = st.derivs[0]
-        assert spool_step_kernel.py_func(fs_state, pt_tab, sp, rope, th, st.derivs, 0.0, p, p, B)
+        assert spool_step_kernel.py_func(
+            fs_state, pt_tab, sp, rp, arena, th, st.derivs, 0.0, p, p, B
+        )
         spool_axis_error_kernel.py_func(B, sp)
         np.testing.assert_allclose(twin._Bd_out, Bd, atol=TOL, rtol=0)
         np.testing.assert_allclose(twin._er_out, er, atol=TOL, rtol=0)

@@ -77,7 +77,8 @@ def pf_step(
     fs_state,
     spool_pt_tab,
     sp,
-    rope,  # SpoolOrientation.kernel_state
+    rp,
+    arena,  # SpoolOrientation.kernel_state
     ref,  # null-space reference table of tfl_law
     buf,  # controller buffer (buffer_layout)
     m,  # task rows (5 or 6)
@@ -112,7 +113,6 @@ def pf_step(
     # rope-plane law also needs the spool centre and its velocity ṗ = J_v q̇ (the model's).
     B = T[:3, 2]
     p = T[:3, 3]
-    rp = rope[0]
     on = rope_plane_on(rp)
     _, B_d_rate, pdot = rope_plane_outputs(rp)
     if on:
@@ -121,7 +121,7 @@ def pf_step(
             for j in range(n):
                 acc += J[i, j] * dq[j]
             pdot[i] = acc
-    if not spool_step_kernel(fs_state, spool_pt_tab, sp, rope, th, D, 0.0, p, pdot, B):
+    if not spool_step_kernel(fs_state, spool_pt_tab, sp, rp, arena, th, D, 0.0, p, pdot, B):
         return False
     B_d, e_r = spool_outputs(sp)
     if buf[_FF] != 0.0 and on:

@@ -12,15 +12,22 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 __all__ = ["tfl_law", "out_layout"]
 
 
+def _work_size(m, n):
+    """Scratch of :func:`tfl_law` in its output buffer: ẏ, ω, d (3 each), u_N (n), rhs (m),
+    A and its Cholesky factor (m² each), λ (m), q̈_c (n)."""
+    return 9 + 2 * n + 2 * m + 2 * m * m
+
+
 def out_layout(m: int, n: int = 7) -> dict[str, slice]:
-    """Slices of the flat output buffer of :func:`tfl_law` (Ĵ is stored row-major)."""
-    sizes = {"Jh": m * n, "v": m, "drift": m, "xi": 4, "tau": n, "scal": 5}
+    """Slices of the flat output buffer of :func:`tfl_law` (Ĵ is stored row-major); ``work``
+    is the law's scratch (no allocation per call), the scalars ``scal`` come last."""
+    sizes = {"Jh": m * n, "v": m, "drift": m, "xi": 4, "tau": n, "work": _work_size(m, n),
+             "scal": 5}  # fmt: skip
     out, o = {}, 0
     for k, w in sizes.items():
         out[k] = slice(o, o + w)
@@ -83,9 +90,24 @@ def tfl_law(
     o += 4
     tau = out[o : o + n]
     o += n
+    # scratch (out_layout "work"): views, no allocation per call
+    ydot = out[o : o + 3]
+    omega = out[o + 3 : o + 6]
+    d = out[o + 6 : o + 9]
+    o += 9
+    uN = out[o : o + n]
+    o += n
+    rhs = out[o : o + m]
+    o += m
+    A = out[o : o + m * m].reshape((m, m))
+    o += m * m
+    Lc = out[o : o + m * m].reshape((m, m))
+    o += m * m
+    lam = out[o : o + m]
+    o += m
+    ddq = out[o : o + n]
+    o += n
     scal = out[o : o + 5]
-    ydot = np.empty(3)
-    omega = np.empty(3)
     for i in range(3):
         a = 0.0
         b = 0.0
@@ -96,7 +118,6 @@ def tfl_law(
         omega[i] = b
     beta = 1.0 / (1.0 - alpha) if alpha < 1.0 else 1e6  # Eq. (3.30), guarded
 
-    d = np.empty(3)
     ddist = 0.0
     n1sq = 0.0
     s1s2 = 0.0
@@ -201,27 +222,24 @@ def tfl_law(
     elif idx < 0:
         idx = 0
     th_i = idx / nref
-    uN = np.empty(n)
     for j in range(n):
         slope = ref_slope[idx, j]
         qr = ref_q[idx, j] + slope * (th - th_i)
         uN[j] = -k0 * (q[j] - qr) - k1 * (dq[j] - slope * thdot)
 
     # rhs = v − Ĵ̇q̇ − Ĵ u_N ; solve (Ĵ Ĵᵀ) λ = rhs by Cholesky (SPD away from singularities).
-    rhs = np.empty(m)
     for r in range(m):
         a = 0.0
         for j in range(n):
             a += Jh[r, j] * uN[j]
         rhs[r] = v[r] - drift[r] - a
-    A = np.empty((m, m))
     for r in range(m):
         for c in range(r + 1):
             a = 0.0
             for j in range(n):
                 a += Jh[r, j] * Jh[c, j]
             A[r, c] = a
-    Lc = np.zeros((m, m))
+    Lc[:] = 0.0
     for r in range(m):
         for c in range(r + 1):
             a = A[r, c]
@@ -231,7 +249,6 @@ def tfl_law(
                 Lc[r, r] = math.sqrt(a) if a > 0.0 else 1e-300
             else:
                 Lc[r, c] = a / Lc[c, c]
-    lam = np.empty(m)
     for r in range(m):  # forward substitution
         a = rhs[r]
         for k in range(r):
@@ -244,7 +261,6 @@ def tfl_law(
         lam[r] = a / Lc[r, r]
 
     # q̈_c = u_N + Ĵᵀλ ;  τ = (M + B̃) q̈_c + n − τ̂_ext  (3.49, 2.61).
-    ddq = np.empty(n)
     for j in range(n):
         a = uN[j]
         for r in range(m):

@@ -68,7 +68,8 @@ __all__ = [
     "RopeTracker",
     "rope_step_kernel",
     "leave_velocity_kernel",
-    "empty_kernel_state",
+    "new_arena",
+    "tracker_views",
     "leave_point_view",
     "RodResult",
     "RopeCheckResult",
@@ -488,11 +489,54 @@ def leave_point_view(S):  # pragma: no cover - compiled
     return S[_S_LEAVE : _S_LEAVE + 3]
 
 
-def empty_kernel_state() -> tuple:
-    """Tracker arrays of the kernels' shapes and types with no rod (for a compiled caller
-    whose rope model is switched off): ``(G, W, IW, S, prm, EV, wrapdeg)``."""
-    return (np.zeros((0, _G_N)), np.zeros((1, _W_N)), np.zeros(1, dtype=np.int64),
-            np.zeros(_S_N), np.zeros(_P_N), np.zeros((_MAX_EV_STEP, 4)), np.zeros(0))  # fmt: skip
+_A_HEAD = 8  # arena header: the number of rods, then the offsets of the seven arrays
+_A_PARTS = ("G", "W", "IW", "S", "prm", "EV", "wrapdeg")
+
+
+def _arena_layout(n_rods: int) -> tuple[dict[str, tuple[int, int]], int]:
+    """Offsets (start, stop) of each array of a tracker with n_rods rods in its arena, and the
+    arena's size. IW (int64) is stored bit for bit in float64 slots."""
+    sizes = (n_rods * _G_N, MAX_WRAPS * _W_N, MAX_WRAPS, _S_N, _P_N, _MAX_EV_STEP * 4, n_rods)
+    out, o = {}, _A_HEAD
+    for name, size in zip(_A_PARTS, sizes, strict=True):
+        out[name] = (o, o + size)
+        o += size
+    return out, o
+
+
+def new_arena(n_rods: int) -> np.ndarray:
+    """A zeroed tracker arena for n_rods rods (n_rods = 0: the arena of a switched-off rope
+    model, for a compiled caller that needs an array of the right kind)."""
+    offs, size = _arena_layout(n_rods)
+    a = np.zeros(size)
+    a[0] = n_rods
+    for i, name in enumerate(_A_PARTS):
+        a[1 + i] = offs[name][0]
+    return a
+
+
+def _views(a: np.ndarray) -> tuple:
+    """NumPy views (G, W, IW, S, prm, EV, wrapdeg) of an arena (the layout of tracker_views)."""
+    n = int(a[0])
+    o = [int(x) for x in a[1:_A_HEAD]]
+    return (a[o[0] : o[0] + n * _G_N].reshape(n, _G_N),
+            a[o[1] : o[1] + MAX_WRAPS * _W_N].reshape(MAX_WRAPS, _W_N),
+            a[o[2] : o[2] + MAX_WRAPS].view(np.int64), a[o[3] : o[3] + _S_N],
+            a[o[4] : o[4] + _P_N], a[o[5] : o[5] + _MAX_EV_STEP * 4].reshape(_MAX_EV_STEP, 4),
+            a[o[6] : o[6] + n])  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def tracker_views(a):  # pragma: no cover - compiled
+    """The arrays (G, W, IW, S, prm, EV, wrapdeg) of :func:`rope_step_kernel` as views of a
+    tracker arena (:attr:`RopeTracker.arena`)."""
+    n = int(a[0])
+    oG, oW, oI, oS = int(a[1]), int(a[2]), int(a[3]), int(a[4])
+    oP, oE, oR = int(a[5]), int(a[6]), int(a[7])
+    return (a[oG : oG + n * _G_N].reshape((n, _G_N)),
+            a[oW : oW + MAX_WRAPS * _W_N].reshape((MAX_WRAPS, _W_N)),
+            a[oI : oI + MAX_WRAPS].view(np.int64), a[oS : oS + _S_N], a[oP : oP + _P_N],
+            a[oE : oE + _MAX_EV_STEP * 4].reshape((_MAX_EV_STEP, 4)), a[oR : oR + n])  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
@@ -694,14 +738,12 @@ class RopeTracker:
         prm[_P_HOFF] = housing_offset_m
         prm[_P_MAXW] = MAX_WRAPS
         prm[_P_MU] = friction_coefficient
-        self._prm = prm
         n = len(self.rods)
-        self._G = np.zeros_like(self._G0)
-        self._W = np.zeros((MAX_WRAPS, _W_N))
-        self._IW = np.zeros(MAX_WRAPS, dtype=np.int64)
-        self._S = np.zeros(_S_N)
-        self._EV = np.zeros((_MAX_EV_STEP, 4))
-        self.wrap_deg = np.zeros(n)
+        # All state in one float64 arena (layout: _arena_layout), the arrays below are views
+        # of it, so that a compiled caller passes one array (tracker_views unpacks it).
+        self.arena = new_arena(n)
+        self._G, self._W, self._IW, self._S, self._prm, self._EV, self.wrap_deg = _views(self.arena)
+        self._prm[:] = prm
         self.leave_point = self._S[_S_LEAVE : _S_LEAVE + 3]
         # The arrays of the compiled step rope_step_kernel after (t, p, b), the same objects
         # for the tracker's lifetime (reset() works in place), for step() and for a caller

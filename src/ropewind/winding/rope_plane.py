@@ -60,10 +60,11 @@ from ropewind.exceptions import InvalidInputError
 from ropewind.winding.rope import (
     RodLike,
     RopeTracker,
-    empty_kernel_state,
     leave_point_view,
     leave_velocity_kernel,
+    new_arena,
     rope_step_kernel,
+    tracker_views,
 )
 
 __all__ = [
@@ -106,7 +107,7 @@ _RP_KAPPA0 = 29  # curvature [1/m] from which on the frame's B counts fully
 _RP_PDOT = 23  # 3: scratch, TCP velocity [m/s]
 _RP_LDOT = 26  # 3: scratch, leave point velocity [m/s]
 _RP_HEAD = 30
-_RP_ROD_AXIS, _RP_ROD_BASE, _RP_ROD_LEN, _RP_ROD_N = 0, 3, 6, 7
+_RP_ROD_AXIS, _RP_ROD_BASE, _RP_ROD_LEN, _RP_ROD_D, _RP_ROD_N = 0, 3, 6, 7, 8  # D: scratch
 
 
 def rope_plane_layout(n_rods: int) -> dict[str, slice]:
@@ -146,19 +147,22 @@ def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compi
     dmin = 1e300
     for i in range(n):
         d, _, _, _ = _rod_distance(rp, i, px, py, pz)
+        rp[_RP_HEAD + _RP_ROD_N * i + _RP_ROD_D] = d
         if d < dmin:
             dmin = d
             rp[_RP_NEAREST] = i
     ell = rp[_RP_ELL]
     # the robot's radial direction (4.13), horizontal
-    hxy = math.hypot(px, py)
+    hxy = math.sqrt(px * px + py * py)
     gx, gy = (px / hxy, py / hxy) if hxy > _TINY else (0.0, 0.0)
     sx = sy = sz = 0.0
     for i in range(n):
         o = _RP_HEAD + _RP_ROD_N * i
         ax, ay, az = rp[o], rp[o + 1], rp[o + 2]
-        d, _, _, _ = _rod_distance(rp, i, px, py, pz)
-        w = math.exp(-(d - dmin) / ell)
+        x = (rp[o + _RP_ROD_D] - dmin) / ell
+        if x > 40.0:  # weight below 1e-17: nothing to add
+            continue
+        w = math.exp(-x)
         # (4.13') r_i: the robot's radial direction made normal to the rod axis a (which takes
         # the place of z, 4.14'); kappa_i = a x r_i (4.15'). For an upright rod this is the
         # thesis' r; for a rod pointing at the robot r_i vanishes (rho -> 0).
@@ -183,23 +187,25 @@ def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compi
         my = br * ry - ba * ay
         mz = br * rz - ba * az
         nn = math.sqrt(mx * mx + my * my + mz * mz)
-        # a path that hardly curves has no osculating plane (the thesis keeps the previous
-        # frame on straight segments, §4.5.1): the frame's B fades out towards -a there
-        mx, my, mz = (
-            conf * mx / nn - (1.0 - conf) * ax,
-            conf * my / nn - (1.0 - conf) * ay,
-            (conf * mz / nn - (1.0 - conf) * az),
-        )
-        nn = math.sqrt(mx * mx + my * my + mz * mz)
-        sx += w * mx / nn
-        sy += w * my / nn
-        sz += w * mz / nn
+        if conf < 1.0:
+            # a path that hardly curves has no osculating plane (the thesis keeps the previous
+            # frame on straight segments, §4.5.1): the frame's B fades out towards -a there
+            mx, my, mz = (
+                conf * mx / nn - (1.0 - conf) * ax,
+                conf * my / nn - (1.0 - conf) * ay,
+                (conf * mz / nn - (1.0 - conf) * az),
+            )
+            nn = math.sqrt(mx * mx + my * my + mz * mz)
+        w /= nn
+        sx += w * mx
+        sy += w * my
+        sz += w * mz
     if sx * sx + sy * sy + sz * sz < _TINY:  # opposing priors cancel (two antiparallel rods
         sx, sy, sz = bx, by, bz  # at one distance): keep B
     # Eq. (4.17) about the base z axis (corrected as in ropewind.winding.spool): B at least
     # alpha below the horizontal, the thesis' margin from the wrist singularity (the forearm
     # of an arm reaching out to a rod is near the horizontal radial line).
-    lim = -rp[_RP_TAN_A] * math.hypot(sx, sy)
+    lim = -rp[_RP_TAN_A] * math.sqrt(sx * sx + sy * sy)
     if sz > lim:
         sz = lim
     nn = math.sqrt(sx * sx + sy * sy + sz * sz)
@@ -261,9 +267,7 @@ def rope_plane_kernel(rp, p, pdot, leave, ldot):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def rope_plane_step_kernel(
-    rp, G, W, IW, S, prm, EV, wrapdeg, t, bx, by, bz, d, p, pdot, b
-):  # pragma: no cover - compiled
+def rope_plane_step_kernel(rp, arena, t, bx, by, bz, d, p, pdot, b):  # pragma: no cover
     """One step of the rope-plane law: the controller's rope tracker at the spool (p, axis b),
     the prior from the frame's B at the path point with the curve derivatives d (4, 3) (rows
     σ, σ′, σ″, σ‴), then B_d and Ḃ_d into rp."""
@@ -273,6 +277,7 @@ def rope_plane_step_kernel(
     cz = d[1, 0] * d[2, 1] - d[1, 1] * d[2, 0]
     s1 = math.sqrt(d[1, 0] * d[1, 0] + d[1, 1] * d[1, 1] + d[1, 2] * d[1, 2])
     kappa = math.sqrt(cx * cx + cy * cy + cz * cz) / max(s1 * s1 * s1, 1e-300)
+    G, W, IW, S, prm, EV, wrapdeg = tracker_views(arena)
     rope_step_kernel(t, p, b, G, W, IW, S, prm, EV, wrapdeg)
     leave = leave_point_view(S)
     ldot = rp[_RP_LDOT : _RP_LDOT + 3]
@@ -294,8 +299,8 @@ def rope_plane_outputs(rp):  # pragma: no cover - compiled
 
 
 def disabled_rope_plane_state() -> tuple:
-    """``(rp, G, W, IW, S, prm, EV, wrapdeg)`` of a switched-off rope plane (the thesis' law)."""
-    return (np.zeros(_RP_HEAD), *empty_kernel_state())
+    """``(rp, arena)`` of a switched-off rope plane (the thesis' law)."""
+    return np.zeros(_RP_HEAD), new_arena(0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -370,9 +375,9 @@ class RopePlane:
 
     @property
     def kernel_state(self) -> tuple:
-        """``(rp, G, W, IW, S, prm, EV, wrapdeg)``: the arrays of
-        :func:`rope_plane_step_kernel` (the same objects for the object's lifetime)."""
-        return (self.state, *self.tracker.kernel_state)
+        """``(rp, arena)``: the arrays of :func:`rope_plane_step_kernel`, this object's state
+        and the tracker's arena (the same objects for the object's lifetime)."""
+        return self.state, self.tracker.arena
 
     @property
     def nearest_rod(self) -> int:

@@ -111,7 +111,8 @@ _RPHI = 3  # 3: (r_x, r_y, phi) of the last step (rate limit)
 _NLIM = 6  # steps since reset with a rate-limited B_d
 _B, _BD, _P = 7, 10, 13  # 3 each: raw spool vector, B_d and sigma(theta*) of the last step
 _BD_OUT, _ER_OUT = 16, 19  # 3 each: output buffers of step_at / axis_error_at
-_SP_SIZE = 22
+_R_SCR = 22  # 9: scratch for the PT frame of a step (no allocation in the hot path)
+_SP_SIZE = 31
 
 
 @njit(cache=True, nogil=True)
@@ -231,27 +232,25 @@ def spool_finish_kernel(sp, bx, by, bz, px, py, pz, limit):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
-def spool_frame_kernel(fs_state, pt_tab, theta, d):  # pragma: no cover - compiled
+def spool_frame_kernel(fs_state, pt_tab, sp, theta, d):  # pragma: no cover - compiled
     """The frame's spool vector B (third column) at theta*: the FS generator's step
     (:func:`~ropewind.frames.frenet_serret.fs_step`) if ``fs_state`` is not empty, else the PT
-    frame at theta (:func:`~ropewind.frames.parallel_transport.pt_frame_kernel`), from the curve
-    derivatives d (4, 3) at theta*."""
+    frame at theta (:func:`~ropewind.frames.parallel_transport.pt_frame_kernel`, into the
+    scratch of the spool state sp), from the curve derivatives d (4, 3) at theta*."""
     if fs_state.shape[0] > 0:
         fs_step(fs_state, d)
         k = FS_FRAME
         return fs_state[k + 2], fs_state[k + 5], fs_state[k + 8]
-    R = np.empty((3, 3))
+    R = sp[_R_SCR : _R_SCR + 9].reshape((3, 3))
     pt_frame_kernel(pt_tab, theta, d, R)
     return R[0, 2], R[1, 2], R[2, 2]
 
 
 @njit(cache=True, nogil=True)
-def spool_rope_finish_kernel(sp, rope, bx, by, bz, d, t, p, pdot, b):  # pragma: no cover
+def spool_rope_finish_kernel(sp, rp, arena, bx, by, bz, d, t, p, pdot, b):  # pragma: no cover
     """B_d of the rope-plane law (:mod:`ropewind.winding.rope_plane`) from the frame's B, the
     path point ``d[0]`` and the spool (centre p, velocity pdot, axis b); records B, sigma, B_d."""
-    rp = rope[0]
-    rope_plane_step_kernel(rp, rope[1], rope[2], rope[3], rope[4], rope[5], rope[6], rope[7],
-                           t, bx, by, bz, d, p, pdot, b)  # fmt: skip
+    rope_plane_step_kernel(rp, arena, t, bx, by, bz, d, p, pdot, b)
     sp[_B], sp[_B + 1], sp[_B + 2] = bx, by, bz
     sp[_P], sp[_P + 1], sp[_P + 2] = d[0, 0], d[0, 1], d[0, 2]
     bd = rope_plane_outputs(rp)[0]
@@ -261,16 +260,17 @@ def spool_rope_finish_kernel(sp, rope, bx, by, bz, d, t, p, pdot, b):  # pragma:
 
 
 @njit(cache=True, nogil=True)
-def spool_step_kernel(fs_state, pt_tab, sp, rope, theta, d, t, p, pdot, b):  # pragma: no cover
+def spool_step_kernel(fs_state, pt_tab, sp, rp, arena, theta, d, t, p, pdot, b):  # pragma: no cover
     """Hot path: the step of either frame and either law (arrays of
     :attr:`SpoolOrientation.kernel_state`): the frame's B (:func:`spool_frame_kernel`), then
-    §4.5.3 as in the thesis (:func:`spool_finish_kernel`) or, if the rope plane ``rope`` is on,
+    §4.5.3 as in the thesis (:func:`spool_finish_kernel`) or, if the rope plane (``rp``, its
+    tracker's ``arena``) is on,
     :func:`spool_rope_finish_kernel` (which needs the spool centre p [m], its velocity pdot
     [m/s] and axis b, and steps the rope model at time t [s]). False: the thesis' law with p on
     the base z axis (the caller raises)."""
-    bx, by, bz = spool_frame_kernel(fs_state, pt_tab, theta, d)
-    if rope_plane_on(rope[0]):
-        spool_rope_finish_kernel(sp, rope, bx, by, bz, d, t, p, pdot, b)
+    bx, by, bz = spool_frame_kernel(fs_state, pt_tab, sp, theta, d)
+    if rope_plane_on(rp):
+        spool_rope_finish_kernel(sp, rp, arena, bx, by, bz, d, t, p, pdot, b)
         return True
     return spool_finish_kernel(sp, bx, by, bz, d[0, 0], d[0, 1], d[0, 2], True)
 
@@ -613,7 +613,7 @@ class SpoolOrientation:
             self.rope_plane.reset()
             d = as_derivs(self.curve.derivatives(th))
             b = np.array([0.0, 0.0, -1.0])
-            spool_rope_finish_kernel(self._sp, self._rope, R[0, 2], R[1, 2], R[2, 2], d, 0.0,
+            spool_rope_finish_kernel(self._sp, *self._rope, R[0, 2], R[1, 2], R[2, 2], d, 0.0,
                                      d[0], self._zero3, b)  # fmt: skip
         else:
             self._finish(R[0, 2], R[1, 2], R[2, 2], p, limit=False)
@@ -686,21 +686,22 @@ class SpoolOrientation:
             pdot = self._zero3
         if spool_axis is None:
             spool_axis = self._sp[_BD : _BD + 3].copy()
-        if not spool_step_kernel(self._fs_state, self._pt_tab, self._sp, self._rope,
+        if not spool_step_kernel(self._fs_state, self._pt_tab, self._sp, *self._rope,
                                  theta_star, derivs, t, p, pdot, spool_axis):  # fmt: skip
             raise self.on_axis_error(derivs)
         return self._Bd_out
 
     @property
     def kernel_state(self) -> tuple:
-        """``(fs_state, pt_tab, sp, rope)``: the arrays of :func:`spool_step_kernel`, for a
-        compiled caller that steps the spool itself (the path follower's fused step).
+        """``(fs_state, pt_tab, sp, rp, arena)``: the arrays of :func:`spool_step_kernel`, for
+        a compiled caller that steps the spool itself (the path follower's fused step).
         ``fs_state`` is the FS generator state (empty for a PT spool), ``pt_tab`` the PT frame
         table (empty for an FS spool), ``sp`` this object's state (read B_d and e_r with
-        :func:`spool_outputs`), ``rope`` the tuple of the rope plane's arrays (switched off
-        without one; B_d's rate with :func:`~ropewind.winding.rope_plane.rope_plane_outputs`).
-        The same array objects for the object's lifetime."""
-        return self._fs_state, self._pt_tab, self._sp, self._rope
+        :func:`spool_outputs`), ``rp`` and ``arena`` the rope plane's state and its tracker's
+        (switched off without a rope plane; B_d's rate with
+        :func:`~ropewind.winding.rope_plane.rope_plane_outputs`). The same array objects for
+        the object's lifetime."""
+        return self._fs_state, self._pt_tab, self._sp, *self._rope
 
     @staticmethod
     def on_axis_error(derivs: np.ndarray) -> InvalidInputError:
