@@ -312,3 +312,56 @@ def test_step_raises_where_the_path_point_is_on_the_base_axis():
     ctrl.step(q_off, np.zeros(7), np.zeros(7), 0.0, 0.0, 0.0)
     with pytest.raises(InvalidInputError, match="base z axis"):
         ctrl.step(np.zeros(7), np.zeros(7), np.zeros(7), 0.0, 0.0, 0.0)
+
+
+ALLOC_SNIPPET = r"""
+import numpy as np
+from numba.core.runtime import rtsys
+from ropewind.control._pf_step import pf_step
+from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+from ropewind.path import QuarticSpline
+from ropewind.robot import lwr4
+from ropewind.winding.rope import SimpleRod
+from ropewind.winding.rope_plane import RopePlane
+from ropewind.winding.spool import SpoolOrientation
+
+robot = lwr4()
+th = np.linspace(0.0, 1.5 * np.pi, 12)
+curve = QuarticSpline(np.c_[0.5 + 0.1 * np.cos(th), 0.1 * np.sin(th), -0.15 + 0.03 * th])
+rod = SimpleRod("R", base=(0.5, 0.0, -0.31), axis=(0, 0, 1), length_m=0.3, radius_m=0.015)
+for frame in ("fs", "pt"):
+    for rope in (True, False):
+        rp = RopePlane([0.476, -0.148, -0.1], [rod], inclination_deg=10.0, dt=1e-3)
+        rp = rp if rope else None
+        spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0, rope_plane=rp)
+        q0 = np.radians([0.0, 40.0, 0.0, -70.0, 0.0, 60.0, 0.0])
+        ctrl = PathFollowingController(robot, curve, spool, PathFollowingGains(), q_ref=q0)
+        ctrl.reset(q0, np.zeros(7))
+        z = np.zeros(7)
+        dq = 0.1 * np.ones(7)
+        args = (*ctrl._kernel_args, q0, dq, z, ctrl.theta_star, 0.0, 0.0, 0.0)
+        n_arrays = sum(isinstance(a, np.ndarray) for a in args)
+        pf_step(*args)
+        a = rtsys.get_allocation_stats().alloc
+        for _ in range(200):
+            pf_step(*args)
+        per_call = (rtsys.get_allocation_stats().alloc - a) / 200
+        print(frame, rope, per_call, n_arrays)
+"""
+
+
+def test_the_compiled_step_allocates_nothing():
+    """Hot path: the fused step allocates no memory of its own, with either spool law. NRT
+    counts one allocation per array argument at the call boundary (numba wraps each NumPy
+    array it receives), so a call must count exactly that many and not one more."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    res = subprocess.run([sys.executable, "-c", ALLOC_SNIPPET], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)  # fmt: skip
+    lines = [ln.split() for ln in res.stdout.strip().splitlines()]
+    assert len(lines) == 4, res.stdout + res.stderr
+    for frame, rope, per_call, n_arrays in lines:
+        assert float(per_call) == float(n_arrays), f"{frame} rope={rope}: {per_call} > {n_arrays}"
