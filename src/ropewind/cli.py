@@ -378,7 +378,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         reach["preflight"] = pre.to_dict()
         print(f"pre-flight: {'all checks pass' if pre.ok else 'FAILED'}")
         for c in pre.checks:
-            print(f"  {'pass' if c.passed else 'FAIL'}  {c.name}: {c.detail}")
+            mark = "pass" if c.passed else ("FAIL" if c.blocking else "warn")
+            print(f"  {mark}  {c.name}: {c.detail}")
     fig = fig_plan(
         pts,
         curve(np.linspace(0.0, 1.0, 2000)),

@@ -1181,6 +1181,16 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
     chk_head = "".join(f"<th>{e(f.upper())} check</th>" for f in frames)
     rows = [
         f'<h2 id="summary">Summary: {" vs ".join(f.upper() for f in frames)}</h2>',
+        '<p class="note">Spool orientation: '
+        + (
+            "the rope-plane law (<code>[orientation] rope_plane = true</code>): the spool axis "
+            "kept normal to the rope that leaves the spool, from the thesis' §4.5.3 restated "
+            "about each rod's axis"
+            if scenario.orientation.rope_plane
+            else "the thesis' law (§4.5.3, <code>[orientation] rope_plane = false</code>): the "
+            "spool axis from the path alone"
+        )
+        + f", inclination {scenario.orientation.inclination_deg:g}°.</p>",
         f"<table><tr><th>quantity</th><th>unit</th>{head}<th>limit</th>{chk_head}</tr>",
     ]
     by_key = {fr: {c.limit.key: c for c in checks[fr]} for fr in frames}

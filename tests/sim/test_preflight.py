@@ -56,3 +56,46 @@ def test_summary_carries_the_preflight():
     res = simulate(default_scenario(), frame="pt", t_end_s=0.5)
     assert res.summary["preflight"]["ok"] is True
     assert len(res.summary["preflight"]["checks"]) >= 10
+
+
+def _law(rope_plane: bool, frame: str = "pt"):
+    sc = default_scenario().with_frame(frame)
+    return sc.replace(orientation=dataclasses.replace(sc.orientation, rope_plane=rope_plane))
+
+
+def test_the_winding_is_predicted_per_rod(setup):
+    """Default cell, rope-plane law: a blocking winding check per rod, each predicted wound
+    with a wrap at least what the rod needs; the prediction is in the report's extras."""
+    report = preflight(setup)
+    wind = [c for c in report.checks if c.name.startswith("winding_")]
+    assert [c.name for c in wind] == [f"winding_{r.name}" for r in setup.scenario.rods]
+    for c, rod in zip(wind, setup.scenario.rods, strict=True):
+        assert c.passed and c.blocking
+        assert c.value >= 360.0 * rod.turns  # predicted wrap [deg]
+        assert "margin" in c.detail
+    assert report.extras["winding"]["rods"][0]["name"] == "A"
+
+
+def test_thesis_law_prediction_is_reported_not_blocking():
+    """rope_plane = false (the thesis' law): its rope leaves the spool out of plane, the
+    prediction says so rod by rod, and the run is not refused for it (the law is kept to
+    reproduce the thesis; the run's rope check gives the verdict)."""
+    report = preflight(build_setup(_law(False)))
+    wind = [c for c in report.checks if c.name.startswith("winding_")]
+    assert wind and all(not c.blocking for c in wind)
+    assert any(not c.passed and "snag" in c.detail for c in wind)
+    assert report.ok  # every blocking check passed
+    d = {c["name"]: c for c in report.to_dict()["checks"]}
+    assert d["winding_A"]["blocking"] is False and d["joint_limit_margin"]["blocking"] is True
+
+
+def test_a_winding_predicted_short_is_refused():
+    sc = default_scenario().with_frame("pt")
+    rods = tuple(dataclasses.replace(r, turns=3.0) if r.name == "B" else r for r in sc.rods)
+    report = preflight(build_setup(sc.replace(rods=rods)))
+    bad = [c for c in report.checks if not c.passed]
+    assert [c.name for c in bad] == ["winding_B"]
+    assert "short by" in bad[0].detail and "of 1080 deg" in bad[0].detail
+    assert not report.ok
+    with pytest.raises(PreflightError, match="winding_B"):
+        raise PreflightError(report)

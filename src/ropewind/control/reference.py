@@ -24,7 +24,7 @@ import numpy as np
 from ropewind.exceptions import InvalidInputError, UnreachableError
 from ropewind.winding.spool import spool_rotation
 
-__all__ = ["JointReference", "plan_joint_reference"]
+__all__ = ["JointReference", "plan_joint_reference", "follow_poses"]
 
 WRIST_SINGULAR_RAD = math.radians(10.0)  # |q6| below this counts as near the wrist singularity
 ELBOW_SINGULAR_RAD = math.radians(10.0)  # |q4| below this: arm nearly stretched
@@ -116,6 +116,22 @@ def _follow(robot, Ts, psi, q0, gamma0, q7c):
         if np.max(np.abs(qs[k, :6] - qs[k - 1, :6])) > BRANCH_JUMP_RAD:
             return k
     return qs
+
+
+def follow_poses(robot, Ts: np.ndarray, psi: float, q0: np.ndarray) -> np.ndarray:
+    """Configurations along the poses Ts (M, 4, 4) at the arm angle psi, starting from q0 and
+    continuous in the IK branch (the planner's tracking, with joint 7 steered to stay at
+    q0[6]: the rotation about the spool axis is free).
+
+    Raises:
+        UnreachableError: a pose is unreachable at psi, or the branch would change (a joint
+            jumps by more than ``BRANCH_JUMP_RAD``), with the sample index.
+    """
+    out = _follow(robot, Ts, psi, np.asarray(q0, float), 0.0, float(q0[6]))
+    if isinstance(out, int):
+        p = Ts[out, :3, 3]
+        raise UnreachableError(out, p, f"no continuous IK branch at the arm angle {psi:.3f} rad")
+    return out
 
 
 def plan_joint_reference(

@@ -19,7 +19,9 @@ Over the whole path, sampled densely, with the planned joint reference (IK of th
 - and the winding: the taut-rope tracker (``ropewind.winding.rope``) run along the planned
   traversal with the spool orientation the controller will ask for (the rope-plane law steps
   its own rope model along the same path): per rod the predicted wrap, its margin over what the
-  rod needs, and the snags. A rod predicted not to be wound fails the pre-flight.
+  rod needs, and the snags. A rod predicted not to be wound fails the pre-flight (with the
+  thesis' law, ``rope_plane = false``, it is reported only: that law is kept to reproduce the
+  thesis' comparison, and the run's own rope check gives the verdict).
 """
 
 from __future__ import annotations
@@ -29,10 +31,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ropewind.exceptions import RopewindError
+from ropewind.control.reference import follow_poses
+from ropewind.exceptions import RopewindError, UnreachableError
 from ropewind.sim.rope_check import rod_failure_reasons, scenario_rope_options
 from ropewind.sim.setup import PlannedTraversal, plan_traversal
 from ropewind.winding.rope import DEFAULT_TOLERANCE_DEG, RopeCheckResult, check_rope
+from ropewind.winding.spool import spool_rotation
 
 __all__ = [
     "Check",
@@ -57,13 +61,16 @@ class PreflightError(RopewindError, RuntimeError):
 
     def __init__(self, report: PreflightReport) -> None:
         self.report = report
-        failed = "; ".join(f"{c.name}: {c.detail}" for c in report.checks if not c.passed)
+        failed = "; ".join(
+            f"{c.name}: {c.detail}" for c in report.checks if not c.passed and c.blocking
+        )
         super().__init__(f"pre-flight check failed: {failed}")
 
 
 @dataclass(frozen=True)
 class Check:
-    """One pre-flight check: ``value`` against ``limit`` (both in ``unit``)."""
+    """One pre-flight check: ``value`` against ``limit`` (both in ``unit``). A failed check
+    that is not ``blocking`` is reported but does not stop the run."""
 
     name: str
     passed: bool
@@ -71,25 +78,26 @@ class Check:
     limit: float
     unit: str
     detail: str = ""
+    blocking: bool = True
 
 
 @dataclass(frozen=True)
 class PreflightReport:
-    """All checks; ``ok`` if every one passed."""
+    """All checks; ``ok`` if every blocking one passed."""
 
     checks: tuple[Check, ...]
     extras: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
-        return all(c.passed for c in self.checks)
+        return all(c.passed or not c.blocking for c in self.checks)
 
     def to_dict(self) -> dict:
         return {
             "ok": self.ok,
             "checks": [
                 {"name": c.name, "passed": c.passed, "value": c.value, "limit": c.limit,
-                 "unit": c.unit, "detail": c.detail}
+                 "unit": c.unit, "detail": c.detail, "blocking": c.blocking}
                 for c in self.checks
             ],
         }  # fmt: skip
@@ -150,7 +158,10 @@ def _winding_checks(sc, pred: RopeCheckResult) -> list[Check]:
             detail = f"rod {rod.name}: not wound as planned: " + "; ".join(
                 rod_failure_reasons(pred, i, sc.rods)
             )
-        out.append(Check(f"winding_{rod.name}", bool(rod.wound), final, need - tol, "deg", detail))
+        # With the thesis' law (rope_plane = false, kept to reproduce the thesis' comparison)
+        # the prediction is reported, and the run's own rope check gives the verdict.
+        out.append(Check(f"winding_{rod.name}", bool(rod.wound), final, need - tol, "deg", detail,
+                         blocking=bool(sc.orientation.rope_plane)))  # fmt: skip
     return out
 
 
@@ -283,20 +294,38 @@ def check_plan(sc, robot, curve, ref, traversal: PlannedTraversal | None = None)
 
 
 def _planned_dynamics(sc, robot, ref, traversal: PlannedTraversal, pred) -> tuple[float, float]:
-    """Max |τ|/τ_max and |q̇|/q̇_max of the reference traversed at the planned timing (every
-    20 ms of the planned traversal); the rope pulls with the set tension towards the point
-    where it leaves its last contact (the predicted winding ``pred``)."""
+    """Max |τ|/τ_max and |q̇|/q̇_max of the planned traversal (every 20 ms); the rope pulls with
+    the set tension towards the point where it leaves its last contact (the predicted winding
+    ``pred``).
+
+    The configurations are the IK of the planned poses [R_d(t), σ(ϑ(t))] at the reference's
+    arm angle, followed continuously from the reference's start (``follow_poses``): a spool
+    axis that turns while the path parameter hardly moves (the FS frame in the last creep of
+    the traversal) is seen when it turns. Interpolating q_ref(ϑ) instead squeezes such a turn
+    into the time the traversal needs for the last reference interval in ϑ (on the default
+    path with the thesis' FS law: an estimated |τ|/τ_max of 1.29 where the closed loop
+    reaches 0.90). Where the poses cannot be followed, q_ref(ϑ) is used."""
     k = max(1, round(0.02 / sc.sim.dt_s))
     dt = k * sc.sim.dt_s
     th = traversal.theta[::k]
+    P = traversal.spool.position[::k]
+    Bd = traversal.spool.spool_axis_desired[::k]
     leave = pred.leave_point[::k]
-    q = np.array([ref(t) for t in th])
+    Ts = np.tile(np.eye(4), (th.size, 1, 1))
+    for i in range(th.size):
+        Ts[i, :3, :3] = spool_rotation(Bd[i], P[i])
+        Ts[i, :3, 3] = P[i]
+    try:
+        q = follow_poses(robot, Ts, ref.psi, ref(th[0]))
+    except UnreachableError:
+        q = np.array([ref(t) for t in th])
+    q[:, 6] = ref.q[0, 6]  # joint 7 turns about the spool axis: held, as the reference does
     dq = np.gradient(q, dt, axis=0)
     ddq = np.gradient(dq, dt, axis=0)
     tau_ratio = 0.0
     for i in range(q.shape[0]):
-        T = robot.fk(q[i])
-        f = leave[i] - T[:3, 3]
+        Ti = robot.fk(q[i])
+        f = leave[i] - Ti[:3, 3]
         f *= sc.rope.tension_N / max(float(np.linalg.norm(f)), 1e-9)
         tau_ext = robot.jacobian(q[i])[:3].T @ f
         tau = robot.inverse_dynamics(q[i], dq[i], ddq[i]) - tau_ext
