@@ -97,7 +97,7 @@ def loop_c(n: int = 4000) -> np.ndarray:
     return np.c_[ROD_C[0] + r * np.cos(phi), ROD_C[1] + r * np.sin(phi), Z_LOOP + 0.01 - 0.02 * u]
 
 
-def _end_geometry(p: np.ndarray, at_end: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def end_geometry(p: np.ndarray, at_end: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Point, unit tangent (direction of travel) and curvature vector at one end of a piece."""
     q = p[-3:] if at_end else p[:3]
     d1 = (q[2] - q[0]) / 2.0
@@ -139,8 +139,8 @@ def lead_out(p0: np.ndarray, t0: np.ndarray, k0: np.ndarray, length: float = 0.1
 
 def _via_blend(p: np.ndarray, q: np.ndarray, via: tuple, via_dir: tuple) -> np.ndarray:
     """Two minimum-jerk blends from the end of piece p through a via point to the start of q."""
-    pa, ta, ka = _end_geometry(p, True)
-    pb, tb, kb = _end_geometry(q, False)
+    pa, ta, ka = end_geometry(p, True)
+    pb, tb, kb = end_geometry(q, False)
     v = np.array(via, dtype=float)
     tv = np.array(via_dir, dtype=float)
     tv /= np.linalg.norm(tv)
@@ -154,7 +154,7 @@ def intended_path() -> np.ndarray:
     a, b, c = loop_a(), loop_b(), loop_c()
     ab = _via_blend(a, b, VIA_AB, VIA_AB_DIR)  # lift towards z ~ -0.05 and over to rod B
     bc = _via_blend(b, c, VIA_BC, VIA_BC_DIR)  # down towards rod C
-    pc1, tc1, kc1 = _end_geometry(c, True)
+    pc1, tc1, kc1 = end_geometry(c, True)
     out = lead_out(pc1, tc1, kc1, LEAD_OUT_M)
     return np.concatenate((a, ab[1:], b[1:], bc[1:], c[1:], out[1:]))
 

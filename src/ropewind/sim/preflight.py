@@ -49,6 +49,13 @@ __all__ = [
 ]
 
 SPOOL_CLEARANCE_MARGIN_M = 0.005  # required gap between spool and rod surface [m]
+JOINT_TRACKING_ALLOWANCE_DEG = 5.0
+"""How far the closed loop's smallest joint margin may fall below the plan's [deg]. Measured
+(rigid plant, both frames, the default, tilted-and-vertical and horizontal-two-turns
+scenarios): the run's smallest margin per joint stayed within 3.4 deg of the plan's once the
+plan is made at the run's timing (sim.setup.plan_traversal). Planned at a uniform rate of
+theta instead, the FS run of the default path (rope-plane law) left the plan by 25 deg in
+joints 3 and 5 at the path's end and hit joint 5's limit after a pre-flight that had passed."""
 WRIST_MARGIN_DEG = 10.0  # |q6| must stay above this (axes 5 and 7 not aligned) [deg]
 ELBOW_MARGIN_DEG = 10.0  # |q4| must stay above this (arm not stretched) [deg]
 BASE_RADIUS_M = 0.1  # the robot's base and shoulder as a cylinder about z0 [m]
@@ -175,10 +182,14 @@ def check_plan(sc, robot, curve, ref, traversal: PlannedTraversal | None = None)
     # Joint limits, wrist and elbow singularities along the planned reference.
     margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)[:, :6]
     m_deg = float(np.degrees(margin.min()))
-    need = sc.safety.joint_position_margin_deg
+    # The closed loop leaves the plan a little (null-space drift, the orientation error near
+    # the wrist singularity): the plan keeps the supervisor's margin plus that allowance.
+    need = sc.safety.joint_position_margin_deg + JOINT_TRACKING_ALLOWANCE_DEG
     j = int(np.unravel_index(np.argmin(margin), margin.shape)[1])
     checks.append(Check("joint_limit_margin", m_deg > need, m_deg, need, "deg",
-                        f"smallest margin {m_deg:.1f} deg at joint {j + 1}"))  # fmt: skip
+                        f"smallest margin {m_deg:.1f} deg at joint {j + 1} (needs > "
+                        f"{sc.safety.joint_position_margin_deg:g} deg, the supervisor's, + "
+                        f"{JOINT_TRACKING_ALLOWANCE_DEG:g} deg for the closed loop)"))  # fmt: skip
     q6 = float(np.degrees(np.min(np.abs(ref.q[:, 5]))))
     checks.append(
         Check(

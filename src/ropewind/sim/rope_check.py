@@ -24,7 +24,12 @@ import numpy as np
 
 from ropewind.sim.log import read_log
 from ropewind.sim.scenario import Scenario
-from ropewind.winding.rope import DEFAULT_TOLERANCE_DEG, RopeCheckResult, check_rope
+from ropewind.winding.rope import (
+    DEFAULT_TOLERANCE_DEG,
+    RopeCheckResult,
+    check_rope,
+    rod_coordinates,
+)
 
 if TYPE_CHECKING:  # the closed loop imports this module's users, not the other way
     from ropewind.sim.closed_loop import SimulationResult
@@ -204,12 +209,7 @@ def _leave_owner(result: RopeCheckResult, rods) -> np.ndarray:
     best = np.full(K, np.inf)
     owner = np.full(K, -1, dtype=np.int64)
     for i, rod in enumerate(rods):
-        base = np.asarray(rod.base, dtype=float)
-        ax = np.asarray(rod.axis, dtype=float)
-        ax = ax / np.linalg.norm(ax)
-        d = lp - base
-        h = d @ ax
-        radial = np.linalg.norm(d - h[:, None] * ax, axis=1)
+        h, radial = rod_coordinates(lp, rod)
         gap = np.abs(radial - (float(rod.radius_m) + r_rope))
         inside = (h >= -margin) & (h <= float(rod.length_m) + margin) & (gap <= margin)
         take = inside & (gap < best)

@@ -71,6 +71,7 @@ __all__ = [
     "new_arena",
     "tracker_views",
     "leave_point_view",
+    "rod_coordinates",
     "RodResult",
     "RopeCheckResult",
     "check_rope",
@@ -855,6 +856,17 @@ class RopeTracker:
 
 
 # ----------------------------------------------------------------------------- results
+def rod_coordinates(x: np.ndarray, rod: RodLike) -> tuple[np.ndarray, np.ndarray]:
+    """Points x [m], shape (N, 3), in a rod's cylinder coordinates: the height along its axis
+    from its base h [m] and the distance from its axis [m], each shape (N,)."""
+    base = np.asarray(rod.base, dtype=float)
+    a = np.asarray(rod.axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    d = np.asarray(x, dtype=float) - base
+    h = d @ a
+    return h, np.linalg.norm(d - h[:, None] * a, axis=1)
+
+
 def _ro(a) -> np.ndarray:
     a = np.array(a)
     a.flags.writeable = False

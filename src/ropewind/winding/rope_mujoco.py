@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError, RopewindError
+from ropewind.winding.rope import rod_coordinates
 
 __all__ = ["check_rope_mujoco", "render_mujoco", "build_scene", "GATE_STRAIN", "GATE_TENSION"]
 
@@ -174,17 +175,8 @@ def _near_rods(x, rods, r_eff, margin) -> np.ndarray:
     """(N, n_rods) flags: node within margin of the rod surface (and of its length)."""
     out = np.zeros((x.shape[0], len(rods)), dtype=bool)
     for i, rod in enumerate(rods):
-        base = np.asarray(rod.base, dtype=float)
-        a = np.asarray(rod.axis, dtype=float)
-        a = a / np.linalg.norm(a)
-        d = x - base
-        h = d @ a
-        q = d - h[:, None] * a
-        out[:, i] = (
-            (np.linalg.norm(q, axis=1) < r_eff[i] + margin)
-            & (h > -margin)
-            & (h < rod.length_m + margin)
-        )
+        h, radial = rod_coordinates(x, rod)
+        out[:, i] = (radial < r_eff[i] + margin) & (h > -margin) & (h < rod.length_m + margin)
     return out
 
 

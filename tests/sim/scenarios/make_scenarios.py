@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ropewind.scenarios.generate_three_rods_teach import end_geometry, hermite_blend
+
 HERE = Path(__file__).resolve().parent
 
 TABLE_Z = -0.3105  # table top [m]
@@ -95,29 +97,9 @@ def helix(rod: Rod, s0: float, phi0_deg: float, turns: float, pitch: float, r: f
     return c + r * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
 
 
-def end_geometry(p: np.ndarray, at_end: bool):
-    """Point, unit tangent (direction of travel) and curvature vector at one end of a piece."""
-    q = p[-3:] if at_end else p[:3]
-    d1 = (q[2] - q[0]) / 2.0
-    d2 = q[2] - 2.0 * q[1] + q[0]
-    ds = np.linalg.norm(d1)
-    t = d1 / ds
-    k = (d2 - (d2 @ t) * t) / ds**2
-    return (p[-1] if at_end else p[0]), t, k
-
-
 def hermite(p0, t0, k0, p1, t1, k1, scale: float, n: int = DENSE) -> np.ndarray:
-    """Quintic (minimum-jerk) Hermite curve matching position, unit tangent and curvature
-    vector at both ends; ``scale`` is the derivative length (about the chord)."""
-    u = np.linspace(0.0, 1.0, n)[:, None]
-    L = scale
-    h0 = 1 - 10 * u**3 + 15 * u**4 - 6 * u**5
-    h1 = u - 6 * u**3 + 8 * u**4 - 3 * u**5
-    h2 = 0.5 * (u**2 - 3 * u**3 + 3 * u**4 - u**5)
-    h3 = 10 * u**3 - 15 * u**4 + 6 * u**5
-    h4 = -4 * u**3 + 7 * u**4 - 3 * u**5
-    h5 = 0.5 * (u**3 - 2 * u**4 + u**5)
-    return h0 * p0 + h1 * (L * t0) + h2 * (L * L * k0) + h3 * p1 + h4 * (L * t1) + h5 * (L * L * k1)
+    """The default scenario's quintic (minimum-jerk) Hermite transition, densely sampled."""
+    return hermite_blend(p0, t0, k0, p1, t1, k1, scale, n)
 
 
 def blend(a: np.ndarray, b: np.ndarray) -> np.ndarray:
