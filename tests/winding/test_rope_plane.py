@@ -10,7 +10,7 @@ import pytest
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.winding.rope import SimpleRod
-from ropewind.winding.rope_plane import RopePlane
+from ropewind.winding.rope_plane import DEFAULT_MAX_RATE_RAD_S, RopePlane
 from ropewind.winding.spool import modify_spool_vector
 
 ORTHO_TOL = 1e-12  # B_d . u and |B_d| - 1: exact up to rounding
@@ -204,3 +204,33 @@ def test_on_a_straight_path_the_prior_is_antiparallel_to_the_rod() -> None:
     for B in ([1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.0, 0.0, 1.0]):
         rp.step(0.0, np.array(B), line, p, np.zeros(3), np.array(B))
         np.testing.assert_allclose(rp.prior, [0.0, 0.0, -1.0], atol=1e-12)
+
+
+def test_no_jump_when_a_wrap_is_released() -> None:
+    """The spool winds onto the rod, then goes back the way it came until the rope unwinds
+    and the wrap is released: B_d turns no faster at the release than elsewhere."""
+    dt = 1e-4
+    rp = RopePlane([0.30, 0.30, -0.25], [_upright()], inclination_deg=10.0, dt=dt)
+    omega, n_fwd = 0.9, 50000  # 4.5 rad: touches the rod, wraps about 100 deg
+    Bd, nw = [], []
+    for k in list(range(n_fwd)) + list(range(n_fwd, -1, -1)):
+        t = k * dt
+        p, v = _circle(t, (0.45, 0.30), 0.08, omega, -0.16)
+        if len(nw) >= n_fwd:
+            v = -v  # travelling back
+        b = Bd[-1] if Bd else np.array([0.0, 0.0, -1.0])
+        rp.step(t, np.array([0.0, 0.0, -1.0]), _derivs(p, (0.45, 0.30)), p, v, b)
+        Bd.append(rp.spool_axis_desired.copy())
+        nw.append(rp.tracker.n_wraps)
+    nw = np.array(nw)
+    assert nw.max() == 1 and nw[-1] == 0  # wound, then released
+    k_rel = int(np.flatnonzero(np.diff(nw) < 0)[0])  # the step of the release
+    Bd = np.array(Bd)
+    steps = 2.0 * np.arcsin(0.5 * np.linalg.norm(np.diff(Bd, axis=0), axis=1))  # angles [rad]
+    bound = DEFAULT_MAX_RATE_RAD_S * dt
+    assert np.max(steps) <= bound * (1 + 1e-6)  # B_d is Lipschitz: no step anywhere
+    # the rope snaps straight at the release, and B_d follows it at the bound for a few steps
+    assert np.max(steps[k_rel - 2 : k_rel + 3]) == pytest.approx(bound, rel=1e-6)
+    # ... and is back in the rope's plane soon after (here within 50 ms)
+    U = rp.leaving_direction
+    assert abs(float(Bd[-1] @ U)) < 1e-9

@@ -69,6 +69,7 @@ from ropewind.winding.rope import (
 
 __all__ = [
     "DEFAULT_BLEND_LENGTH_M",
+    "DEFAULT_MAX_RATE_RAD_S",
     "DEFAULT_STRAIGHT_CURVATURE_1_M",
     "RopePlane",
     "rope_plane_layout",
@@ -83,6 +84,10 @@ __all__ = [
 DEFAULT_STRAIGHT_CURVATURE_1_M = 5.0
 """κ₀ [1/m]: on a path curving less than this the frame's B counts only by κ/κ₀, the rest is
 −a (a straight path has no osculating plane; the loops about a rod curve 10-15 1/m)."""
+DEFAULT_MAX_RATE_RAD_S = 3.0
+"""Rate bound of B_d [rad/s]: above what it needs on a winding path (the default path: 1.4 rad/s
+at most), within what the wrist joints can follow (LWR: 2-3.6 rad/s); it acts only where the
+rope's leave point moves at once."""
 DEFAULT_BLEND_LENGTH_M = 0.05
 """ℓ of the rod blend [m]: a rod 3ℓ farther from the path point than the nearest weighs 5 %."""
 
@@ -106,7 +111,9 @@ _RP_DEGENERATE = 22  # 1.0 if the prior pointed along the rope (last B_d kept)
 _RP_KAPPA0 = 29  # curvature [1/m] from which on the frame's B counts fully
 _RP_PDOT = 23  # 3: scratch, TCP velocity [m/s]
 _RP_LDOT = 26  # 3: scratch, leave point velocity [m/s]
-_RP_HEAD = 30
+_RP_MAXA = 30  # largest turn of B_d per step [rad] (its rate bound times dt)
+_RP_BD_OK = 31  # 1.0 once BD holds a B_d of this run (the bound applies from then on)
+_RP_HEAD = 32
 _RP_ROD_AXIS, _RP_ROD_BASE, _RP_ROD_LEN, _RP_ROD_D, _RP_ROD_N = 0, 3, 6, 7, 8  # D: scratch
 
 
@@ -235,9 +242,8 @@ def rope_plane_kernel(rp, p, pdot, leave, ldot):  # pragma: no cover - compiled
     wx, wy, wz = leave[0] - p[0], leave[1] - p[1], leave[2] - p[2]
     wn = math.sqrt(wx * wx + wy * wy + wz * wz)
     if wn < _TINY:  # leave point at the spool centre: no constraint
-        rp[_RP_BD], rp[_RP_BD + 1], rp[_RP_BD + 2] = tx, ty, tz
-        rp[_RP_BD_DOT], rp[_RP_BD_DOT + 1], rp[_RP_BD_DOT + 2] = tdx, tdy, tdz
         rp[_RP_DEGENERATE] = 0.0
+        _store_bounded(rp, tx, ty, tz, tdx, tdy, tdz)
         return
     ux, uy, uz = wx / wn, wy / wn, wz / wn
     rx_, ry_, rz_ = ldot[0] - pdot[0], ldot[1] - pdot[1], ldot[2] - pdot[2]
@@ -262,6 +268,34 @@ def rope_plane_kernel(rp, p, pdot, leave, ldot):  # pragma: no cover - compiled
     bx, by, bz = vx / nv, vy / nv, vz / nv
     kb = bx * vdx + by * vdy + bz * vdz
     bdx, bdy, bdz = (vdx - kb * bx) / nv, (vdy - kb * by) / nv, (vdz - kb * bz) / nv
+    _store_bounded(rp, bx, by, bz, bdx, bdy, bdz)
+
+
+@njit(cache=True, nogil=True)
+def _store_bounded(rp, bx, by, bz, bdx, bdy, bdz):  # pragma: no cover - compiled
+    """Store B_d and Ḃ_d, B_d turning by at most rp[MAXA] per step from the last one: where the
+    leave point moves at once (a wrap released: the rope through it snaps straight in 3D, up
+    to a few degrees; a slide off a rod's end) B_d follows at the bound, Ḃ_d is that turn."""
+    if rp[_RP_BD_OK] != 0.0:
+        px, py, pz = rp[_RP_BD], rp[_RP_BD + 1], rp[_RP_BD + 2]
+        c = min(max(px * bx + py * by + pz * bz, -1.0), 1.0)
+        ang = math.acos(c)
+        maxa = rp[_RP_MAXA]
+        if ang > maxa:
+            # the great circle from the last B_d towards the new one: unit tangent w at it
+            wx, wy, wz = bx - c * px, by - c * py, bz - c * pz
+            wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+            if wn > _TINY:
+                wx, wy, wz = wx / wn, wy / wn, wz / wn
+                ca, sa = math.cos(maxa), math.sin(maxa)
+                bx, by, bz = ca * px + sa * wx, ca * py + sa * wy, ca * pz + sa * wz
+                k = maxa * rp[_RP_INV_DT]  # rate [rad/s] along the circle
+                bdx, bdy, bdz = (
+                    k * (ca * wx - sa * px),
+                    k * (ca * wy - sa * py),
+                    k * (ca * wz - sa * pz),
+                )
+    rp[_RP_BD_OK] = 1.0
     rp[_RP_BD], rp[_RP_BD + 1], rp[_RP_BD + 2] = bx, by, bz
     rp[_RP_BD_DOT], rp[_RP_BD_DOT + 1], rp[_RP_BD_DOT + 2] = bdx, bdy, bdz
 
@@ -317,6 +351,8 @@ class RopePlane:
         blend_length_m: ℓ of the rod blend [m], > 0.
         straight_curvature_1_m: κ₀ [1/m], > 0: below this path curvature the frame's B is
             faded out towards −a.
+        max_rate_rad_s: rate bound of B_d [rad/s], > 0 (it acts where the rope's leave point
+            moves at once: a wrap released, a slide off a rod).
         **tracker_options: options of :class:`~ropewind.winding.rope.RopeTracker`
             (``spool_radius_m``, ``rope_radius_m``, ``snag_angle_deg``, ...).
 
@@ -336,6 +372,7 @@ class RopePlane:
         dt: float,
         blend_length_m: float = DEFAULT_BLEND_LENGTH_M,
         straight_curvature_1_m: float = DEFAULT_STRAIGHT_CURVATURE_1_M,
+        max_rate_rad_s: float = DEFAULT_MAX_RATE_RAD_S,
         **tracker_options,
     ) -> None:
         a = float(inclination_deg)
@@ -357,6 +394,9 @@ class RopePlane:
                 f"straight_curvature_1_m must be > 0 [1/m], got {straight_curvature_1_m!r}"
             )
         rp[_RP_KAPPA0] = float(straight_curvature_1_m)
+        if not (math.isfinite(max_rate_rad_s) and max_rate_rad_s > 0.0):
+            raise InvalidInputError(f"max_rate_rad_s must be > 0 [rad/s], got {max_rate_rad_s!r}")
+        rp[_RP_MAXA] = float(max_rate_rad_s) * float(dt)
         rp[_RP_N_RODS] = n
         rp[_RP_INV_DT] = 1.0 / float(dt)
         for i, rod in enumerate(self.tracker.rods):
@@ -390,6 +430,7 @@ class RopePlane:
         self.tracker.reset()
         rp = self.state
         rp[_RP_BT_OK] = 0.0
+        rp[_RP_BD_OK] = 0.0
         rp[_RP_BD : _RP_BD + 3] = (0.0, 0.0, -1.0)
         rp[_RP_BD_DOT : _RP_BD_DOT + 3] = 0.0
 
