@@ -26,6 +26,7 @@ from ropewind.exceptions import InvalidInputError
 from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.log import LogWriter, RunLog, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
+from ropewind.sim.rope_check import check_rope_signals, rope_summary
 from ropewind.sim.setup import WindingSetup, build_setup
 from ropewind.sim.task import SIGNALS, WindingTask, run_signals, signal_offsets, warm_up_task
 
@@ -225,8 +226,6 @@ def _rope_summary(scenario, signals: dict[str, np.ndarray]) -> dict[str, Any]:
     """``rods`` (wrap angle, turns required, wound, why not) and ``snag_intervals`` of the
     rope check (:func:`ropewind.sim.rope_check.rope_summary`); ``rope_error`` if it could not
     run (the verdict then fails the rope)."""
-    from ropewind.sim.rope_check import check_rope_signals, rope_summary  # imports this module
-
     if signals["t"].size < 2:
         return {"rods": [], "snag_intervals": [], "rope_error": "fewer than 2 samples"}
     try:
