@@ -164,7 +164,8 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
     """The step rebuilt from the public pieces, with objects of its own: Projector.project,
     ParallelTransportFrame.frame_and_derivative, SpoolOrientation.step, spool_axis_error,
     np.cross for ω_d, and the law tfl_law. With ``rope_plane``: SpoolOrientation.step_at with
-    the TCP, its velocity J_v q̇ and axis, and ω_d = B_d × Ḃ_d from the rope plane."""
+    the spool on the path (σ(ϑ*), velocity σ′ϑ̇* of the last step) and the TCP's axis, and
+    ω_d = B_d × Ḃ_d from the rope plane."""
     from ropewind.control._tfl_kernel import out_layout, tfl_law
     from ropewind.control.poles import pd_gains
     from ropewind.frames import ParallelTransportFrame
@@ -190,7 +191,7 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
         ws.update(q, dq)
         th = projector.project(ws.p, None).theta_star
         st.update(th=th, B_d=spool.reset(th), eta1=curve.arc_length(th),
-                  n1=np.linalg.norm(curve.derivatives(th)[1]))  # fmt: skip
+                  n1=np.linalg.norm(curve.derivatives(th)[1]), thdot=0.0)  # fmt: skip
 
     def step(q, dq, tau_ext, eta1_d, eta2_d, eta1_dd):
         ws.update(q, dq)
@@ -202,8 +203,9 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
             B_d = spool.step(th)
             omega_d = np.cross(B_d, (B_d - st["B_d"]) / dt)
         else:
-            pdot = ws.J[:3] @ dq
-            B_d = spool.step_at(th, curve.derivatives(th), ws.p.copy(), pdot, B).copy()
+            D = curve.derivatives(th)
+            pdot = D[1] * st["thdot"]  # the spool on the path, at the last step's ϑ̇*
+            B_d = spool.step_at(th, D, D[0].copy(), pdot, B).copy()
             omega_d = np.cross(B_d, rope_plane.spool_axis_desired_rate)
         e_r = spool_axis_error(B, B_d)
         out = np.zeros(lay["scal"].stop)
@@ -211,7 +213,7 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
                 np.vstack([F, dF, e_r, omega_d]), ref, params, th, st["th"], res.alpha,
                 st["eta1"], st["n1"], eta1_d, eta2_d, eta1_dd, m, out)  # fmt: skip
         sc = out[lay["scal"]]
-        st.update(th=th, B_d=B_d, eta1=sc[0], n1=sc[4])
+        st.update(th=th, B_d=B_d, eta1=sc[0], n1=sc[4], thdot=sc[3])
         return {
             "theta_star": th, "alpha": res.alpha, "feasible": res.feasible,
             "distance": sc[2], "eta": sc[0:2], "xi": out[lay["xi"]], "spool_axis": B,
@@ -266,7 +268,7 @@ def test_fused_step_matches_the_separate_pieces(frame, spool_rotation, curve_kin
 @pytest.mark.parametrize("frame", ["pt", "fs"])
 def test_fused_step_with_the_rope_plane_matches_the_pieces(frame, rng):
     """The rope-plane law in the fused step (rope model, prior, projection, Ḃ_d for ω_d) gives
-    the numbers of SpoolOrientation.step_at with the TCP and its velocity, one by one."""
+    the numbers of SpoolOrientation.step_at with the spool on the path, one by one."""
     robot, curve, _, q_ref = _setup(frame)
     rp_ctrl = _rope_plane()
     spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0, rope_plane=rp_ctrl)

@@ -110,17 +110,17 @@ def pf_step(
     pt_frame_and_derivative_kernel(pt_tab, th, D, G[0:3], G[3:6])
 
     # Desired spool axis and the error (4.20); B is the third column of R_base_tcp. The
-    # rope-plane law also needs the spool centre and its velocity ṗ = J_v q̇ (the model's).
+    # rope-plane law steps its rope model with the spool on the path, σ(ϑ*), moving at
+    # σ′ϑ̇* (ϑ̇* of the previous step): the TCP is within d of it, and a measured velocity
+    # (J q̇) would feed the sensor noise into B_d and its feed-forward.
     B = T[:3, 2]
-    p = T[:3, 3]
+    p = D[0]
     on = rope_plane_on(rp)
     _, B_d_rate, pdot = rope_plane_outputs(rp)
     if on:
+        thd = scal[3]
         for i in range(3):
-            acc = 0.0
-            for j in range(n):
-                acc += J[i, j] * dq[j]
-            pdot[i] = acc
+            pdot[i] = D[1, i] * thd
     if not spool_step_kernel(fs_state, spool_pt_tab, sp, rp, arena, th, D, 0.0, p, pdot, B):
         return False
     B_d, e_r = spool_outputs(sp)

@@ -219,6 +219,7 @@ class PathFollowingController:
         # η₁ starts exact (3.25); each step adds the trapezoidal increment (tfl_law), which
         # also needs ‖σ′‖ of the previous step.
         self.eta[0] = self.curve.arc_length(res.theta_star)
+        self._scal[3] = 0.0  # ϑ̇* of "the previous step" (the rope-plane law's σ′ϑ̇*): at rest
         s1 = self.curve.derivatives(res.theta_star)[1]
         self._scal[4] = math.sqrt(float(s1 @ s1))
 

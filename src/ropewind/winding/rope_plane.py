@@ -31,7 +31,8 @@ supplies the missing constraint (derivation in ``docs/frames.md``, "Rope-plane o
    line), not about a rod.
 2. **Rope plane**: with u the unit vector from the spool centre p to the rope's leave point P
    (from the taut-rope tracker run on the controller's side, :class:`ropewind.winding.rope.
-   RopeTracker`, fed with the model's TCP - no truth from a plant), B_d is the unit vector
+   RopeTracker`, fed with the spool on the path, σ(ϑ*) - no truth from a plant, and no sensor
+   noise: the TCP is within the path distance d of it), B_d is the unit vector
    normal to u closest to B_t: ``B_d = normalise(B_t − (B_t·u) u)``. The inclination is kept
    as far as the rope allows: where the rope runs straight down to a horizontal rod the spool
    plane must be vertical, whatever α asks. B_t along u (the spool would face the rope, not
@@ -42,7 +43,7 @@ At contact events (first contact with a rod, a wrap released) the leave point is
 is continuous there; only a slide off a rod's free end (a failure) moves P at once.
 
 Rate: ``Ḃ_d`` for the angular-velocity feed-forward ω_d = B_d × Ḃ_d is derived from the map
-above: ``u̇ = (I − uuᵀ)(Ṗ − ṗ)/‖P − p‖`` with ṗ = J_v q̇ (model) and Ṗ from
+above: ``u̇ = (I − uuᵀ)(Ṗ − ṗ)/‖P − p‖`` with ṗ = σ′(ϑ*) ϑ̇* and Ṗ from
 :func:`~ropewind.winding.rope.leave_velocity_kernel`; the prior's rate Ḃ_t is the backward
 difference of B_t over one step (the FS frame is itself a discrete-time filter, Eq. 4.9-4.11;
 B_t has no jumps). Tested against finite differences of B_d.
@@ -359,7 +360,7 @@ class RopePlane:
     Attributes:
         dt: control period [s].
         tracker: the controller's :class:`~ropewind.winding.rope.RopeTracker` (a model: fed
-            with the controller's TCP, never with a plant's truth).
+            with the spool on the path, never with a plant's truth).
         state: the float64 state array (layout :func:`rope_plane_layout`).
     """
 
@@ -433,6 +434,11 @@ class RopePlane:
         rp[_RP_BD_OK] = 0.0
         rp[_RP_BD : _RP_BD + 3] = (0.0, 0.0, -1.0)
         rp[_RP_BD_DOT : _RP_BD_DOT + 3] = 0.0
+
+    def free_next_step(self) -> None:
+        """Do not rate bound the next step's B_d (after a start whose B_d was taken at another
+        spool position: the path point instead of the spool, e.g. ``SpoolOrientation.reset``)."""
+        self.state[_RP_BD_OK] = 0.0
 
     def step(self, t, B_frame, derivs, p, pdot, b) -> np.ndarray:
         """One step (library form of the compiled call; no validation beyond numba's).

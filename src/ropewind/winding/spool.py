@@ -615,6 +615,8 @@ class SpoolOrientation:
             b = np.array([0.0, 0.0, -1.0])
             spool_rope_finish_kernel(self._sp, *self._rope, R[0, 2], R[1, 2], R[2, 2], d, 0.0,
                                      d[0], self._zero3, b)  # fmt: skip
+            # B_d at the path point: the controller's first step, at the spool, starts afresh
+            self.rope_plane.free_next_step()
         else:
             self._finish(R[0, 2], R[1, 2], R[2, 2], p, limit=False)
         return self._Bd_out.copy()
