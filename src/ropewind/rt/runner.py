@@ -173,7 +173,10 @@ def run_realtime(
     try:
         task.start(state)
         fresh = True
-        t0 = time.monotonic_ns() + dt_ns
+        # The first command answers the robot's first state at once: a robot in lockstep steps
+        # by itself when a command is half a period late, and every later command would then
+        # answer a state it has moved on from (seen: 99 of 99 stale, the robot's watchdog).
+        t0 = time.monotonic_ns()
         last_state_ns = time.monotonic_ns()
         k = 0
         while not task.finished:

@@ -69,6 +69,16 @@ class ServerCounters:
         return self.malformed + self.stale + self.out_of_order + self.foreign + self.non_finite
 
 
+def _receive(sock, rx):
+    """One datagram into rx without waiting: (size, sender), or (-1, None) if none is there."""
+    try:
+        return sock.recvfrom_into(rx)
+    except BlockingIOError:
+        return -1, None
+    except OSError:  # e.g. ICMP feedback on some platforms: ignore
+        return -1, None
+
+
 class SimServer:
     """The simulated robot of a winding setup, served over UDP.
 
@@ -177,12 +187,11 @@ class SimServer:
                     # select() waits to the µs; a socket timeout (poll()) rounds up to whole
                     # milliseconds, a whole period.
                     if timeout == 0.0 or select.select(watch, (), (), timeout)[0]:
-                        try:
-                            n, addr = sock.recvfrom_into(rx)
-                        except BlockingIOError:
-                            n = -1
-                        except OSError:  # e.g. ICMP feedback on some platforms: ignore
-                            n = -1
+                        n, addr = _receive(sock, rx)
+                else:
+                    # Due already (this process woke up late): commands that arrived meanwhile
+                    # are read first, so that the watchdog judges the client, not a stall here.
+                    n, addr = _receive(sock, rx)
                 now = time.monotonic_ns()
                 if n >= 0:
                     self._handle(n, addr, now)
