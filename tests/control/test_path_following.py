@@ -245,11 +245,18 @@ def test_fused_step_matches_the_separate_pieces(frame, spool_rotation, curve_kin
         ctrl = PathFollowingController(robot, curve, spool, PathFollowingGains(), q_ref=q_ref,
                                        spool_rotation=spool_rotation)  # fmt: skip
     ref_reset, ref_step = _reference_controller(curve, frame, spool_rotation, q_ref)
+    _assert_matches_pieces(ctrl, ref_reset, ref_step, q0, rng, 200)
+    assert ctrl.feasible is True
+
+
+def _assert_matches_pieces(ctrl, ref_reset, ref_step, q0, rng, steps):
+    """Step the controller and the reference built from the pieces along the same moving
+    trajectory near the path; every signal agrees to TOL_FUSED of its size."""
     a = 0.05 * rng.normal(size=7)
     w = 2.0 + rng.random(7)
     ctrl.reset(q0, np.zeros(7))
     ref_reset(q0, np.zeros(7))
-    for k in range(1, 200):
+    for k in range(1, steps):
         t = 1e-3 * k
         q, dq = q0 + a * np.sin(w * t), a * w * np.cos(w * t)
         tau_ext = 0.3 * rng.normal(size=7)
@@ -262,7 +269,6 @@ def test_fused_step_matches_the_separate_pieces(frame, spool_rotation, curve_kin
             assert np.max(np.abs(np.asarray(got, float) - value)) <= TOL_FUSED * scale, (
                 f"{name} at step {k}: {got} != {value}"
             )
-    assert ctrl.feasible is True
 
 
 @pytest.mark.parametrize("frame", ["pt", "fs"])
@@ -276,22 +282,7 @@ def test_fused_step_with_the_rope_plane_matches_the_pieces(frame, rng):
     rp_ref = _rope_plane()
     ref_reset, ref_step = _reference_controller(curve, frame, "free", q_ref, rope_plane=rp_ref)
     q0, _ = _state_near_path(robot, curve, q_ref, rng)
-    a = 0.05 * rng.normal(size=7)
-    w = 2.0 + rng.random(7)
-    ctrl.reset(q0, np.zeros(7))
-    ref_reset(q0, np.zeros(7))
-    for k in range(1, 300):
-        t = 1e-3 * k
-        q, dq = q0 + a * np.sin(w * t), a * w * np.cos(w * t)
-        tau_ext = 0.3 * rng.normal(size=7)
-        ctrl.step(q, dq, tau_ext, 0.1 + 0.01 * t, 0.01, 0.001)
-        want = ref_step(q, dq, tau_ext, 0.1 + 0.01 * t, 0.01, 0.001)
-        for name, value in want.items():
-            got = getattr(ctrl, name)
-            scale = max(float(np.max(np.abs(value))), 1e-300)
-            assert np.max(np.abs(np.asarray(got, float) - value)) <= TOL_FUSED * scale, (
-                f"{name} at step {k}: {got} != {value}"
-            )
+    _assert_matches_pieces(ctrl, ref_reset, ref_step, q0, rng, 300)
     assert rp_ctrl.tracker.n_wraps == 1  # the rope model really wraps the rod
     assert np.linalg.norm(ctrl.omega_d) > 0.0
     np.testing.assert_allclose(ctrl.spool_axis_desired @ rp_ctrl.leaving_direction, 0.0,
