@@ -1,0 +1,64 @@
+"""The architecture redesign (issue 14) changes no behaviour: the default run's summaries equal
+the ones of the code before it to 1e-9.
+
+``tests/data/default_run_summaries.json`` is the ``summary.json`` that ``ropewind run`` wrote at
+commit dfbb3b9, before the redesign. It is a regression pin, not a correctness reference: the
+figures in it are checked against independent physics by the other tests. Wall-clock figures
+(step times, real-time factor) and the version are not compared.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from ropewind.sim.closed_loop import simulate
+from ropewind.sim.scenario import default_scenario
+
+GOLDEN = Path(__file__).resolve().parents[1] / "data" / "default_run_summaries.json"
+WALL_CLOCK = {
+    "controller_step_us_median",
+    "controller_step_us_p99",
+    "realtime_factor",
+    "wall_time_s",
+    "version",
+}
+
+
+def differences(want, got, where: str) -> list[str]:
+    """Every place where ``got`` differs from ``want`` (floats to 1e-9, the rest exactly)."""
+    if isinstance(want, dict):
+        if not isinstance(got, dict) or set(want) != set(got):
+            return [f"{where}: keys differ: {sorted(set(want) ^ set(got or {}))}"]
+        return [d for k in want if k not in WALL_CLOCK
+                for d in differences(want[k], got[k], f"{where}.{k}")]  # fmt: skip
+    if isinstance(want, list):
+        if not isinstance(got, list) or len(want) != len(got):
+            return [f"{where}: {got!r} is not a list of {len(want)}"]
+        return [d for i, (w, g) in enumerate(zip(want, got))
+                for d in differences(w, g, f"{where}[{i}]")]  # fmt: skip
+    if isinstance(want, float) and isinstance(got, (int, float)) and not isinstance(got, bool):
+        if math.isclose(want, got, rel_tol=1e-9, abs_tol=1e-9):
+            return []
+    elif want == got and type(want) is type(got):
+        return []
+    return [f"{where}: {got!r}, was {want!r}"]
+
+
+def test_differences_finds_a_change():
+    want = {"a": 1.0, "b": [{"c": "x"}], "wall_time_s": 3.0}
+    assert differences(want, {"a": 1.0 + 1e-12, "b": [{"c": "x"}], "wall_time_s": 9.0}, "s") == []
+    assert len(differences(want, {"a": 1.0 + 1e-6, "b": [{"c": "y"}], "wall_time_s": 3.0}, "s")) == 2
+    assert differences(want, {"a": 1.0, "b": []}, "s")
+
+
+@pytest.mark.parametrize("frame", ["fs", "pt"])
+def test_default_run_summary_is_unchanged(frame):
+    want = json.loads(GOLDEN.read_text())[frame]
+    summary = simulate(default_scenario(), frame=frame).summary
+    got = summary if isinstance(summary, dict) else summary.to_dict()
+    got = json.loads(json.dumps(got))  # as summary.json holds it
+    assert differences(want, got, frame) == []
