@@ -38,7 +38,7 @@ def differences(want, got, where: str) -> list[str]:
     if isinstance(want, list):
         if not isinstance(got, list) or len(want) != len(got):
             return [f"{where}: {got!r} is not a list of {len(want)}"]
-        return [d for i, (w, g) in enumerate(zip(want, got))
+        return [d for i, (w, g) in enumerate(zip(want, got, strict=True))
                 for d in differences(w, g, f"{where}[{i}]")]  # fmt: skip
     if isinstance(want, float) and isinstance(got, (int, float)) and not isinstance(got, bool):
         if math.isclose(want, got, rel_tol=1e-9, abs_tol=1e-9):
@@ -51,7 +51,8 @@ def differences(want, got, where: str) -> list[str]:
 def test_differences_finds_a_change():
     want = {"a": 1.0, "b": [{"c": "x"}], "wall_time_s": 3.0}
     assert differences(want, {"a": 1.0 + 1e-12, "b": [{"c": "x"}], "wall_time_s": 9.0}, "s") == []
-    assert len(differences(want, {"a": 1.0 + 1e-6, "b": [{"c": "y"}], "wall_time_s": 3.0}, "s")) == 2
+    changed = {"a": 1.0 + 1e-6, "b": [{"c": "y"}], "wall_time_s": 3.0}
+    assert len(differences(want, changed, "s")) == 2
     assert differences(want, {"a": 1.0, "b": []}, "s")
 
 
