@@ -166,7 +166,7 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
     np.cross for ω_d, and the law tfl_law. With ``rope_plane``: SpoolOrientation.step_at with
     the spool on the path (σ(ϑ*), velocity σ′ϑ̇* of the last step) and the TCP's axis, and
     ω_d = B_d × Ḃ_d from the rope plane."""
-    from ropewind.control._tfl_kernel import out_layout, tfl_law
+    from ropewind.control._tfl_kernel import TFL_OUT, tfl_law_kernel
     from ropewind.control.poles import pd_gains
     from ropewind.frames import ParallelTransportFrame
     from ropewind.path import Projector
@@ -184,7 +184,6 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
     ref = np.zeros((2, 2, 7))
     ref[0] = q_ref  # fixed q_ref: two rows, zero slope
     m = 5 if spool_rotation == "free" else 6
-    lay = out_layout(m)
     st = {}
 
     def reset(q, dq):
@@ -208,18 +207,19 @@ def _reference_controller(curve, frame, spool_rotation, q_ref, dt=1e-3, rope_pla
             B_d = spool.step_at(th, D, D[0].copy(), pdot, B).copy()
             omega_d = np.cross(B_d, rope_plane.spool_axis_desired_rate)
         e_r = spool_axis_error(B, B_d)
-        out = np.zeros(lay["scal"].stop)
-        tfl_law(ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, curve.derivatives(th),
-                np.vstack([F, dF, e_r, omega_d]), ref, params, th, st["th"], res.alpha,
-                st["eta1"], st["n1"], eta1_d, eta2_d, eta1_dd, m, out)  # fmt: skip
-        sc = out[lay["scal"]]
-        st.update(th=th, B_d=B_d, eta1=sc[0], n1=sc[4], thdot=sc[3])
+        buf = TFL_OUT.zeros(m=m, n=7)
+        out = TFL_OUT.views(buf, m=m, n=7)
+        tfl_law_kernel(ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, curve.derivatives(th),
+                       np.concatenate([F.ravel(), dF.ravel(), e_r, omega_d]), ref, params, th,
+                       st["th"], res.alpha, st["eta1"], st["n1"], eta1_d, eta2_d, eta1_dd, m,
+                       buf)  # fmt: skip
+        st.update(th=th, B_d=B_d, eta1=out.eta[0], n1=out.sigma_speed[0],
+                  thdot=out.theta_dot[0])  # fmt: skip
         return {
             "theta_star": th, "alpha": res.alpha, "feasible": res.feasible,
-            "distance": sc[2], "eta": sc[0:2], "xi": out[lay["xi"]], "spool_axis": B,
-            "spool_axis_desired": B_d, "e_r": e_r, "omega_d": omega_d, "v": out[lay["v"]],
-            "drift": out[lay["drift"]], "task_jacobian": out[lay["Jh"]].reshape(m, 7),
-            "tau": out[lay["tau"]],
+            "distance": out.distance[0], "eta": out.eta, "xi": out.xi, "spool_axis": B,
+            "spool_axis_desired": B_d, "e_r": e_r, "omega_d": omega_d, "v": out.v,
+            "drift": out.drift, "task_jacobian": out.task_jacobian, "tau": out.tau,
         }  # fmt: skip
 
     return reset, step

@@ -8,49 +8,45 @@ the arithmetic. :func:`pf_step` makes the same calls of the same kernels in the 
 (numba-to-numba calls cost nothing and share the arrays without copies), so the numbers are
 those of the separate calls, bit for bit; each formula still exists once, in its own module.
 
-The controller keeps its state and outputs in one float64 buffer (layout below,
-:func:`buffer_layout`); its public attributes are views into it.
+The controller keeps its state and outputs in one float64 buffer, declared by
+:data:`PF_BUFFER`; its public attributes are views into it.
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from ropewind.control._tfl_kernel import out_layout, tfl_law
+from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law_kernel
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
+from ropewind.layout import Dim, Layout, field_view
 from ropewind.path.projection import projection_derivs, projection_step_kernel
 from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
 
-__all__ = ["pf_step", "buffer_layout"]
+__all__ = ["pf_step", "PF_BUFFER", "STEP_RESULT"]
 
-# Layout of the controller buffer (float64): a fixed-size head, then the law's parameters and
-# its flat output (out_layout), which runs to the end of the buffer.
-_G = 0  # 24: G of tfl_law, (8, 3): PT frame (rows 0-2), its ϑ-derivative (3-5), e_r (6), ω_d (7)
-_B = 24  # 3: spool axis B of the step (third column of R_base_tcp)
-_BD = 27  # 3: desired spool axis B_d of the step
-_BD_PREV = 30  # 3: B_d of the previous step (for Ḃ_d)
-_RES = 33  # 4: ϑ*, α, feasible (1.0 or 0.0), distance [m] of the step
-_INV_DT, _FF = 37, 38  # 1/dt [1/s]; orientation feed-forward on (1.0 or 0.0)
-_PARAMS = 39  # 8 + n: params of tfl_law ([a0η, a1η, a0ξ, a1ξ, a0r, a1r, K0, K1, B̃₁..B̃ₙ])
-_N_SCAL = 5  # tfl_law's scalars [η₁, η₂, d, ϑ̇*, ‖σ′(ϑ*)‖], the last entries of its output
+#: The step's scalar results, in this order: ϑ*, α (3.23), feasible (1.0 or 0.0: α < 1,
+#: (3.24)) and the distance ‖y − σ(ϑ*)‖ [m].
+STEP_RESULT = Layout("step result", theta_star=(1,), alpha=(1,), feasible=(1,), distance=(1,))
 
-
-def buffer_layout(m: int, n: int = 7) -> dict[str, slice]:
-    """Slices of the controller buffer of :func:`pf_step` (m task rows, n joints); its size is
-    ``buffer_layout(m, n)["out"].stop``. ``"out"`` is tfl_law's output (:func:`out_layout`)."""
-    out_start = _PARAMS + 8 + n
-    out_size = sum(sl.stop - sl.start for sl in out_layout(m, n).values())
-    return {
-        "G": slice(_G, _G + 24),
-        "B": slice(_B, _B + 3),
-        "B_d": slice(_BD, _BD + 3),
-        "B_d_prev": slice(_BD_PREV, _BD_PREV + 3),
-        "result": slice(_RES, _RES + 4),
-        "config": slice(_INV_DT, _FF + 1),
-        "params": slice(_PARAMS, out_start),
-        "out": slice(out_start, out_start + out_size),
-    }
+#: The controller buffer (m task rows, n joints): the path frame terms of the law
+#: (:data:`PATH_FRAME`), the spool axis B of the step (third column of R_base_tcp), the
+#: desired axis B_d, B_d of the previous step (for Ḃ_d), the step's results
+#: (:data:`STEP_RESULT`), 1/dt [1/s], the orientation feed-forward switch (1.0 or 0.0), the
+#: law's gains (:data:`TFL_GAINS`) and its outputs (:data:`TFL_OUT`).
+PF_BUFFER = Layout(
+    "path follower buffer", dims=(Dim("m"), Dim("n")),
+    path_frame=(PATH_FRAME.size(),), B=(3,), B_d=(3,), B_d_prev=(3,),
+    result=(STEP_RESULT.size(),), inv_dt=(1,), feedforward=(1,),
+    gains=(TFL_GAINS.size_expr,), out=(TFL_OUT.size_expr,),
+)  # fmt: skip
+_P = PF_BUFFER.spec
+_F = PATH_FRAME.spec
+_O = TFL_OUT.spec
+_THETA_STAR = STEP_RESULT.offset("theta_star")  # compile-time constants for pf_step
+_ALPHA = STEP_RESULT.offset("alpha")
+_FEASIBLE = STEP_RESULT.offset("feasible")
+_DISTANCE = STEP_RESULT.offset("distance")
 
 
 @njit(cache=True, nogil=True)
@@ -71,21 +67,21 @@ def pf_step(
     J,
     dJdq,
     T,  # RobotWorkspace terms after update(q, dq)
-    spline,
-    w,  # Projector.kernel_arrays
-    pt_tab,  # the controller's ParallelTransportFrame.kernel_table
+    spline_table,
+    projection_work,  # Projector.kernel_arrays
+    pt_table,  # the controller's ParallelTransportFrame.kernel_table
     fs_state,
-    spool_pt_tab,
-    sp,
-    rp,
-    arena,  # SpoolOrientation.kernel_state
-    ref,  # null-space reference table of tfl_law
-    buf,  # controller buffer (buffer_layout)
+    spool_pt_table,
+    spool_state,
+    rope_plane_state,
+    rope_plane_arena,  # SpoolOrientation.kernel_state
+    q_ref_table,  # null-space reference table of tfl_law_kernel
+    buf,  # controller buffer (PF_BUFFER)
     m,  # task rows (5 or 6)
     q,
     dq,
     tau_ext,  # measured state, estimated external torque
-    th_prev,
+    theta_star_prev,
     eta1_d,
     eta2_d,
     eta1_dd,
@@ -98,16 +94,30 @@ def pf_step(
     raises the spool's error).
     """
     n = q.shape[0]
-    G = buf[_G : _G + 24].reshape((8, 3))
-    params = buf[_PARAMS : _PARAMS + 8 + n]
-    out = buf[_PARAMS + 8 + n :]
-    scal = out[out.shape[0] - _N_SCAL :]  # still the previous step's η₁, ..., ‖σ′‖ here
+    dims = (m, n)
+    path_frame = field_view(buf, _P.path_frame, dims)
+    frame = field_view(path_frame, _F.frame, ())
+    frame_dtheta = field_view(path_frame, _F.frame_dtheta, ())
+    e_r_out = field_view(path_frame, _F.e_r, ())
+    omega_d = field_view(path_frame, _F.omega_d, ())
+    B_out = field_view(buf, _P.B, dims)
+    B_d_out = field_view(buf, _P.B_d, dims)
+    B_d_prev = field_view(buf, _P.B_d_prev, dims)
+    result = field_view(buf, _P.result, dims)
+    gains = field_view(buf, _P.gains, dims)
+    out = field_view(buf, _P.out, dims)
+    # Still the previous step's values here: η₁, ϑ̇*, ‖σ′(ϑ*)‖.
+    eta = field_view(out, _O.eta, dims)
+    theta_dot = field_view(out, _O.theta_dot, dims)
+    sigma_speed = field_view(out, _O.sigma_speed, dims)
 
     # Orthogonal projection, Newton warm-started from the previous ϑ* (4.23); one derivative
     # evaluation at ϑ* is shared by the projection, the frame and the spool.
-    th, alpha, _, _, _, _, _, feasible = projection_step_kernel(spline, T[:3, 3], th_prev, w)
-    D = projection_derivs(w)
-    pt_frame_and_derivative_kernel(pt_tab, th, D, G[0:3], G[3:6])
+    th, alpha, _, _, _, _, _, feasible = projection_step_kernel(
+        spline_table, T[:3, 3], theta_star_prev, projection_work
+    )
+    D = projection_derivs(projection_work)
+    pt_frame_and_derivative_kernel(pt_table, th, D, frame, frame_dtheta)
 
     # Desired spool axis and the error (4.20); B is the third column of R_base_tcp. The
     # rope-plane law steps its rope model with the spool on the path, σ(ϑ*), moving at
@@ -115,37 +125,41 @@ def pf_step(
     # (J q̇) would feed the sensor noise into B_d and its feed-forward.
     B = T[:3, 2]
     p = D[0]
-    on = rope_plane_on(rp)
-    _, B_d_rate, pdot = rope_plane_outputs(rp)
+    on = rope_plane_on(rope_plane_state)
+    _, B_d_rate, pdot = rope_plane_outputs(rope_plane_state)
     if on:
-        thd = scal[3]
+        thd = theta_dot[0]
         for i in range(3):
             pdot[i] = D[1, i] * thd
-    if not spool_step_kernel(fs_state, spool_pt_tab, sp, rp, arena, th, D, 0.0, p, pdot, B):
+    if not spool_step_kernel(
+        fs_state, spool_pt_table, spool_state, rope_plane_state, rope_plane_arena, th, D, 0.0,
+        p, pdot, B,
+    ):  # fmt: skip
         return False
-    B_d, e_r = spool_outputs(sp)
-    if buf[_FF] != 0.0 and on:
+    B_d, e_r = spool_outputs(spool_state)
+    feedforward = field_view(buf, _P.feedforward, dims)[0] != 0.0
+    if feedforward and on:
         # ω_d = B_d × Ḃ_d with the rope-plane law's own Ḃ_d (winding/rope_plane.py)
-        G[7, 0] = B_d[1] * B_d_rate[2] - B_d[2] * B_d_rate[1]
-        G[7, 1] = B_d[2] * B_d_rate[0] - B_d[0] * B_d_rate[2]
-        G[7, 2] = B_d[0] * B_d_rate[1] - B_d[1] * B_d_rate[0]
-    elif buf[_FF] != 0.0:
+        omega_d[0] = B_d[1] * B_d_rate[2] - B_d[2] * B_d_rate[1]
+        omega_d[1] = B_d[2] * B_d_rate[0] - B_d[0] * B_d_rate[2]
+        omega_d[2] = B_d[0] * B_d_rate[1] - B_d[1] * B_d_rate[0]
+    elif feedforward:
         # ω_d = B_d × Ḃ_d, the smallest angular velocity that turns the axis with B_d.
-        _cross_rate(buf[_BD_PREV : _BD_PREV + 3], B_d, buf[_INV_DT], G[7])
-        buf[_BD_PREV : _BD_PREV + 3] = B_d
-    spool_axis_error_kernel(B, sp)  # sign convention of (3.59)
+        _cross_rate(B_d_prev, B_d, field_view(buf, _P.inv_dt, dims)[0], omega_d)
+        B_d_prev[:] = B_d
+    spool_axis_error_kernel(B, spool_state)  # sign convention of (3.59)
     for i in range(3):
-        buf[_B + i] = B[i]
-        buf[_BD + i] = B_d[i]
-        G[6, i] = e_r[i]
+        B_out[i] = B[i]
+        B_d_out[i] = B_d[i]
+        e_r_out[i] = e_r[i]
 
     # The law (3.25)-(3.63); η₁ and ‖σ′‖ of the previous step for the trapezoidal η₁ update.
-    tfl_law(
-        M, nle, J, dJdq, T, q, dq, tau_ext, D, G, ref, params, th, th_prev, alpha, scal[0],
-        scal[4], eta1_d, eta2_d, eta1_dd, m, out,
+    tfl_law_kernel(
+        M, nle, J, dJdq, T, q, dq, tau_ext, D, path_frame, q_ref_table, gains, th,
+        theta_star_prev, alpha, eta[0], sigma_speed[0], eta1_d, eta2_d, eta1_dd, m, out,
     )  # fmt: skip
-    buf[_RES] = th
-    buf[_RES + 1] = alpha
-    buf[_RES + 2] = 1.0 if feasible else 0.0
-    buf[_RES + 3] = scal[2]
+    result[_THETA_STAR] = th
+    result[_ALPHA] = alpha
+    result[_FEASIBLE] = 1.0 if feasible else 0.0
+    result[_DISTANCE] = field_view(out, _O.distance, dims)[0]
     return True

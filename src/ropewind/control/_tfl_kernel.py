@@ -2,10 +2,17 @@
 
 The law in NumPy costs ~60 small array operations, ~0.7 µs each in interpreter overhead
 (measured: ~60 µs of an ~85 µs step), for ~700 floating-point operations of actual work. This
-kernel does the same arithmetic compiled with numba (``benchmarks/bench_controller.py``). It is
-the only implementation of the law; ``control/_pf_step.pf_step`` (the controller's step after
-the Pinocchio update, one compiled call) gathers the inputs (projection, frames, spool axis) and
-calls it. Derivation: ``docs/path_following.md``.
+kernel does the same arithmetic compiled with numba (``benchmarks/bench_controller.py``), as
+scalar loops that write into the caller's buffer (no allocation per call). The law itself, in
+plain NumPy with the thesis' equation on each line, is :func:`ropewind.control.tfl_law.tfl_law`;
+the tests hold this kernel to it to 1e-12 (``tests/control/test_tfl_law.py``).
+``control/_pf_step.pf_step`` (the controller's step after the Pinocchio update, one compiled
+call) gathers the inputs (projection, frames, spool axis) and calls it. Derivation:
+``docs/path_following.md``.
+
+The kernel's buffers are declared once, below, with :class:`ropewind.layout.Layout`:
+:data:`TFL_GAINS` (its parameters), :data:`PATH_FRAME` (the path frame at ϑ* and the
+orientation terms) and :data:`TFL_OUT` (its outputs and scratch).
 """
 
 from __future__ import annotations
@@ -14,29 +21,44 @@ import math
 
 from numba import njit
 
-__all__ = ["tfl_law", "out_layout"]
+from ropewind.layout import Dim, Layout, field_view
 
+__all__ = ["tfl_law_kernel", "TFL_GAINS", "PATH_FRAME", "TFL_OUT"]
 
-def _work_size(m, n):
-    """Scratch of :func:`tfl_law` in its output buffer: ẏ, ω, d (3 each), u_N (n), rhs (m),
-    A and its Cholesky factor (m² each), λ (m), q̈_c (n)."""
-    return 9 + 2 * n + 2 * m + 2 * m * m
+_m = Dim("m")  # task rows: 5 (rotation about the spool axis free) or 6 (thesis)
+_n = Dim("n")  # joints
 
+#: The law's parameters: the pole-placement gains (A.1) [a₀, a₁] of the tangential (η),
+#: transversal (ξ) and rotational (r) loops, the null-space gains [K₀ [1/s²], K₁ [1/s]]
+#: (3.53) and the added inertia B̃ (2.61) [kg m²] per joint.
+TFL_GAINS = Layout(
+    "tfl_law gains", dims=(_n,), a_eta=(2,), a_xi=(2,), a_r=(2,), k_null=(2,),
+    added_inertia=(_n,),
+)  # fmt: skip
 
-def out_layout(m: int, n: int = 7) -> dict[str, slice]:
-    """Slices of the flat output buffer of :func:`tfl_law` (Ĵ is stored row-major); ``work``
-    is the law's scratch (no allocation per call), the scalars ``scal`` come last."""
-    sizes = {"Jh": m * n, "v": m, "drift": m, "xi": 4, "tau": n, "work": _work_size(m, n),
-             "scal": 5}  # fmt: skip
-    out, o = {}, 0
-    for k, w in sizes.items():
-        out[k] = slice(o, o + w)
-        o += w
-    return out
+#: The path frame at ϑ* (columns e∥, e⊥, e⋔; parallel transport, (3.11)-(3.19)), its
+#: ϑ-derivative (columns e∥′, e⊥′, e⋔′), the spool-axis error e_r (4.20) and the desired
+#: angular velocity ω_d [rad/s] (zeros for the thesis' law (3.59)), base frame.
+PATH_FRAME = Layout("path frame terms", frame=(3, 3), frame_dtheta=(3, 3), e_r=(3,), omega_d=(3,))
+
+#: The law's outputs: Ĵ (3.41), v (3.51), Ĵ̇q̇, ξ₁..ξ₄, τ; its scratch (ẏ, ω, d = y − σ, u_N,
+#: rhs, A = ĴĴᵀ, its Cholesky factor L, λ, q̈_c); last the scalars η₁, η₂, the distance
+#: ‖d‖ [m], ϑ̇* [1/s] and ‖σ′(ϑ*)‖ [m], which the next step reads (η₁ and ‖σ′‖ for the
+#: trapezoidal η₁ update, ϑ̇* for the rope-plane law).
+TFL_OUT = Layout(
+    "tfl_law output", dims=(_m, _n),
+    task_jacobian=(_m, _n), v=(_m,), drift=(_m,), xi=(4,), tau=(_n,),
+    ydot=(3,), omega=(3,), d=(3,), u_N=(_n,), rhs=(_m,), A=(_m, _m), L=(_m, _m), lam=(_m,),
+    ddq=(_n,),
+    eta=(2,), distance=(1,), theta_dot=(1,), sigma_speed=(1,),
+)  # fmt: skip
+_G = TFL_GAINS.spec
+_F = PATH_FRAME.spec
+_O = TFL_OUT.spec
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def tfl_law(
+def tfl_law_kernel(
     M,
     nle,
     J,
@@ -44,70 +66,75 @@ def tfl_law(
     T,
     q,
     dq,
-    tau_ext,  # robot model terms (RobotWorkspace) and state
-    D,
-    G,  # σ..σ‴ at ϑ* (4, 3); G (8, 3): rows 0-2 PT frame, 3-5 its ϑ-derivative, 6 e_r,
-    # 7 ω_d (desired angular velocity feed-forward, zeros for the thesis law 3.59)
-    ref,
-    params,  # reference table (2, K, 7): q_ref rows, dq_ref/dϑ; params (15,)
-    th,
-    th_prev,
+    tau_ext,
+    sigma,
+    path_frame,
+    q_ref_table,
+    gains,
+    theta_star,
+    theta_star_prev,
     alpha,
     eta1_prev,
-    n1_prev,
+    sigma_speed_prev,
     eta1_d,
     eta2_d,
     eta1_dd,
     m,
-    out,  # flat outputs, see out_layout()
-):
-    """Evaluate Eq. (3.25)-(3.63) as in ``docs/path_following.md``; see the module docstring.
+    out,
+):  # pragma: no cover - compiled
+    """Evaluate Eq. (3.25)-(3.63) as :func:`ropewind.control.tfl_law.tfl_law` does.
 
     Few array arguments on purpose: numba's dispatch costs ~0.1 µs per array.
-    ``params`` = [a0η, a1η, a0ξ, a1ξ, a0r, a1r, K0, K1, B̃₁..B̃₇]; ``ref`` is uniform in ϑ;
-    ``m`` task rows (5: rotation about the spool axis free, 6: thesis). Outputs in ``out``:
-    Ĵ (m·7), v (m), Ĵ̇q̇ (m), ξ₁..ξ₄ (4), τ (7), [η₁, η₂, d, ϑ̇*, ‖σ′(ϑ*)‖] (5).
+
+    Args:
+        M, nle, J, dJdq, T: the robot's terms at (q, q̇) (``RobotWorkspace``): mass matrix
+            (n, n) [kg m²], n(q, q̇) (n,) [N m], TCP Jacobian (6, n), J̇q̇ (6,), pose (4, 4).
+        q, dq, tau_ext: joint angles [rad], velocities [rad/s], estimated external torque
+            [N m], shape (n,).
+        sigma: σ, σ′, σ″, σ‴ at ϑ*, shape (4, 3).
+        path_frame: :data:`PATH_FRAME` buffer (24,).
+        q_ref_table: null-space reference (2, K, n): q_ref at K points uniform in ϑ, and the
+            slope dq_ref/dϑ of each interval.
+        gains: :data:`TFL_GAINS` buffer (8 + n,).
+        theta_star, theta_star_prev: ϑ* of this and the previous step; alpha: α (3.23).
+        eta1_prev, sigma_speed_prev: η₁ [m] and ‖σ′(ϑ*)‖ [m] of the previous step.
+        eta1_d, eta2_d, eta1_dd: desired η₁ [m], η₂ [m/s], η̈₁ [m/s²].
+        m: task rows (5: rotation about the spool axis free, 6: thesis).
+        out: :data:`TFL_OUT` buffer for (m, n), written.
     """
     n = q.shape[0]
+    dims = (m, n)
+    th = theta_star
+    th_prev = theta_star_prev
+    n1_prev = sigma_speed_prev
+    D = sigma
     R = T[:3, :3]
     p = T[:3, 3]
-    F = G[0:3]
-    dF = G[3:6]
-    e_r = G[6]
-    omega_d = G[7]
-    gains = params
-    added = params[8:]
-    ref_q = ref[0]
-    ref_slope = ref[1]
-    o = 0
-    Jh = out[o : o + m * n].reshape((m, n))
-    o += m * n
-    v = out[o : o + m]
-    o += m
-    drift = out[o : o + m]
-    o += m
-    xi = out[o : o + 4]
-    o += 4
-    tau = out[o : o + n]
-    o += n
-    # scratch (out_layout "work"): views, no allocation per call
-    ydot = out[o : o + 3]
-    omega = out[o + 3 : o + 6]
-    d = out[o + 6 : o + 9]
-    o += 9
-    uN = out[o : o + n]
-    o += n
-    rhs = out[o : o + m]
-    o += m
-    A = out[o : o + m * m].reshape((m, m))
-    o += m * m
-    Lc = out[o : o + m * m].reshape((m, m))
-    o += m * m
-    lam = out[o : o + m]
-    o += m
-    ddq = out[o : o + n]
-    o += n
-    scal = out[o : o + 5]
+    F = field_view(path_frame, _F.frame, ())
+    dF = field_view(path_frame, _F.frame_dtheta, ())
+    e_r = field_view(path_frame, _F.e_r, ())
+    omega_d = field_view(path_frame, _F.omega_d, ())
+    added = field_view(gains, _G.added_inertia, (n,))
+    ref_q = q_ref_table[0]
+    ref_slope = q_ref_table[1]
+    Jh = field_view(out, _O.task_jacobian, dims)
+    v = field_view(out, _O.v, dims)
+    drift = field_view(out, _O.drift, dims)
+    xi = field_view(out, _O.xi, dims)
+    tau = field_view(out, _O.tau, dims)
+    ydot = field_view(out, _O.ydot, dims)  # scratch: views, no allocation per call
+    omega = field_view(out, _O.omega, dims)
+    d = field_view(out, _O.d, dims)
+    uN = field_view(out, _O.u_N, dims)
+    rhs = field_view(out, _O.rhs, dims)
+    A = field_view(out, _O.A, dims)
+    Lc = field_view(out, _O.L, dims)
+    lam = field_view(out, _O.lam, dims)
+    ddq = field_view(out, _O.ddq, dims)
+    eta = field_view(out, _O.eta, dims)
+    distance = field_view(out, _O.distance, dims)
+    theta_dot = field_view(out, _O.theta_dot, dims)
+    sigma_speed = field_view(out, _O.sigma_speed, dims)
     for i in range(3):
         a = 0.0
         b = 0.0
@@ -179,16 +206,12 @@ def tfl_law(
                 Jh[3 + k, j] = J[3 + k, j]
 
     # Virtual inputs (3.57), (3.59) and the drift Ĵ̇q̇ = L̇[ẏ; ω] + L J̇q̇.
-    a0e, a1e, a0x, a1x, a0r, a1r, k0, k1 = (
-        gains[0],
-        gains[1],
-        gains[2],
-        gains[3],
-        gains[4],
-        gains[5],
-        gains[6],
-        gains[7],
-    )
+    a_eta = field_view(gains, _G.a_eta, (n,))  # [a₀, a₁] of (A.1)
+    a_xi = field_view(gains, _G.a_xi, (n,))
+    a_r = field_view(gains, _G.a_r, (n,))
+    k_null = field_view(gains, _G.k_null, (n,))  # [K₀, K₁] of (3.53)
+    a0e, a1e, a0x, a1x = a_eta[0], a_eta[1], a_xi[0], a_xi[1]
+    a0r, a1r, k0, k1 = a_r[0], a_r[1], k_null[0], k_null[1]
     v[0] = eta1_dd - a1e * (eta2 - eta2_d) - a0e * (eta1 - eta1_d)
     v[1] = -a1x * xi2 - a0x * xi1
     v[2] = -a1x * xi4 - a0x * xi3
@@ -272,8 +295,8 @@ def tfl_law(
             a += M[i, j] * ddq[j]
         tau[i] = a
 
-    scal[0] = eta1
-    scal[1] = eta2
-    scal[2] = math.sqrt(ddist)
-    scal[3] = thdot
-    scal[4] = n1
+    eta[0] = eta1
+    eta[1] = eta2
+    distance[0] = math.sqrt(ddist)
+    theta_dot[0] = thdot
+    sigma_speed[0] = n1

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ropewind.control._pf_step import buffer_layout, pf_step
-from ropewind.control._tfl_kernel import out_layout
+from ropewind.control._pf_step import PF_BUFFER, STEP_RESULT, pf_step
+from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT
 from ropewind.control.poles import pd_gains
 from ropewind.control.reference import JointReference
 from ropewind.exceptions import InvalidInputError
@@ -139,10 +139,6 @@ class PathFollowingController:
         self._a_xi = pd_gains(gains.pole_transversal)
         self._a_r = pd_gains(gains.pole_rotational)
         n = robot.dof
-        params = np.array(  # tfl_law's params
-            [*self._a_eta, *self._a_xi, *self._a_r, gains.nullspace_k0, gains.nullspace_k1,
-             *self.added_inertia]
-        )  # fmt: skip
         ref = self.reference or JointReference(
             np.array([0.0, 1.0]), np.vstack([q_ref, q_ref]), float("nan"), float("nan"), 0.0
         )
@@ -150,30 +146,34 @@ class PathFollowingController:
         table[0] = ref.q
         table[1, :-1] = ref.slopes
         self._ref = table
-        # State and outputs in one buffer (control/_pf_step.py: buffer_layout), the public
+        # State and outputs in one buffer (control/_pf_step.py: PF_BUFFER), the public
         # signals are views into it; the step fills it in one compiled call (pf_step).
-        lay = buffer_layout(m, n)
-        buf = np.zeros(lay["out"].stop)
+        buf = PF_BUFFER.zeros(m=m, n=n)
         self._buf = buf
-        G = buf[lay["G"]].reshape(8, 3)  # PT frame, its ϑ-derivative, e_r, ω_d
-        self.e_r = G[6]
-        self.omega_d = G[7]  # desired angular velocity (feed-forward), base frame
-        self.spool_axis = buf[lay["B"]]
-        self.spool_axis_desired = buf[lay["B_d"]]
-        self._B_d_prev = buf[lay["B_d_prev"]]
-        self._result = buf[lay["result"]]  # ϑ*, α, feasible, distance of the step
-        buf[lay["config"]] = (1.0 / self.dt, 1.0 if self.orientation_feedforward else 0.0)
-        buf[lay["params"]] = params
-        self._out = buf[lay["out"]]
-        ol = out_layout(m, n)
-        self._Jh = self._out[ol["Jh"]].reshape(m, n)  # Ĵ = L J (3.41)
-        self.task_jacobian = self._Jh
-        self.v = self._out[ol["v"]]  # virtual input (3.51)
-        self.drift = self._out[ol["drift"]]  # Ĵ̇q̇
-        self.xi = self._out[ol["xi"]]
-        self.tau = self._out[ol["tau"]]
-        self._scal = self._out[ol["scal"]]  # η₁, η₂, d, ϑ̇*, ‖σ′(ϑ*)‖
-        self.eta = self._scal[0:2]
+        lay = PF_BUFFER.views(buf, m=m, n=n)
+        frame = PATH_FRAME.views(lay.path_frame)  # PT frame, its ϑ-derivative, e_r, ω_d
+        self.e_r = frame.e_r
+        self.omega_d = frame.omega_d  # desired angular velocity (feed-forward), base frame
+        self.spool_axis = lay.B
+        self.spool_axis_desired = lay.B_d
+        self._B_d_prev = lay.B_d_prev
+        self._result = lay.result  # ϑ*, α, feasible, distance of the step (STEP_RESULT)
+        lay.inv_dt[0] = 1.0 / self.dt
+        lay.feedforward[0] = 1.0 if self.orientation_feedforward else 0.0
+        gv = TFL_GAINS.views(lay.gains, n=n)
+        gv.a_eta[:] = self._a_eta
+        gv.a_xi[:] = self._a_xi
+        gv.a_r[:] = self._a_r
+        gv.k_null[:] = (gains.nullspace_k0, gains.nullspace_k1)
+        gv.added_inertia[:] = self.added_inertia
+        out = TFL_OUT.views(lay.out, m=m, n=n)
+        self._law = out
+        self.task_jacobian = out.task_jacobian  # Ĵ = L J (3.41)
+        self.v = out.v  # virtual input (3.51)
+        self.drift = out.drift  # Ĵ̇q̇
+        self.xi = out.xi
+        self.tau = out.tau
+        self.eta = out.eta
         self.theta_star = 0.0
         self.alpha = 0.0
         self.feasible = True
@@ -199,8 +199,11 @@ class PathFollowingController:
     def signal_view(self, name: str) -> np.ndarray:
         """A view (1,) of a scalar signal of the last step in :attr:`buffer`: ``"theta_star"``,
         ``"alpha"``, ``"feasible"`` (1.0 or 0.0) or ``"distance"`` [m]."""
-        i = ("theta_star", "alpha", "feasible", "distance").index(name)
-        return self._result[i : i + 1]
+        if name not in STEP_RESULT.fields:
+            raise InvalidInputError(
+                f"signal_view: no scalar signal {name!r}; allowed: {list(STEP_RESULT.fields)}"
+            )
+        return getattr(STEP_RESULT.views(self._result), name)
 
     def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Initialise the projection by global search (§4.6.2) and the spool generator.
@@ -219,9 +222,9 @@ class PathFollowingController:
         # η₁ starts exact (3.25); each step adds the trapezoidal increment (tfl_law), which
         # also needs ‖σ′‖ of the previous step.
         self.eta[0] = self.curve.arc_length(res.theta_star)
-        self._scal[3] = 0.0  # ϑ̇* of "the previous step" (the rope-plane law's σ′ϑ̇*): at rest
+        self._law.theta_dot[0] = 0.0  # ϑ̇* of "the previous step" (rope-plane law's σ′ϑ̇*): rest
         s1 = self.curve.derivatives(res.theta_star)[1]
-        self._scal[4] = math.sqrt(float(s1 @ s1))
+        self._law.sigma_speed[0] = math.sqrt(float(s1 @ s1))
 
     def step(
         self,
