@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ropewind.frames import FrenetSerretGenerator, ParallelTransportFrame, frenet_serret
+from ropewind.frames import FrenetSerretGenerator, ParallelTransportFrame
 from ropewind.frames.frenet_serret import fs_step
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.path import Projector
@@ -67,10 +67,4 @@ def test_fs_compiled_step_equals_interpreted_source_with_history(shipped_path, m
     if max_rate is not None:
         assert a.n_fast > 0 and a.n_limited > 0
     np.testing.assert_array_equal(np.array(Ra).reshape(3, 3), a.frame)
-    # the batch function (public API, curve evaluated per sample) over the same theta*
-    batch = frenet_serret(S, np.maximum.accumulate(thetas[:3000]), max_rate_rad_s=max_rate)
-    b = FrenetSerretGenerator(S, max_rate_rad_s=max_rate)
-    b.reset(float(thetas[0]))
-    th_mono = np.maximum.accumulate(thetas[:3000])
-    for k in range(1, th_mono.size):
-        np.testing.assert_allclose(b.step(float(th_mono[k])), batch[k], atol=TOL_SAME, rtol=0)
+    # (the batch function frenet_serret runs its own dense run: tests/frames/test_frenet_batch.py)

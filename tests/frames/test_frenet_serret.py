@@ -202,15 +202,6 @@ def test_printed_sign_of_eq_4_9_diverges_and_fixed_sign_converges(
         assert _integrate_thesis(q_a, q_b, 5.0, +1.0) > max(phi0, 3.0)
 
 
-def test_batch_is_the_generator_run() -> None:
-    th = np.sort(np.random.default_rng(3).uniform(0.0, 1.0, 300))
-    F = frenet_serret(CURVES["jump"], th, k_q=3.0, dt=0.01)
-    gen = FrenetSerretGenerator(CURVES["jump"], k_q=3.0, dt=0.01)
-    np.testing.assert_array_equal(F[0], gen.reset(th[0]))
-    for R, t in zip(F[1:], th[1:], strict=True):
-        np.testing.assert_array_equal(R, gen.step(t))
-
-
 def test_reset_clears_history() -> None:
     gen = FrenetSerretGenerator(CURVES["jump"])
     gen.reset(0.45)

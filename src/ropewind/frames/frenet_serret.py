@@ -6,8 +6,10 @@ Column order of every frame matrix: ``(T, N, B)`` - unit tangent, principal norm
 The raw frame (Eq. 4.2a, 4.6, 4.2c) is undefined on straight pieces and flips at inflection
 points, and the osculating plane can jump. The repairs depend on the history, so the frame is
 produced by a stateful :class:`FrenetSerretGenerator` stepped along theta* (the controller calls
-:meth:`~FrenetSerretGenerator.step` once per sample); :func:`frenet_serret` is the same generator
-run over an array of parameters.
+:meth:`~FrenetSerretGenerator.step` once per sample). :func:`frenet_serret` gives the frames at
+any array of parameters: it runs the generator densely (``dt`` apart at a path speed, as the
+controller does) and reports the frames at the requested parameters, so the result does not
+depend on how the parameters are spaced.
 
 Repairs (thresholds in :class:`FrenetSerretParams`):
 
@@ -26,7 +28,7 @@ Repairs (thresholds in :class:`FrenetSerretParams`):
 3. **Smooth** jumps of the osculating plane by quaternion integration (Eq. 4.7-4.11). A *jump*
    is a step in which the repaired raw frame rotates by more than ``jump_angle_rad`` (default
    0.05 rad: at 1 kHz this is a frame rate of 50 rad/s, far above the ~1 rad/s of smooth winding
-   paths; for a coarse batch, choose it from the sample spacing). At a jump the output frame
+   paths). At a jump the output frame
    stays where it was, and the error quaternion ``Delta Q = Q_a (x) Q_b^{-1}`` between the output
    (Q_a) and the raw frame (Q_b) (Eq. 4.7) is driven to the identity by ``omega = -k_q
    Delta eps`` (Eq. 4.9, **sign fixed**, see below), ``Qdot = 1/2 {0, omega} (x) Q_a`` (4.10),
@@ -67,11 +69,19 @@ from ropewind.frames._common import (
 )
 from ropewind.rotations import quat_from_matrix_f, quat_multiply_f, quat_to_matrix_f
 
-__all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret"]
+__all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret", "DEFAULT_PATH_SPEED_M_S"]
 
 #: Below this error-quaternion vector norm the smoothing transient is over (angle < 2e-10 rad)
 #: and the output snaps to the raw frame.
 _SMOOTHING_DONE = 1e-10
+
+#: Path speed [m/s] of the dense run behind :func:`frenet_serret`: the default scenario's maximum
+#: path speed ``motion.v_max_m_s`` (kept equal by ``tests/frames/test_frenet_batch.py``), the
+#: speed at which the controller steps the generator on most of the path.
+DEFAULT_PATH_SPEED_M_S = 0.07
+#: Most generator steps one :func:`frenet_serret` call runs (about 20 s of Python at ~2 us/step);
+#: beyond it the call refuses instead of running for minutes.
+MAX_DENSE_STEPS = 10_000_000
 
 # ---------------------------------------------------------------------------------------------
 # compiled kernels: the generator step (raw frame, hold, flip, smoothing, rate limit)
@@ -254,6 +264,25 @@ def fs_step(st, d):  # pragma: no cover - compiled
             st[_NLIMITED] += 1.0
     _fs_store(st, _R, quat_to_matrix_f(ow, ox, oy, oz))
     st[_E], st[_E + 1], st[_E + 2], st[_E + 3] = w, x, y, z
+
+
+@njit(cache=True, nogil=True)
+def fs_fraction_step(st, d, f, side):  # pragma: no cover - compiled
+    """A step of ``f`` (in (0, 1]) sampling times from the state ``st`` into its copy ``side``.
+
+    For the frame of a dense run at a parameter between two of its samples: the per-step
+    quantities of the repairs scale with the time of the step (smoothing ``k_q f dt / 2``,
+    jump angle ``f jump_angle_rad``, rate bound ``f max_rate dt``); the geometric ones (hold,
+    flip) do not. ``st`` is left unchanged; the output frame is ``side[FS_FRAME:FS_FRAME + 9]``.
+    """
+    for i in range(st.size):
+        side[i] = st[i]
+    side[_HALF_KDT] = f * st[_HALF_KDT]
+    side[_COS_HALF_JUMP] = math.cos(f * math.acos(st[_COS_HALF_JUMP]))
+    a = f * st[_MAX_ANGLE]
+    side[_MAX_ANGLE] = a
+    side[_CHORD2] = 4.0 * math.sin(0.5 * a) ** 2
+    fs_step(side, d)
 
 
 @dataclass(frozen=True)
@@ -527,44 +556,95 @@ class FrenetSerretGenerator:
 def frenet_serret(
     curve: Any,
     thetas: Any,
-    k_q: float = 5.0,
-    dt: float = 0.001,
-    *,
-    min_curvature: float | None = None,
-    flip_threshold: float = math.sqrt(2.0),
-    jump_angle_rad: float = 0.05,
-    max_rate_rad_s: float | None = None,
     params: FrenetSerretParams | None = None,
+    *,
+    speed_m_s: float = DEFAULT_PATH_SPEED_M_S,
+    **options: Any,
 ) -> np.ndarray:
-    """Repaired Frenet-Serret frames over a sample array (batch form).
+    """Repaired Frenet-Serret frames at given parameters (batch form), on any sampling.
 
-    Runs :class:`FrenetSerretGenerator` over ``thetas``: ``reset(thetas[0])`` then ``step`` for
-    each further entry, the samples being ``dt`` apart in time. The repairs depend on the
-    sampling (they compare consecutive samples), so pass the controller's sequence of theta* to
-    reproduce what the controller sees.
+    The repairs are stateful and their thresholds are per controller step (a jump is a turn of
+    more than ``jump_angle_rad`` in one ``dt``, smoothing decays with ``k_q`` per second, the
+    rate bound is per second), so stepping the generator over a coarse ``thetas`` would treat
+    samples far apart as ``dt`` apart and return other frames (on a helix with 161 samples,
+    every step counts as a jump and the frames end up flipped). Instead this runs the
+    generator as the controller does: ``reset(thetas[0])``, then steps ``dt`` apart while the
+    path point moves at ``speed_m_s`` (``theta_{j+1} = theta_j + speed_m_s dt /
+    |sigma'(theta_j)|``, the controller's ``theta* = eta_1 / |sigma'|`` at constant speed),
+    up to ``thetas[-1]``. The frame at a requested theta between two steps of that run is one
+    step of the fraction of ``dt`` from the step before (:func:`fs_fraction_step`). The
+    frame at a theta therefore depends on ``thetas[0]``, theta, the parameters and the speed,
+    never on the other entries of ``thetas``.
+
+    To reproduce a controller run sample by sample (its own theta* sequence), step a
+    :class:`FrenetSerretGenerator` with that sequence instead.
 
     Args:
-        curve: a Curve on [0, 1].
-        thetas: path parameters in [0, 1], shape (M,), non-decreasing.
-        k_q, dt, min_curvature, flip_threshold, jump_angle_rad, max_rate_rad_s, params: as for
-            :class:`FrenetSerretGenerator`.
+        curve: a Curve on [0, 1], regular (``sigma' != 0``) on ``[thetas[0], thetas[-1]]``.
+        thetas: path parameters in [0, 1], shape (M,), non-decreasing (any spacing).
+        params: the generator's parameters, or None to build them from ``options``.
+        speed_m_s: path speed of the dense run [m/s], > 0 (default: the default scenario's
+            ``v_max_m_s``).
+        **options: fields of :class:`FrenetSerretParams` (``k_q``, ``dt``, ``min_curvature``,
+            ``flip_threshold``, ``jump_angle_rad``, ``lookahead_samples``, ``max_rate_rad_s``)
+            when ``params`` is None.
 
     Returns:
         Frames, shape (M, 3, 3), columns (T, N, B).
+
+    Raises:
+        InvalidInputError: thetas not a non-decreasing array in [0, 1]; both ``params`` and
+            ``options``, or an unknown option; ``speed_m_s`` not > 0; the curve singular on the
+            way; more than :data:`MAX_DENSE_STEPS` steps needed.
     """
     th = check_thetas(thetas)
-    gen = FrenetSerretGenerator(
-        curve,
-        k_q,
-        dt,
-        min_curvature=min_curvature,
-        flip_threshold=flip_threshold,
-        jump_angle_rad=jump_angle_rad,
-        max_rate_rad_s=max_rate_rad_s,
-        params=params,
-    )
+    if not (isinstance(speed_m_s, int | float) and math.isfinite(speed_m_s) and speed_m_s > 0.0):
+        raise InvalidInputError(f"frenet_serret: speed_m_s must be > 0 [m/s], got {speed_m_s!r}")
+    if params is None:
+        try:
+            params = FrenetSerretParams(**options)
+        except TypeError as exc:
+            raise InvalidInputError(
+                f"frenet_serret: unknown option in {sorted(options)}; allowed: the fields of "
+                f"FrenetSerretParams ({', '.join(FrenetSerretParams.__dataclass_fields__)})"
+            ) from exc
+    elif options:
+        raise InvalidInputError(
+            f"frenet_serret: give either params or options, not both (options {sorted(options)})"
+        )
+    gen = FrenetSerretGenerator(curve, params=params)
+    step_s = speed_m_s * params.dt  # arc length per controller step [m]
     out = np.empty((th.size, 9))
-    out[0] = gen.reset(th[0]).ravel()
-    for k in range(1, th.size):
-        out[k] = gen.step_tuple(float(th[k]))
-    return out.reshape(-1, 3, 3)
+    st, side = gen.state, np.empty(FS_STATE_SIZE)
+    theta = float(th[0])
+    gen.reset(theta)
+    derivatives = curve.derivatives
+    d = as_derivs(derivatives(theta))
+    i, steps, thl = 0, 0, th.tolist()
+    while True:
+        s1x, s1y, s1z = d[1].tolist()
+        speed = math.sqrt(s1x * s1x + s1y * s1y + s1z * s1z)  # |sigma'| [m per unit theta]
+        if not speed > 0.0:
+            raise InvalidInputError(
+                f"frenet_serret: curve is singular at theta = {theta} (sigma' = 0)"
+            )
+        theta_next = theta + step_s / speed
+        while i < th.size and thl[i] < theta_next:
+            if thl[i] == theta:
+                out[i] = st[_R : _R + 9]
+            else:
+                f = (thl[i] - theta) / (theta_next - theta)
+                fs_fraction_step(st, as_derivs(derivatives(thl[i])), f, side)
+                out[i] = side[_R : _R + 9]
+            i += 1
+        if i == th.size:
+            return out.reshape(-1, 3, 3)
+        steps += 1
+        if steps > MAX_DENSE_STEPS:
+            raise InvalidInputError(
+                f"frenet_serret: the dense run from theta = {thl[0]} to {thl[-1]} needs more than "
+                f"{MAX_DENSE_STEPS} steps of speed_m_s * dt = {step_s} m; raise speed_m_s or dt"
+            )
+        theta = theta_next
+        d = as_derivs(derivatives(theta))
+        fs_step(st, d)
