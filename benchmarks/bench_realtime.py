@@ -32,7 +32,7 @@ from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from ropewind.plotting import _save, fig_timing  # noqa: E402
+from ropewind.plotting import fig_timing, save_figure  # noqa: E402
 from ropewind.rt.protocol import scenario_fingerprint  # noqa: E402
 from ropewind.rt.runner import SPIN_S, run_realtime  # noqa: E402
 from ropewind.rt.udp import UdpRobot  # noqa: E402
@@ -129,7 +129,7 @@ def main() -> int:
     print(srv_out.strip().splitlines()[-1])
     s = res.summary
     (out / "summary.json").write_text(json.dumps(s, indent=2, default=str))
-    _save(fig_timing(res), out / "timing.png", 110)
+    save_figure(fig_timing(res), out / "timing.png", 110)
 
     ref = simulate(sc, t_end_s=args.t_end).summary
 

@@ -23,6 +23,7 @@ __all__ = [
     "COMPARISON_FIGURES",
     "FRAME_LABELS",
     "save_all",
+    "save_figure",
     "save_comparison",
     "fig_distance",
     "fig_tangential",
@@ -528,7 +529,9 @@ def fig_timing(res, deadline_us: float | None = None):
     return fig
 
 
-def _save(fig, path: Path, dpi: int) -> Path:
+def save_figure(fig, path: Path, dpi: int) -> Path:
+    """Write ``fig`` to ``path`` (format from the suffix) at ``dpi`` [dots per inch] and close
+    it; tight layout first unless the figure opted out. Returns ``path``."""
     plt = _plt()
     if not getattr(fig, "_rw_no_tight", False):
         try:
@@ -563,7 +566,7 @@ def save_all(res, out_dir, robot=None, rods=None, dpi: int = 110, path_points=No
             fig._rw_no_tight = True
         else:
             fig = fn(res, robot) if needs_robot else fn(res)
-        paths.append(_save(fig, out / f"{name}.png", dpi))
+        paths.append(save_figure(fig, out / f"{name}.png", dpi))
     return paths
 
 
@@ -593,5 +596,5 @@ def save_comparison(
         if only is not None and name not in only:
             continue
         fig = fn(results, robot) if needs_robot else fn(results)
-        written[name] = _save(fig, out / f"{name}.png", dpi)
+        written[name] = save_figure(fig, out / f"{name}.png", dpi)
     return written

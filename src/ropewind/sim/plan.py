@@ -1,0 +1,241 @@
+"""The plan of a path before any simulation (``ropewind plan``): points, spline, spool vectors,
+reachability and the pre-flight check.
+
+:func:`plan_path` reads a teach-in recording (CSV header ``t,x,y,z``: time [s], TCP position [m];
+points are selected from it, thesis §4.4) or path points (``x,y,z`` [m]), builds the C³ quartic
+spline through the points, steps the spool vectors B (the frame's) and B_d (desired, §4.5.3)
+along the planned traversal at the run's timing, plans the joint reference by analytic IK along
+the whole path and, if it is reachable, runs the pre-flight check
+(:func:`ropewind.sim.preflight.check_plan`). It returns a :class:`PathPlan`: data, which the
+command line prints and draws, and whose :meth:`PathPlan.to_dict` is ``plan.json``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ropewind.exceptions import InvalidInputError, UnreachableError
+from ropewind.path import QuarticSpline
+from ropewind.path import teach as teach_mod
+from ropewind.sim.preflight import PreflightReport, check_plan
+from ropewind.sim.scenario import Scenario
+from ropewind.sim.setup import (
+    REFERENCE_SAMPLES,
+    PlannedTraversal,
+    plan_reference,
+    plan_traversal,
+    robot_for,
+)
+
+__all__ = ["PathPlan", "Unreachable", "csv_kind", "plan_path"]
+
+
+def csv_kind(path: str | os.PathLike) -> str:
+    """'teach' (header t,x,y,z) or 'points' (header x,y,z), from the first data line.
+
+    Raises:
+        InvalidInputError: no such file, an unreadable file, an empty file or another header.
+    """
+    path = Path(path)
+    try:
+        with path.open(encoding="utf-8") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if not line or line.startswith("#"):
+                    continue
+                header = line.replace(" ", "").lower()
+                if header == "t,x,y,z":
+                    return "teach"
+                if header == "x,y,z":
+                    return "points"
+                raise InvalidInputError(
+                    f"{path}: unknown CSV header {line!r}; expected 't,x,y,z' (a teach-in "
+                    "recording: time [s] and TCP position [m]) or 'x,y,z' (path points [m])"
+                )
+    except FileNotFoundError:
+        raise InvalidInputError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: cannot read the file: {exc}") from None
+    raise InvalidInputError(f"{path}: the file is empty; expected a header t,x,y,z or x,y,z")
+
+
+@dataclass(frozen=True)
+class Unreachable:
+    """Where the planned joint reference left the robot's reach.
+
+    Attributes:
+        sample_index: the reference sample (of ``samples``) that failed, or None.
+        samples: samples of the reference along ϑ [-].
+        theta: the path parameter ϑ of that sample [-], or None.
+        position: the unreachable position [m], shape (3,), or None.
+        reason: why (the IK's words).
+    """
+
+    sample_index: int | None
+    samples: int
+    theta: float | None
+    position: np.ndarray | None
+    reason: str
+
+
+@dataclass(frozen=True)
+class PathPlan:
+    """The plan of a path (:func:`plan_path`).
+
+    Attributes:
+        source: the CSV file.
+        kind: "teach" (a teach-in recording) or "points".
+        how: one line on where the points came from (samples, rate, tolerance, deviation).
+        scenario: the scenario the plan used (its frame, orientation, speed, rods).
+        points: the path points [m], shape (N, 3).
+        curve: the C³ quartic spline through them.
+        traversal: the planned traversal; ``traversal.spool`` holds ϑ, the spool position [m],
+            B and B_d per step.
+        arrows: the indices of the spool samples to draw, shape (n_arrows,).
+        reference_samples: samples of the planned joint reference along ϑ.
+        unreachable: where the reference left the reach, or None if reachable.
+        arm_angle_deg: the arm angle ψ of the reference [deg] (None if unreachable).
+        min_joint_limit_margin_deg: its smallest joint-limit margin, joints 1-6 [deg] (or None).
+        per_joint_min_margin_deg: the smallest margin per joint [deg], shape (7,) (or None).
+        preflight: the pre-flight report (None if unreachable: not run).
+    """
+
+    source: Path
+    kind: str
+    how: str
+    scenario: Scenario
+    points: np.ndarray
+    curve: QuarticSpline
+    traversal: PlannedTraversal
+    arrows: np.ndarray
+    reference_samples: int
+    unreachable: Unreachable | None = None
+    arm_angle_deg: float | None = None
+    min_joint_limit_margin_deg: float | None = None
+    per_joint_min_margin_deg: np.ndarray | None = None
+    preflight: PreflightReport | None = None
+
+    @property
+    def frame(self) -> str:
+        """The moving frame of the spool vectors, "fs" or "pt"."""
+        return self.scenario.orientation.frame
+
+    @property
+    def traversal_time_s(self) -> float:
+        """The path's length at the scenario's top path speed [s]."""
+        return self.scenario.motion.traversal_time_s(self.curve.length)
+
+    @property
+    def reachable(self) -> bool:
+        return self.unreachable is None
+
+    @property
+    def ok(self) -> bool:
+        """Reachable and every blocking pre-flight check passed (``ropewind plan`` exits 0)."""
+        return self.reachable and (self.preflight is None or self.preflight.ok)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``plan.json``: file, kind, frame, points, length and the reachability (with the
+        pre-flight report when reachable)."""
+        out: dict[str, Any] = {
+            "file": str(self.source),
+            "kind": self.kind,
+            "frame": self.frame,
+            "n_points": len(self.points),
+            "path_length_m": float(self.curve.length),
+        }
+        u = self.unreachable
+        if u is not None:
+            out.update(
+                reachable=False,
+                sample_index=u.sample_index,
+                samples=u.samples,
+                theta=u.theta,
+                position_m=None if u.position is None else u.position.tolist(),
+                reason=u.reason,
+            )
+            return out
+        out.update(
+            reachable=True,
+            arm_angle_deg=self.arm_angle_deg,
+            min_joint_limit_margin_deg=self.min_joint_limit_margin_deg,
+            per_joint_min_margin_deg=self.per_joint_min_margin_deg.tolist(),
+        )
+        if self.preflight is not None:
+            out["preflight"] = self.preflight.to_dict()
+        return out
+
+
+def _points(src: Path, kind: str, tolerance: float) -> tuple[np.ndarray, str]:
+    """The path points [m] of a CSV of ``kind`` and one line on where they came from."""
+    if kind == "points":
+        pts = teach_mod.load_points_csv(src)
+        return pts, f"points file: {len(pts)} points"
+    rec = teach_mod.load_teach_csv(src)
+    sel = teach_mod.select_points(rec, tolerance=tolerance)
+    pts = np.asarray(sel.points)
+    how = (
+        f"teach-in recording: {rec.n_samples} samples over {rec.duration:.1f} s at "
+        f"{rec.sample_rate:.0f} Hz -> {len(pts)} points selected (tolerance {tolerance * 1e3:.1f} "
+        f"mm, spline within {sel.max_deviation * 1e3:.2f} mm of the smoothed recording)"
+    )
+    return pts, how
+
+
+def plan_path(
+    csv_path: str | os.PathLike,
+    scenario: Scenario,
+    tolerance_m: float | None = None,
+    n_arrows: int = 24,
+) -> PathPlan:
+    """Plan the path of a teach-in or points CSV with the robot, rods, orientation, speed and
+    sampling time of ``scenario`` (its own path is ignored).
+
+    Args:
+        csv_path: the CSV: header ``t,x,y,z`` (teach-in recording [s, m]) or ``x,y,z`` [m].
+        scenario: the scenario (its frame is the frame of the spool vectors).
+        tolerance_m: the teach-in point-selection tolerance [m]; None: the scenario's
+            ``path.select_tolerance_m``.
+        n_arrows: spool samples to draw along the path (:attr:`PathPlan.arrows`).
+
+    Returns:
+        The :class:`PathPlan`; an unreachable path is a plan with ``unreachable`` set.
+
+    Raises:
+        InvalidInputError: an unreadable CSV, a bad header or row, too few points.
+    """
+    src = Path(csv_path)
+    kind = csv_kind(src)
+    sc = scenario
+    tol = tolerance_m if tolerance_m is not None else sc.path.select_tolerance_m
+    pts, how = _points(src, kind, tol)
+    curve = QuarticSpline(pts)
+    # Spool vectors as the controller will see them: stepped at dt along the planned traversal
+    # (the timing matters for FS and for the rope model of the rope-plane law).
+    traversal = plan_traversal(sc, curve)
+    arrows = np.linspace(0, traversal.spool.theta.size - 1, n_arrows).astype(int)
+    common = dict(source=src, kind=kind, how=how, scenario=sc, points=pts, curve=curve,
+                  traversal=traversal, arrows=arrows, reference_samples=REFERENCE_SAMPLES)  # fmt: skip
+    robot = robot_for(sc)
+    try:
+        ref = plan_reference(sc, robot, curve, traversal)
+    except UnreachableError as e:
+        k = e.point_index
+        theta = None if k is None else k / (REFERENCE_SAMPLES - 1)
+        pos = None if e.position is None else np.asarray(e.position)
+        if pos is None and theta is not None:
+            pos = curve(theta)
+        return PathPlan(**common, unreachable=Unreachable(k, REFERENCE_SAMPLES, theta, pos, e.reason))
+    margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
+    return PathPlan(
+        **common,
+        arm_angle_deg=float(np.degrees(ref.psi)),
+        min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
+        per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
+        preflight=check_plan(sc, robot, curve, ref, traversal),
+    )
