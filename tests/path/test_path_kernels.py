@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ropewind.path import Projector, QuarticSpline
-from ropewind.path.spline import spline_eval
+from ropewind.path.spline_table import spline_eval
 
 TOL_SAME = 1e-12
 SPEED_M_S = 0.07

@@ -25,7 +25,7 @@ from numba import njit
 
 from ropewind.exceptions import InvalidInputError, ProjectionError
 from ropewind.path.curve import Curve
-from ropewind.path.spline import QuarticSpline, spline_eval
+from ropewind.path.spline_table import TabulatedCurve, spline_eval
 
 __all__ = [
     "ProjectionResult",
@@ -347,7 +347,7 @@ class Projector:
         if not alpha_max <= 1.0:
             raise InvalidInputError(f"alpha_max must be <= 1, got {alpha_max!r}")
         self.alpha_max = float(alpha_max)
-        self._table = curve.kernel_table if isinstance(curve, QuarticSpline) else None
+        self._table = curve.kernel_table if isinstance(curve, TabulatedCurve) else None
         self._kernel_table = self._table if self._table is not None else _NO_TABLE
         self._w = self._work()  # the step's work array; holds the state's derivs buffer
         self._wp = self._work()  # the work array of project()

@@ -35,26 +35,25 @@ Construction (see also ``docs/path.md``):
 
 The 4th derivative is piecewise constant and jumps at the breakpoints (a genuine quartic spline).
 Evaluation uses a per-segment coefficient table and Horner's scheme in one compiled kernel
-(:func:`spline_eval`, numba): ``derivatives(theta)``, ``__call__`` (a loop over the kernel) and the
-projection's Newton iteration (:mod:`ropewind.path.projection`) all evaluate the curve through it.
+(:func:`~ropewind.path.spline_table.spline_eval`, numba, in :mod:`ropewind.path.spline_table`
+below both this module and the projection): ``derivatives(theta)``, ``__call__`` (a loop over
+the kernel) and the projection's Newton iteration (:mod:`ropewind.path.projection`) all
+evaluate the curve through it.
 """
 
 from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.path.curve import as_theta, check_order
-
-if TYPE_CHECKING:
-    from ropewind.path.projection import ProjectionResult
+from ropewind.path.projection import ProjectionResult, Projector
+from ropewind.path.spline_table import TabulatedCurve, spline_eval, spline_eval_many, spline_table
 
 __all__ = ["QuarticSpline", "MIN_POINTS", "MIN_POINT_DISTANCE_M", "REGULARITY_RTOL"]
 
@@ -64,60 +63,6 @@ REGULARITY_RTOL = 1e-3  # reject if min ||sigma'|| < REGULARITY_RTOL * length (E
 _GL_NODES = 16
 _GL_RTOL = 1e-14
 _FACT = (1.0, 1.0, 2.0, 6.0, 24.0)
-#: columns of a row of the kernel table: b_s, then per coordinate the 11 Horner coefficients
-TABLE_COLUMNS = 34
-
-
-# ---------------------------------------------------------------------------------------------
-# compiled kernels: the only evaluation of the spline polynomials
-# ---------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
-def spline_segment(table, theta):  # pragma: no cover - compiled
-    """Segment index s of theta: ``bisect_right`` over the inner breakpoints ``table[1:, 0]``.
-
-    The end segments extend to -inf / +inf (a theta outside [0, 1] extrapolates).
-    """
-    lo = 0
-    hi = table.shape[0] - 1
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if theta < table[mid + 1, 0]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
-
-
-@njit(cache=True, nogil=True)
-def spline_eval(table, theta, out):  # pragma: no cover - compiled
-    """Rows sigma, sigma', sigma'', sigma''' at theta into ``out`` (float64 (4, 3)), Horner.
-
-    ``table`` is :attr:`QuarticSpline.kernel_table`: row s = ``(b_s, then per coordinate
-    d0, d1, d2, d3, d4, 2 d2, 3 d3, 4 d4, 6 d3, 12 d4, 24 d4)`` (Eq. 3.65 in u = theta - b_s).
-    """
-    s = spline_segment(table, theta)
-    u = theta - table[s, 0]
-    for i in range(3):
-        k = 1 + 11 * i
-        c1 = table[s, k + 1]
-        c2b = table[s, k + 5]
-        c3c = table[s, k + 8]
-        out[0, i] = table[s, k] + u * (
-            c1 + u * (table[s, k + 2] + u * (table[s, k + 3] + u * table[s, k + 4]))
-        )
-        out[1, i] = c1 + u * (c2b + u * (table[s, k + 6] + u * table[s, k + 7]))
-        out[2, i] = c2b + u * (c3c + u * table[s, k + 9])
-        out[3, i] = c3c + u * table[s, k + 10]
-
-
-@njit(cache=True, nogil=True)
-def _spline_eval_many(table, thetas, order, out):  # pragma: no cover - compiled
-    """Batch form: the derivative ``order`` (0..3) at every theta into ``out`` (M, 3)."""
-    d = np.empty((4, 3))
-    for k in range(thetas.shape[0]):
-        spline_eval(table, thetas[k], d)
-        for i in range(3):
-            out[k, i] = d[order, i]
 
 
 def _falling(j: int, k: int) -> float:
@@ -210,7 +155,7 @@ def _solve_coefficients(pts: np.ndarray, theta: np.ndarray, breaks: np.ndarray) 
     return z.reshape(m, 5, 3)
 
 
-class QuarticSpline:
+class QuarticSpline(TabulatedCurve):
     """C³ quartic spline through taught points, theta in [0, 1] (Eq. 3.64-3.67).
 
     Chord-length parametrisation normalised to [0, 1], polynomial breakpoints midway between
@@ -257,7 +202,7 @@ class QuarticSpline:
         self._m = m
         self._inner = breaks[1:-1].tolist()
         self._kl = breaks.tolist()
-        self._build_table()
+        self._table = spline_table(coef, breaks)
         self._init_arc_length()
         self._check_regular()
         self._projector = None
@@ -314,7 +259,7 @@ class QuarticSpline:
 
     def _eval(self, arr: np.ndarray, order: int) -> np.ndarray:
         out = np.empty((arr.size, 3))
-        _spline_eval_many(self._table, np.ascontiguousarray(arr, dtype=float), order, out)
+        spline_eval_many(self._table, np.ascontiguousarray(arr, dtype=float), order, out)
         return out
 
     def fourth_derivative(self, theta: float | np.ndarray) -> np.ndarray:
@@ -325,32 +270,6 @@ class QuarticSpline:
         arr, scalar = as_theta(theta)
         out = 24.0 * self._coef[self._segment(arr), 4]
         return out[0] if scalar else out
-
-    def _build_table(self) -> None:
-        """The float table of the compiled kernel :func:`spline_eval`, shape (N-2, 34).
-
-        Row s: ``(b_s, then per coordinate i = x, y, z the Horner coefficients d0, d1, d2, d3,
-        d4, 2 d2, 3 d3, 4 d4, 6 d3, 12 d4, 24 d4)`` of Eq. (3.65) in u = theta - b_s.
-        """
-        c = self._coef
-        table = np.empty((self._m, TABLE_COLUMNS))
-        table[:, 0] = self._breaks[:-1]
-        for i in range(3):
-            k = 1 + 11 * i
-            table[:, k : k + 5] = c[:, :, i]
-            table[:, k + 5] = 2.0 * c[:, 2, i]
-            table[:, k + 6] = 3.0 * c[:, 3, i]
-            table[:, k + 7] = 4.0 * c[:, 4, i]
-            table[:, k + 8] = 6.0 * c[:, 3, i]
-            table[:, k + 9] = 12.0 * c[:, 4, i]
-            table[:, k + 10] = 24.0 * c[:, 4, i]
-        table.setflags(write=False)
-        self._table = table
-
-    @property
-    def kernel_table(self) -> np.ndarray:
-        """Read-only coefficient table of the compiled evaluation kernel, shape (N-2, 34)."""
-        return self._table
 
     def derivatives(self, theta: float) -> np.ndarray:
         """Hot path: rows sigma, sigma', sigma'', sigma''' at one theta, shape (4, 3) [m].
@@ -528,8 +447,6 @@ class QuarticSpline:
             a :class:`~ropewind.path.projection.ProjectionResult`.
         """
         if self._projector is None:
-            from ropewind.path.projection import Projector
-
             self._projector = Projector(self)
         y = np.asarray(y, dtype=float)
         if y.shape != (3,) or not np.all(np.isfinite(y)):
