@@ -64,24 +64,50 @@ def _positive_float(text: str) -> float:
     return x
 
 
-def _port(text: str) -> int:
-    try:
-        p = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 < p < 65536:
-        raise argparse.ArgumentTypeError(f"must lie in 1..65535, got {p}")
-    return p
-
-
-def _jobs(text: str) -> int:
+def _integer(text: str, low: int, high: int | None = None) -> int:
+    """``text`` as an integer in low..high (no upper bound if None), else a usage error."""
     try:
         n = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    if high is not None and not low <= n <= high:
+        raise argparse.ArgumentTypeError(f"must lie in {low}..{high}, got {n}")
+    if n < low:
+        raise argparse.ArgumentTypeError(f"must be >= {low}, got {n}")
     return n
+
+
+def _port(text: str) -> int:
+    """A UDP or TCP port, 1..65535."""
+    return _integer(text, 1, 65535)
+
+
+def _jobs(text: str) -> int:
+    """A number of worker processes, >= 1."""
+    return _integer(text, 1)
+
+
+def _command(sub, name: str, help: str, description: str) -> argparse.ArgumentParser:
+    """A sub-command with its one-line help and its description (kept as laid out)."""
+    return sub.add_parser(name, help=help, description=description, formatter_class=_Formatter)
+
+
+def _add_out(s: argparse.ArgumentParser, default: str, what: str) -> None:
+    """--out DIR: the folder a command writes, created."""
+    s.add_argument(
+        "--out", default=default, metavar="DIR", help=f"{what}, created (default: ./{default})"
+    )
+
+
+def _add_frame(s: argparse.ArgumentParser, help: str, both: bool = False) -> None:
+    """--frame fs|pt (|both): the moving frame of the spool orientation."""
+    choices = ["fs", "pt", "both"] if both else ["fs", "pt"]
+    s.add_argument("--frame", choices=choices, default=None, help=help)
+
+
+def _add_duration(s: argparse.ArgumentParser, help: str) -> None:
+    """--duration S: stop a server after this long."""
+    s.add_argument("--duration", type=_positive_float, default=None, metavar="S", help=help)
 
 
 def _add_scenario_file_args(s: argparse.ArgumentParser) -> None:
@@ -146,11 +172,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    r = sub.add_parser(
+    r = _command(
+        sub,
         "run",
-        help="simulate FS and PT side by side and write a report folder",
-        formatter_class=_Formatter,
-        description="Simulate the scenario with both moving frames, Frenet-Serret (FS) and "
+        "simulate FS and PT side by side and write a report folder",
+        "Simulate the scenario with both moving frames, Frenet-Serret (FS) and "
         "parallel transport (PT), in parallel processes where cores allow, and write:\n"
         "  DIR/report.html   self-contained report (opens offline): FS vs PT table with "
         "pass/fail,\n                    scenario, 3D animation, figures of thesis Fig. "
@@ -164,12 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(incomplete: the checks that ran passed, the rope was not checked).",
     )
     _add_scenario_args(r)
-    r.add_argument(
-        "--out",
-        default="ropewind-out",
-        metavar="DIR",
-        help="report folder, created (default: ./ropewind-out)",
-    )
+    _add_out(r, "ropewind-out", "report folder")
     r.add_argument(
         "--jobs",
         type=_jobs,
@@ -180,11 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_animation_frames(r)
 
-    s = sub.add_parser(
+    s = _command(
+        sub,
         "simulate",
-        help="simulate a winding in closed loop",
-        formatter_class=_Formatter,
-        description="Simulate one winding in closed loop and write the log (log.rwlog, format: "
+        "simulate a winding in closed loop",
+        "Simulate one winding in closed loop and write the log (log.rwlog, format: "
         "docs/log_format.md), the figures of thesis Fig. 4.9-4.17, 4.25, 4.26 (figures/*.png) "
         "and summary.json (with the verdict: 'verdict', 'wound_all', 'checks'). Exit code 0 "
         "if every run completed, every check passed and every rod is wound; 1 if a run aborted "
@@ -192,25 +213,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--t-end (incomplete: the checks that ran passed, the rope was not checked).",
     )
     _add_scenario_args(s)
-    s.add_argument(
-        "--frame",
-        choices=["fs", "pt", "both"],
-        default=None,
-        help="moving frame for the spool orientation: fs (Frenet-Serret), pt "
+    _add_frame(
+        s,
+        "moving frame for the spool orientation: fs (Frenet-Serret), pt "
         "(parallel transport) or both (one sub-folder each); default: the scenario's",
+        both=True,
     )
-    s.add_argument(
-        "--out",
-        default="ropewind-out",
-        metavar="DIR",
-        help="output folder, created (default: ./ropewind-out)",
-    )
+    _add_out(s, "ropewind-out", "output folder")
 
-    ex = sub.add_parser(
+    ex = _command(
+        sub,
         "execute",
-        help="run a winding against a robot at 1 kHz",
-        formatter_class=_Formatter,
-        description="Run the winding against a robot at the wall clock, 1 kHz: the same "
+        "run a winding against a robot at 1 kHz",
+        "Run the winding against a robot at the wall clock, 1 kHz: the same "
         "controller, supervisor and pre-flight as 'simulate', in a real-time loop (absolute-"
         "time scheduling, deadline statistics). --robot udp://HOST:PORT connects to "
         "'ropewind sim-server' or to a bridge to a real arm that speaks docs/protocol.md; "
@@ -232,25 +247,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="URL",
         help="udp://HOST:PORT or sim (default: udp://127.0.0.1:30200)",
     )
-    ex.add_argument(
-        "--frame",
-        choices=["fs", "pt"],
-        default=None,
-        help="moving frame for the spool orientation (default: the scenario's)",
+    _add_frame(
+        ex,
+        "moving frame for the spool orientation (default: the scenario's)",
     )
-    ex.add_argument(
-        "--out",
-        default="ropewind-execute",
-        metavar="DIR",
-        help="output folder, created (default: ./ropewind-execute)",
-    )
+    _add_out(ex, "ropewind-execute", "output folder")
     _add_animation_frames(ex)
 
-    sv = sub.add_parser(
+    sv = _command(
+        sub,
         "sim-server",
-        help="serve the simulated robot over UDP",
-        formatter_class=_Formatter,
-        description="Serve the scenario's simulated cell (arm, spool motor, rope, faults) as "
+        "serve the simulated robot over UDP",
+        "Serve the scenario's simulated cell (arm, spool motor, rope, faults) as "
         "a robot over UDP at 1 kHz (protocol: docs/protocol.md), one client at a time. It "
         "steps when the command for its newest state arrives, by itself with the last "
         "command when a command is late, and falls back to damped gravity compensation "
@@ -259,11 +267,9 @@ def build_parser() -> argparse.ArgumentParser:
         "another address. Stops on Ctrl-C or SIGTERM.",
     )
     _add_scenario_file_args(sv)
-    sv.add_argument(
-        "--frame",
-        choices=["fs", "pt"],
-        default=None,
-        help="frame of the scenario's initial configuration (clients normally reset it) "
+    _add_frame(
+        sv,
+        "frame of the scenario's initial configuration (clients normally reset it) "
         "(default: the scenario's)",
     )
     sv.add_argument(
@@ -299,19 +305,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="write a server log (t, mode, q, dq, applied torque per period) (default: none)",
     )
-    sv.add_argument(
-        "--duration",
-        type=_positive_float,
-        default=None,
-        metavar="S",
-        help="stop after this long [s] (default: until Ctrl-C or SIGTERM)",
-    )
+    _add_duration(sv, "stop after this long [s] (default: until Ctrl-C or SIGTERM)")
 
-    pl = sub.add_parser(
+    pl = _command(
+        sub,
         "plan",
-        help="check a teach-in or points CSV before any simulation",
-        formatter_class=_Formatter,
-        description="Check a path before any simulation. The CSV kind is detected by its "
+        "check a teach-in or points CSV before any simulation",
+        "Check a path before any simulation. The CSV kind is detected by its "
         "header: 't,x,y,z' is a teach-in recording [s, m] (points are selected from it, thesis "
         "§4.4), 'x,y,z' are path points [m]. Builds the C3 quartic spline, computes the spool "
         "vectors B (frame) and B_d (desired, §4.5.3) along it, and plans the joint reference "
@@ -321,11 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
         "input.",
     )
     pl.add_argument("csv", metavar="TEACH.csv|POINTS.csv", help="teach-in or points CSV file")
-    pl.add_argument(
-        "--frame",
-        choices=["fs", "pt"],
-        default=None,
-        help="moving frame of the spool vectors: fs (Frenet-Serret) or pt (parallel "
+    _add_frame(
+        pl,
+        "moving frame of the spool vectors: fs (Frenet-Serret) or pt (parallel "
         "transport); default: the scenario's (fs)",
     )
     pl.add_argument(
@@ -350,18 +348,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="number of spool vectors drawn along the path (default: 24)",
     )
-    pl.add_argument(
-        "--out",
-        default="ropewind-plan",
-        metavar="DIR",
-        help="output folder, created (default: ./ropewind-plan)",
-    )
+    _add_out(pl, "ropewind-plan", "output folder")
 
-    v = sub.add_parser(
+    v = _command(
+        sub,
         "view",
-        help="interactive 3D view of a log in the browser",
-        formatter_class=_Formatter,
-        description="Open an interactive 3D view of a run in the browser (viser): the arm "
+        "interactive 3D view of a log in the browser",
+        "Open an interactive 3D view of a run in the browser (viser): the arm "
         "(capsule links), the rods, the path, the TCP trace and the rope, with a time slider, "
         "play/pause and speed. The server binds to 127.0.0.1 only and runs until Ctrl-C.",
     )
@@ -377,19 +370,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="HZ",
         help="frames per simulated second [Hz] (default: 20)",
     )
-    v.add_argument(
-        "--duration",
-        type=_positive_float,
-        default=None,
-        metavar="S",
-        help="stop the server after this many seconds [s] (default: run until Ctrl-C)",
-    )
+    _add_duration(v, "stop the server after this many seconds [s] (default: run until Ctrl-C)")
 
-    cr = sub.add_parser(
+    cr = _command(
+        sub,
         "check-rope",
-        help="did the rope wind? the rope check of a saved log, rod by rod",
-        formatter_class=_Formatter,
-        description="Run the rope check on a saved log: per rod the final wrap angle [deg], "
+        "did the rope wind? the rope check of a saved log, rod by rod",
+        "Run the rope check on a saved log: per rod the final wrap angle [deg], "
         "the turns required, whether it is wound (wrap >= 360 deg x turns - 15 deg, no "
         "unwinding afterwards, no snag) and why not, and the snag intervals [s]. The rope and "
         "spool values come from the scenario stored in the log (rope.tension_N, "
@@ -429,11 +416,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --render: also write DIR/rope.gif of the whole run (default: off)",
     )
 
-    d = sub.add_parser(
+    d = _command(
+        sub,
         "demo",
-        help="print FK, IK and dynamics of a sample configuration",
-        formatter_class=_Formatter,
-        description="Print forward and inverse kinematics and the dynamics (gravity, mass "
+        "print FK, IK and dynamics of a sample configuration",
+        "Print forward and inverse kinematics and the dynamics (gravity, mass "
         "matrix) of the KUKA LWR IV+ at a sample configuration.",
     )
     d.add_argument(

@@ -47,7 +47,7 @@ def execute(
     Returns the :class:`~ropewind.sim.closed_loop.SimulationResult` of
     :func:`~ropewind.rt.runner.run_realtime`: its summary has the timing statistics and, as
     every run's summary, the verdict (``verdict``, ``wound_all``, ``checks``: the rope is a
-    check, :func:`ropewind.report.summary_verdict`); ``ropewind execute`` exits with it.
+    check, :func:`ropewind.sim.verdict.summary_verdict`); ``ropewind execute`` exits with it.
     """
     if frame is not None:
         scenario = scenario.with_frame(frame)

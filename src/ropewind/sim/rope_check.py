@@ -9,7 +9,7 @@ the report (``ropewind run``, ``execute``) and by ``ropewind check-rope``.
 :func:`rope_summary` is the digest of a result that the summary holds: per rod the final wrap,
 the wrap it needs, the verdict and, for a rod that is not wound, why (short by N°, unwound,
 snag from t1 to t2, slid off). The pass/fail verdict of a run built on it is
-:func:`ropewind.report.check_summary`.
+:func:`ropewind.sim.verdict.check_summary`.
 """
 
 from __future__ import annotations
