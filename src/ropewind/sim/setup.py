@@ -20,7 +20,9 @@ from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
 from ropewind.path import QuarticSpline
 from ropewind.path import teach as teach_mod
-from ropewind.robot import lwr4
+from ropewind.robot import RobotModel, lwr4
+from ropewind.robot.flexible import FlexibleJointParams, reduced_inertia
+from ropewind.sim.scenario import Scenario
 from ropewind.winding.rope_plane import RopePlane
 from ropewind.winding.spool import SpoolOrientation, SpoolSamples, spool_rotation
 
@@ -62,8 +64,8 @@ class WindingSetup:
         traversal: the planned traversal (timing and spool orientation along the path).
     """
 
-    scenario: object
-    robot: object
+    scenario: Scenario
+    robot: RobotModel
     curve: QuarticSpline
     spool: SpoolOrientation
     q_start: np.ndarray
@@ -76,7 +78,7 @@ class WindingSetup:
     traversal: PlannedTraversal
 
 
-def build_path(scenario) -> QuarticSpline:
+def build_path(scenario: Scenario) -> QuarticSpline:
     """The C³ path of a scenario: inline points, a points CSV, or a teach-in recording."""
     pc = scenario.path
     if pc.points is not None:
@@ -119,7 +121,7 @@ def theta_of_arc_length(curve, s: np.ndarray) -> np.ndarray:
     return np.interp(s, s_fine, th_fine)
 
 
-def plan_traversal(scenario, curve) -> PlannedTraversal:
+def plan_traversal(scenario: Scenario, curve: QuarticSpline) -> PlannedTraversal:
     """The nominal traversal: η₁ᵈ(t) from the run's own setpoint filter (rate limit v_max, the
     scenario's pole) from the path start to its length, until it is within 1 µm of the end,
     and the spool orientation generator of the run (:func:`build_spool`) stepped along it.
@@ -135,7 +137,7 @@ def plan_traversal(scenario, curve) -> PlannedTraversal:
     f.reset(np.array([0.0]))
     L = curve.length
     eta = [0.0]
-    n_max = math.ceil((L / sc.motion.v_max_m_s + 60.0) / dt)
+    n_max = math.ceil((sc.motion.traversal_time_s(L) + 60.0) / dt)
     for _ in range(n_max):
         y = f.step_scalar(L)[0]
         eta.append(min(y, L))
@@ -152,9 +154,9 @@ def plan_traversal(scenario, curve) -> PlannedTraversal:
 
 
 def plan_reference(
-    scenario,
-    robot,
-    curve,
+    scenario: Scenario,
+    robot: RobotModel,
+    curve: QuarticSpline,
     traversal: PlannedTraversal | None = None,
     n_samples: int = REFERENCE_SAMPLES,
 ) -> JointReference:
@@ -171,7 +173,7 @@ def plan_reference(
     return plan_joint_reference(robot, curve, B_d)
 
 
-def build_spool(scenario, curve) -> SpoolOrientation:
+def build_spool(scenario: Scenario, curve: QuarticSpline) -> SpoolOrientation:
     """The spool-orientation generator of a scenario: its frame and inclination, and with
     ``[orientation] rope_plane`` the rope-plane law with a rope model of the scenario's rope
     and rods (``ropewind.winding.rope_plane``)."""
@@ -194,7 +196,7 @@ def build_spool(scenario, curve) -> SpoolOrientation:
     )
 
 
-def robot_for(scenario):
+def robot_for(scenario: Scenario) -> RobotModel:
     """The robot model of a scenario: with the rigid plant and ``reduced_inertia``, the arm
     with its joint-torque loop, M + B̃ (Eq. 2.61), in plant and controllers alike."""
     rc = scenario.robot
@@ -206,7 +208,7 @@ def robot_for(scenario):
     return robot
 
 
-def build_setup(scenario) -> WindingSetup:
+def build_setup(scenario: Scenario) -> WindingSetup:
     """Prepare a run: robot, path, spool orientation, start and initial configurations."""
     sc = scenario
     robot = robot_for(sc)
@@ -231,8 +233,6 @@ def build_setup(scenario) -> WindingSetup:
     if sc.robot.plant == "flexible":
         # The controller uses the reduced model (2.60) of the simulated flexible plant; the
         # thesis' B̃ = I (B̃₂₂ = 0) was identified on the real KUKA and is robot.reduced_inertia.
-        from ropewind.robot.flexible import FlexibleJointParams, reduced_inertia
-
         added = np.array(reduced_inertia(FlexibleJointParams()))
     else:
         added = np.zeros(robot.dof)

@@ -29,6 +29,7 @@ __all__ = [
     "EC90_NOMINAL_CURRENT_A",
     "DEFAULT_TIME_CONSTANT_S",
     "desired_motor_torque",
+    "tension_from_motor_torque",
     "max_tension_N",
     "rope_force_on_tcp",
     "SpoolMotor",
@@ -82,6 +83,22 @@ def desired_motor_torque(tension_N: float, spool_radius_m: float) -> float:
     return r_a * F  # Eq. (4.1)
 
 
+def tension_from_motor_torque(motor_torque_Nm: float, spool_radius_m: float) -> float:
+    """Rope tension held by a spool motor torque: F_r = τ_m / r_a, Eq. (4.1) solved for F_r.
+
+    Not validated (the simulated cell calls it every step); :func:`max_tension_N` is the
+    validated use at the motor's limit.
+
+    Args:
+        motor_torque_Nm: spool motor torque τ_m [N·m].
+        spool_radius_m: average spool radius r_a [m], > 0.
+
+    Returns:
+        The rope tension F_r [N].
+    """
+    return motor_torque_Nm / spool_radius_m  # Eq. (4.1)
+
+
 def max_tension_N(spool_radius_m: float, torque_limit_Nm: float = EC90_TORQUE_LIMIT_NM) -> float:
     """Largest rope tension the spool motor can hold: F_max = τ_max / r_a (inverse of Eq. 4.1).
 
@@ -97,7 +114,7 @@ def max_tension_N(spool_radius_m: float, torque_limit_Nm: float = EC90_TORQUE_LI
     """
     r_a = _positive(spool_radius_m, "spool_radius_m", "m")
     tau = _positive(torque_limit_Nm, "torque_limit_Nm", "N m")
-    return tau / r_a
+    return tension_from_motor_torque(tau, r_a)
 
 
 def rope_force_on_tcp(
