@@ -31,6 +31,7 @@ from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.closed_loop import SimulationResult, log_cell, run_meta, task_summary
 from ropewind.sim.log import LogWriter, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
+from ropewind.sim.progress import progress_bar
 from ropewind.sim.task import WindingTask, run_signals, signal_offsets, warm_up_task
 from ropewind.winding.rope import RopeTracker
 
@@ -101,7 +102,8 @@ def run_realtime(
         log_path: the log (a temporary file if None); rows as ``ropewind simulate`` plus
             :data:`TIMING_SIGNALS`.
         t_end_s: stop at this robot time [s] instead of after the traversal.
-        progress: show a progress bar.
+        progress: show a progress bar (True), or report to a callable (t_s, total_s)
+            (:func:`ropewind.sim.progress.progress_bar`).
         spin_s: busy-wait this long before each tick [s].
 
     Returns:
@@ -140,12 +142,7 @@ def run_realtime(
     task.bind_row(offs)
     truth = robot if hasattr(robot, "wrap_deg") else _Observed(robot, setup)
     observe = getattr(truth, "update", None)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(task.t_nominal_s, 1), unit="s", disable=None,
-                   desc=f"execute {sc.orientation.frame}")  # fmt: skip
+    bar = progress_bar(progress, task.t_nominal_s, f"execute {sc.orientation.frame}", "s")
     cycles = misses = no_state = consecutive = skipped_total = worst_run = 0
     link_lost = ""
     wall0 = time.perf_counter()

@@ -26,6 +26,7 @@ from ropewind.exceptions import InvalidInputError
 from ropewind.sim.cell import SimulatedRobot, warm_up_cell
 from ropewind.sim.log import LogWriter, RunLog, read_log, temp_log_path
 from ropewind.sim.preflight import PreflightError, preflight
+from ropewind.sim.progress import progress_bar
 from ropewind.sim.rope_check import check_rope_signals, rope_summary
 from ropewind.sim.setup import WindingSetup, build_setup
 from ropewind.sim.task import SIGNALS, WindingTask, run_signals, signal_offsets, warm_up_task
@@ -76,7 +77,8 @@ def simulate(
         scenario: a :class:`ropewind.sim.scenario.Scenario`.
         frame: "fs" or "pt" to override the scenario's orientation frame.
         log_path: where to write the log (a temporary file if None).
-        progress: show a progress bar.
+        progress: show a progress bar (True), or report to a callable (t_s, total_s)
+            (:func:`ropewind.sim.progress.progress_bar`).
         t_end_s: stop at this time [s] instead of at the end of the traversal.
 
     Returns:
@@ -124,13 +126,7 @@ def run(
     warm_up_task(setup)
     warm_up_cell(setup)
     wall0 = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        # disable=None: no bar when the output is not a terminal (CI logs, pipes).
-        bar = tqdm(total=round(task.t_nominal_s, 1), unit="s sim", disable=None,
-                   desc=f"simulate {sc.orientation.frame}")  # fmt: skip
+    bar = progress_bar(progress, task.t_nominal_s, f"simulate {sc.orientation.frame}", "s sim")
     state = cell.reset()
     task.start(state)
     k = 0
@@ -210,8 +206,8 @@ def task_summary(setup, signals: dict[str, np.ndarray], task: WindingTask, wall_
     """The summary of a finished (or aborted) task: :func:`summarise`, the supervisor's
     saturation count, the rope check, the pre-flight report ``pre``, ``truncated`` (stopped by
     ``t_end_s`` before the winding's nominal end) and the verdict of every check
-    (``verdict``, ``wound_all``, ``checks``: :func:`ropewind.report.summary_verdict`)."""
-    from ropewind.report import summary_verdict  # the limits live with the report
+    (``verdict``, ``wound_all``, ``checks``: :func:`ropewind.sim.verdict.summary_verdict`)."""
+    from ropewind.sim.verdict import summary_verdict
 
     summary = summarise(setup, signals, task.status, task.abort_reason, task.abort_time, wall_s)
     summary["torque_saturation_cycles"] = task.supervisor.saturation_count
