@@ -71,12 +71,12 @@ def test_model_options_validated() -> None:
 
 
 def test_validation_fast_path_returns_input_unchanged() -> None:
-    from ropewind.robot.model import _check_q_dq, _check_vec
+    from ropewind.robot.validation import check_q_dq, check_vec
 
     q = np.linspace(-1.0, 1.0, 7)
-    assert _check_vec(q, 7, "q", "rad") is q
+    assert check_vec(q, 7, "q", "rad") is q
     dq = np.ones(7)
-    a, b = _check_q_dq(q, dq)
+    a, b = check_q_dq(q, dq)
     assert a is q and b is dq
 
 
@@ -89,10 +89,10 @@ def test_validation_fast_path_returns_input_unchanged() -> None:
     ],
 )
 def test_probe_overflow_falls_back_and_accepts(x: np.ndarray) -> None:
-    from ropewind.robot.model import _check_q_dq, _check_vec
+    from ropewind.robot.validation import check_q_dq, check_vec
 
-    np.testing.assert_array_equal(_check_vec(x, 7, "q", "rad"), x)
-    a, b = _check_q_dq(x, x)
+    np.testing.assert_array_equal(check_vec(x, 7, "q", "rad"), x)
+    a, b = check_q_dq(x, x)
     np.testing.assert_array_equal(a, x)
     np.testing.assert_array_equal(b, x)
     ROBOT.mass_matrix(x)

@@ -32,7 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.robot.model import RobotModel, _check_vec
+from ropewind.robot.model import RobotModel
+from ropewind.robot.validation import check_vec as _check_vec
 
 __all__ = ["FlexibleJointParams", "FlexibleJointModel", "reduced_inertia"]
 

@@ -21,6 +21,7 @@ import pinocchio as pin
 from ropewind.exceptions import InvalidInputError
 from ropewind.robot.ik import AnalyticIK
 from ropewind.robot.params import THESIS_REDUCED_INERTIA_KGM2, RobotParams, load_lwr4p
+from ropewind.robot.validation import Q_NAME, check_q_dq, check_vec
 
 __all__ = ["Payload", "RobotModel", "RobotWorkspace", "lwr4"]
 
@@ -77,69 +78,6 @@ def _dh_placement(d: float, a: float, alpha: float) -> pin.SE3:
     return pin.SE3(R, np.array([a, 0.0, d]))
 
 
-_F64 = np.dtype(np.float64)
-_isfinite = math.isfinite
-_ndarray = np.ndarray
-_SHAPE7 = (7,)
-_Q = "q (joint angles)"
-_DQ = "dq (joint velocities)"
-
-
-def _check_vec(x: object, n: int, name: str, unit: str) -> np.ndarray:
-    """Validate a finite float vector of shape (n,) at the public boundary.
-
-    Fast path (~0.3 us): a float64 ndarray of shape (n,) whose element sum is finite is returned
-    as is (no copy; Pinocchio also accepts strided views). NaN and +-inf always make the sum
-    non-finite; a non-finite sum of finite values (overflow, e.g. 7 x 1e308) only sends the
-    input to the full check below, which accepts it. Everything else (lists, other dtypes,
-    wrong shapes, non-finite values) goes through :func:`_check_vec_full`, which produces the
-    error messages.
-    """
-    if type(x) is _ndarray and x.dtype is _F64 and x.shape == (n,) and _isfinite(sum(x.tolist())):
-        return x
-    return _check_vec_full(x, n, name, unit)
-
-
-def _check_q_dq(q: object, dq: object) -> tuple[np.ndarray, np.ndarray]:
-    """``_check_vec`` of joint angles q and velocities dq in one call (saves ~0.1 us).
-
-    Same fast path as :func:`_check_vec` for both; otherwise each is checked in turn (q first),
-    with the same messages.
-    """
-    if (
-        type(q) is _ndarray
-        and type(dq) is _ndarray
-        and q.dtype is _F64
-        and dq.dtype is _F64
-        and q.shape == _SHAPE7
-        and dq.shape == _SHAPE7
-        and _isfinite(sum(q.tolist()))
-        and _isfinite(sum(dq.tolist()))
-    ):
-        return q, dq
-    return _check_vec(q, 7, _Q, "rad"), _check_vec(dq, 7, _DQ, "rad/s")
-
-
-def _check_vec_full(x: object, n: int, name: str, unit: str) -> np.ndarray:
-    """Full (message-producing) check of :func:`_check_vec`; converts lists, ints, float32."""
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"{name} must be an array of {n} floats [{unit}], got {type(x).__name__}"
-        ) from exc
-    if arr.shape != (n,):
-        raise InvalidInputError(f"{name} must have shape ({n},) [{unit}], got shape {arr.shape}")
-    if not arr.flags.c_contiguous:
-        arr = np.ascontiguousarray(arr)
-    if not np.isfinite(arr).all():
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise InvalidInputError(
-            f"{name} must be finite [{unit}]; element {bad} is {arr[bad]} (shape ({n},))"
-        )
-    return arr
-
-
 class RobotModel:
     """Rigid-body model of the KUKA LWR IV+: kinematics, Jacobians, dynamics, analytic IK.
 
@@ -179,7 +117,7 @@ class RobotModel:
         if payload is not None and not isinstance(payload, Payload):
             raise InvalidInputError(f"payload must be a Payload or None, got {type(payload)}")
         b = THESIS_REDUCED_INERTIA_KGM2 if reduced_inertia is None else reduced_inertia
-        b = _check_vec(b, 7, "reduced_inertia", "kg m^2").copy()
+        b = check_vec(b, 7, "reduced_inertia", "kg m^2").copy()
         if (b < 0).any():
             raise InvalidInputError("reduced_inertia must be >= 0 [kg m^2]")
         self.params = params
@@ -187,7 +125,7 @@ class RobotModel:
         self.base = base
         self.payload = payload
         self.reduced_inertia = _ro(b)
-        arm = np.zeros(7) if armature is None else _check_vec(armature, 7, "armature", "kg m^2")
+        arm = np.zeros(7) if armature is None else check_vec(armature, 7, "armature", "kg m^2")
         if (arm < 0).any():
             raise InvalidInputError("armature must be >= 0 [kg m^2]")
         self.armature = _ro(np.array(arm))
@@ -258,7 +196,7 @@ class RobotModel:
         return self._tcp_id
 
     def _q(self, q: object) -> np.ndarray:
-        return _check_vec(q, 7, _Q, "rad")
+        return check_vec(q, 7, Q_NAME, "rad")
 
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: np.ndarray) -> np.ndarray:
@@ -270,7 +208,7 @@ class RobotModel:
         Returns:
             T_base_tcp, shape (4, 4).
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         pin.forwardKinematics(self.pin_model, self._data, q)
         return pin.updateFramePlacement(self.pin_model, self._data, self._tcp_id).homogeneous
 
@@ -283,7 +221,7 @@ class RobotModel:
         Returns:
             T_base_i for i = 0..7, shape (8, 4, 4). Frame 7 is the wrist centre (not the TCP).
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         pin.forwardKinematics(self.pin_model, self._data, q)
         out = np.empty((8, 4, 4))
         for k, fid in enumerate(self._dh_frame_ids):
@@ -299,7 +237,7 @@ class RobotModel:
         Returns:
             J, shape (6, 7): rows [v; omega] of the TCP in base-frame axes (LOCAL_WORLD_ALIGNED).
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         return pin.computeFrameJacobian(self.pin_model, self._data, q, self._tcp_id, _LWA)
 
     def com_positions(self, q: np.ndarray) -> np.ndarray:
@@ -311,7 +249,7 @@ class RobotModel:
         Returns:
             p_0^i, shape (7, 3) [m].
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         pin.forwardKinematics(self.pin_model, self._data, q)
         return np.array(
             [
@@ -330,7 +268,7 @@ class RobotModel:
             J_0^i for links i = 1..7, shape (7, 6, 7): rows [v; omega] of the CoM of link i in
             base-frame axes. Columns j > i are zero.
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         pin.computeJointJacobians(self.pin_model, self._data, q)
         out = np.empty((7, 6, 7))
         for k, fid in enumerate(self._com_frame_ids):
@@ -348,7 +286,7 @@ class RobotModel:
             M, shape (7, 7), symmetric positive definite [kg m^2]. Does not include the
             reduced motor inertia B~ of Eq. (2.61); add ``np.diag(robot.reduced_inertia)``.
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         return pin.crba(self.pin_model, self._data, q)  # Pinocchio 4 fills both triangles
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -363,7 +301,7 @@ class RobotModel:
         Returns:
             C, shape (7, 7) [kg m^2 / s].
         """
-        q, dq = _check_q_dq(q, dq)
+        q, dq = check_q_dq(q, dq)
         return pin.computeCoriolisMatrix(self.pin_model, self._data, q, dq)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
@@ -375,7 +313,7 @@ class RobotModel:
         Returns:
             g, shape (7,) [N m].
         """
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         return pin.computeGeneralizedGravity(self.pin_model, self._data, q)
 
     def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -388,7 +326,7 @@ class RobotModel:
         Returns:
             n, shape (7,) [N m].
         """
-        q, dq = _check_q_dq(q, dq)
+        q, dq = check_q_dq(q, dq)
         return pin.nonLinearEffects(self.pin_model, self._data, q, dq)
 
     def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
@@ -402,8 +340,8 @@ class RobotModel:
         Returns:
             tau, shape (7,) [N m].
         """
-        q, dq = _check_q_dq(q, dq)
-        ddq = _check_vec(ddq, 7, "ddq (joint accelerations)", "rad/s^2")
+        q, dq = check_q_dq(q, dq)
+        ddq = check_vec(ddq, 7, "ddq (joint accelerations)", "rad/s^2")
         return pin.rnea(self.pin_model, self._data, q, dq, ddq)
 
     def forward_dynamics(
@@ -427,20 +365,20 @@ class RobotModel:
         Returns:
             ddq, shape (7,) [rad/s^2].
         """
-        q, dq = _check_q_dq(q, dq)
-        tau = _check_vec(tau, 7, "tau (joint torques)", "N m")
+        q, dq = check_q_dq(q, dq)
+        tau = check_vec(tau, 7, "tau (joint torques)", "N m")
         if tau_ext is not None:
-            tau = tau + _check_vec(tau_ext, 7, "tau_ext (external joint torques)", "N m")
+            tau = tau + check_vec(tau_ext, 7, "tau_ext (external joint torques)", "N m")
         return pin.aba(self.pin_model, self._data, q, dq, tau)
 
     def kinetic_energy(self, q: np.ndarray, dq: np.ndarray) -> float:
         """Kinetic energy T = dq^T M dq / 2, Eq. (2.45) [J]."""
-        q, dq = _check_q_dq(q, dq)
+        q, dq = check_q_dq(q, dq)
         return float(pin.computeKineticEnergy(self.pin_model, self._data, q, dq))
 
     def potential_energy(self, q: np.ndarray) -> float:
         """Potential energy V of Eq. (2.52) [J] (zero at base height)."""
-        q = _check_vec(q, 7, _Q, "rad")
+        q = check_vec(q, 7, Q_NAME, "rad")
         return float(pin.computePotentialEnergy(self.pin_model, self._data, q))
 
     # ------------------------------------------------------------------ inverse kinematics
