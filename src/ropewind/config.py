@@ -26,7 +26,7 @@ import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, dataclass_transform
 
 import numpy as np
 
@@ -84,6 +84,7 @@ _TYPE_IN_DOC = {
     FILE: "string",
 }
 N_JOINTS = 7
+_T = TypeVar("_T")
 
 
 class KeyValueError(ScenarioError):
@@ -565,11 +566,14 @@ def doc_table(cls: Any) -> str:
     return "\n".join(lines)
 
 
-def declared_table(table: str) -> Callable[[type], type]:
-    """Class decorator for a :class:`ConfigTable` dataclass: sets ``TABLE`` and appends the
+@dataclass_transform(frozen_default=True, field_specifiers=(declared, field))
+def declared_table(table: str) -> Callable[[type[_T]], type[_T]]:
+    """Class decorator of a declared table: makes ``cls`` a frozen dataclass (comparing its
+    arrays by value if it derives from :class:`ArrayEq`), sets ``TABLE`` and appends the
     ``Attributes:`` section, generated from the declaration, to the class docstring."""
 
-    def wrap(cls: type) -> type:
+    def wrap(cls: type[_T]) -> type[_T]:
+        cls = dataclass(frozen=True, eq=not issubclass(cls, ArrayEq))(cls)
         cls.TABLE = table  # type: ignore[attr-defined]
         lines = ["", "Attributes:"]
         for name, spec in _keys(cls):

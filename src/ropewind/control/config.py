@@ -10,7 +10,6 @@ Python without a scenario: ``ControllerConfig()`` has the thesis' gains (Table A
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from ropewind.config import (
     BOOLEAN,
@@ -55,7 +54,6 @@ _POLE = {"unit": "rad/s", "hi": 0.0, "hi_open": True}
 
 
 @declared_table("controller")
-@dataclass(frozen=True)
 class ControllerConfig(ConfigTable):
     """Gains of the path-following controller (``[controller]``).
 
@@ -106,7 +104,6 @@ class ControllerConfig(ConfigTable):
 
 
 @declared_table("safety")
-@dataclass(frozen=True)
 class SafetyConfig(ConfigTable):
     """The safety supervisor (``[safety]``): when to stop, and how.
 

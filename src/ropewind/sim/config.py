@@ -4,14 +4,13 @@ rope, motion, sim, faults.
 Each key is declared once (:mod:`ropewind.config`): its default, unit, bounds and meaning. The
 dataclasses validate when they are built, in code as from a file (``RopeConfig(tension_N=-1)``
 raises a :class:`~ropewind.config.KeyValueError` naming ``rope.tension_N`` and the allowed
-range). ``[controller]`` and ``[safety]`` are in :mod:`ropewind.control.config`; the scenario
-(:mod:`ropewind.sim.scenario`) re-exports all of them.
+range). ``[controller]`` and ``[safety]`` are in :mod:`ropewind.control.config`;
+:data:`TABLES` names all ten, and the scenario (:mod:`ropewind.sim.scenario`) re-exports them.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +35,7 @@ from ropewind.config import (
     declared_table,
     read_only,
 )
+from ropewind.control.config import ControllerConfig, SafetyConfig
 from ropewind.winding.tension import EC90_TORQUE_LIMIT_NM, desired_motor_torque, max_tension_N
 
 __all__ = [
@@ -52,6 +52,7 @@ __all__ = [
     "FRAMES",
     "PATH_SOURCES",
     "TENSION_DEFAULT_N",
+    "TABLES",
 ]
 
 ROBOT_MODELS = ("lwr4",)
@@ -60,8 +61,46 @@ FRAMES = ("fs", "pt")
 PATH_SOURCES = ("points", "points_file", "teach_file")
 
 
+# --------------------------------------------------------------------------- rules between keys
+TENSION_DEFAULT_N = 6.0
+"""Desired rope tension of the thesis (§4.3) [N]."""
+
+
+def _tension_allowed(cfg: Any) -> str:
+    r_a = cfg.spool_radius_m
+    f_max = max_tension_N(r_a)  # inverse of Eq. (4.1)
+    return (
+        f"(0, {f_max:.4g}] N (the spool motor limit {EC90_TORQUE_LIMIT_NM} N m / "
+        f"spool_radius_m {r_a:g} m = {f_max:.4g} N)"
+    )
+
+
+def _tension_within_motor_limit(tension: float, key: str, cfg: Any) -> float:
+    """0 < F_rᵈ ≤ τ_max / r_a: the spool motor can hold the tension (Eq. 4.1)."""
+    if not 0.0 < tension <= max_tension_N(cfg.spool_radius_m):
+        given = " (the default)" if tension == TENSION_DEFAULT_N else ""
+        raise KeyValueError(
+            f"value {tension:g} N{given} is out of range; allowed: {_tension_allowed(cfg)}",
+            key=key,
+        )
+    return tension
+
+
+def _flatten_within_points(ranges: tuple[tuple[int, int], ...], key: str, cfg: Any) -> Any:
+    """Inline points: every flatten range ends at or before the last point."""
+    if cfg.points is not None:
+        n = len(cfg.points)
+        for i, (a, b) in enumerate(ranges):
+            if b > n:
+                raise KeyValueError(
+                    f"entry {i} = [{a}, {b}] exceeds the {n} inline points; allowed: stop <= {n}",
+                    key=key,
+                )
+    return ranges
+
+
+# --------------------------------------------------------------------------- tables
 @declared_table("robot")
-@dataclass(frozen=True)
 class RobotConfig(ConfigTable):
     """The robot (``[robot]``)."""
 
@@ -88,21 +127,7 @@ class RobotConfig(ConfigTable):
     )  # fmt: skip
 
 
-def _flatten_within_points(ranges: tuple[tuple[int, int], ...], key: str, cfg: Any) -> Any:
-    """Inline points: every flatten range ends at or before the last point."""
-    if cfg.points is not None:
-        n = len(cfg.points)
-        for i, (a, b) in enumerate(ranges):
-            if b > n:
-                raise KeyValueError(
-                    f"entry {i} = [{a}, {b}] exceeds the {n} inline points; allowed: stop <= {n}",
-                    key=key,
-                )
-    return ranges
-
-
 @declared_table("path")
-@dataclass(frozen=True, eq=False)
 class PathConfig(ArrayEq, ConfigTable):
     """The desired path (``[path]``): exactly one of ``points``, ``points_file``, ``teach_file``.
 
@@ -151,7 +176,6 @@ class PathConfig(ArrayEq, ConfigTable):
 
 
 @declared_table("rods")
-@dataclass(frozen=True, eq=False)
 class Rod(ArrayEq, ConfigTable):
     """A cylindrical rod to wind around (one ``[[rods]]`` entry)."""
 
@@ -175,7 +199,6 @@ class Rod(ArrayEq, ConfigTable):
 
 
 @declared_table("orientation")
-@dataclass(frozen=True)
 class OrientationConfig(ConfigTable):
     """The spool orientation (``[orientation]``)."""
 
@@ -200,32 +223,7 @@ class OrientationConfig(ConfigTable):
         return math.radians(self.inclination_deg)
 
 
-TENSION_DEFAULT_N = 6.0
-"""Desired rope tension of the thesis (§4.3) [N]."""
-
-
-def _tension_allowed(cfg: Any) -> str:
-    r_a = cfg.spool_radius_m
-    f_max = max_tension_N(r_a)  # inverse of Eq. (4.1)
-    return (
-        f"(0, {f_max:.4g}] N (the spool motor limit {EC90_TORQUE_LIMIT_NM} N m / "
-        f"spool_radius_m {r_a:g} m = {f_max:.4g} N)"
-    )
-
-
-def _tension_within_motor_limit(tension: float, key: str, cfg: Any) -> float:
-    """0 < F_rᵈ ≤ τ_max / r_a: the spool motor can hold the tension (Eq. 4.1)."""
-    if not 0.0 < tension <= max_tension_N(cfg.spool_radius_m):
-        given = " (the default)" if tension == TENSION_DEFAULT_N else ""
-        raise KeyValueError(
-            f"value {tension:g} N{given} is out of range; allowed: {_tension_allowed(cfg)}",
-            key=key,
-        )
-    return tension
-
-
 @declared_table("rope")
-@dataclass(frozen=True, eq=False)
 class RopeConfig(ArrayEq, ConfigTable):
     """The rope and the spool (``[rope]``)."""
 
@@ -250,7 +248,6 @@ class RopeConfig(ArrayEq, ConfigTable):
 
 
 @declared_table("motion")
-@dataclass(frozen=True)
 class MotionConfig(ConfigTable):
     """Timing and speed of the run (``[motion]``); defaults from thesis §4.7."""
 
@@ -295,7 +292,6 @@ class MotionConfig(ConfigTable):
 
 
 @declared_table("sim")
-@dataclass(frozen=True)
 class SimConfig(ConfigTable):
     """Simulation settings (``[sim]``)."""
 
@@ -310,7 +306,6 @@ def _zeros7() -> np.ndarray:
 
 
 @declared_table("faults")
-@dataclass(frozen=True, eq=False)
 class FaultsConfig(ArrayEq, ConfigTable):
     """Faults injected into the simulated robot (``[faults]``); all off by default."""
 
@@ -357,3 +352,18 @@ class FaultsConfig(ArrayEq, ConfigTable):
         unit="N m", lo=0.0, hi=10.0, lo_open=True,
     )  # fmt: skip
     seed: int = declared(0, INTEGER, "seed of the noise generator", lo=0)
+
+
+#: The tables of a scenario file and their dataclasses, in documentation order.
+TABLES: dict[str, type] = {
+    "robot": RobotConfig,
+    "path": PathConfig,
+    "rods": Rod,
+    "orientation": OrientationConfig,
+    "rope": RopeConfig,
+    "motion": MotionConfig,
+    "controller": ControllerConfig,
+    "sim": SimConfig,
+    "faults": FaultsConfig,
+    "safety": SafetyConfig,
+}

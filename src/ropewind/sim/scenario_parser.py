@@ -23,34 +23,12 @@ from ropewind.config import (
     type_name,
     unknown_key_hint,
 )
-from ropewind.control.config import POLE_NAMES, ControllerConfig, SafetyConfig, nullspace_damping
+from ropewind.control.config import POLE_NAMES, nullspace_damping
 from ropewind.control.poles import THESIS_SIMULATION
-from ropewind.sim.config import (
-    FaultsConfig,
-    MotionConfig,
-    OrientationConfig,
-    PathConfig,
-    RobotConfig,
-    Rod,
-    RopeConfig,
-    SimConfig,
-)
+from ropewind.sim.config import TABLES
 
-__all__ = ["ScenarioParser", "TABLES", "SCHEMA", "TOP_LEVEL_KEYS"]
+__all__ = ["ScenarioParser", "SCHEMA", "TOP_LEVEL_KEYS"]
 
-#: The tables of a scenario file and their dataclasses (documentation order).
-TABLES: dict[str, type] = {
-    "robot": RobotConfig,
-    "path": PathConfig,
-    "rods": Rod,
-    "orientation": OrientationConfig,
-    "rope": RopeConfig,
-    "motion": MotionConfig,
-    "controller": ControllerConfig,
-    "sim": SimConfig,
-    "faults": FaultsConfig,
-    "safety": SafetyConfig,
-}
 #: Every table and key a scenario file may contain (documentation order).
 SCHEMA: dict[str, tuple[str, ...]] = {name: table_keys(cls) for name, cls in TABLES.items()}
 TOP_LEVEL_KEYS = ("name", *SCHEMA)
@@ -153,28 +131,21 @@ class ScenarioParser:
                     if required == "path"
                     else "is required: give at least one [[rods]] table",
                 )
-        robot = self.build(RobotConfig, self.sub(data, "robot"), "robot")
-        path = self.path(self.table(data["path"], "path"))
-        rods = self.rods(data["rods"])
-        orientation = self.build(OrientationConfig, self.sub(data, "orientation"), "orientation")
-        return dict(
-            name=name,
-            robot=robot,
-            path=path,
-            rods=rods,
-            orientation=orientation,
-            rope=self.build(RopeConfig, self.sub(data, "rope"), "rope"),
-            motion=self.build(MotionConfig, self.sub(data, "motion"), "motion"),
-            controller=self.controller(self.sub(data, "controller"), orientation.frame),
-            sim=self.build(SimConfig, self.sub(data, "sim"), "sim"),
-            faults=self.build(FaultsConfig, self.sub(data, "faults"), "faults"),
-            safety=self.build(SafetyConfig, self.sub(data, "safety"), "safety"),
-            source_file=self.file,
-            base_dir=self.base_dir,
-        )
+        parts: dict[str, Any] = {"name": name}
+        for table, cls in TABLES.items():  # in documentation order, which errors follow
+            if table == "path":
+                parts[table] = self.path(self.table(data["path"], "path"))
+            elif table == "rods":
+                parts[table] = self.rods(data["rods"])
+            elif table == "controller":
+                frame = parts["orientation"].frame
+                parts[table] = self.controller(self.sub(data, table), frame)
+            else:
+                parts[table] = self.build(cls, self.sub(data, table), table)
+        return {**parts, "source_file": self.file, "base_dir": self.base_dir}
 
-    def path(self, t: Mapping[str, Any]) -> PathConfig:
-        pc = self.build(PathConfig, t, "path")
+    def path(self, t: Mapping[str, Any]) -> Any:
+        pc = self.build(TABLES["path"], t, "path")
         files = {
             name: self.file_path(getattr(pc, name), f"path.{name}")
             for name in ("points_file", "teach_file")
@@ -182,18 +153,19 @@ class ScenarioParser:
         }
         return dataclasses.replace(pc, **files) if files else pc
 
-    def rods(self, value: Any) -> tuple[Rod, ...]:
+    def rods(self, value: Any) -> tuple[Any, ...]:
         if not isinstance(value, list | tuple) or not value:
             raise self.error("rods", "must be one or more [[rods]] tables")
-        rods: list[Rod] = []
+        rod_cls = TABLES["rods"]
+        rods: list[Any] = []
         for i, entry in enumerate(value):
             prefix = f"rods[{i}]"
             t = self.table(entry, prefix)
-            self.check_keys(t, table_keys(Rod), prefix)
+            self.check_keys(t, SCHEMA["rods"], prefix)
             for req in _ROD_REQUIRED:
                 if req not in t:
                     raise self.error(f"{prefix}.{req}", "is required for every rod")
-            rod = self.build(Rod, t, prefix, name=f"rod{i + 1}")
+            rod = self.build(rod_cls, t, prefix, name=f"rod{i + 1}")
             if any(r.name == rod.name for r in rods):
                 raise self.error(
                     f"{prefix}.name", f"duplicate rod name {rod.name!r}; names must differ"
@@ -201,13 +173,13 @@ class ScenarioParser:
             rods.append(rod)
         return tuple(rods)
 
-    def controller(self, t: Mapping[str, Any], frame: str) -> ControllerConfig:
+    def controller(self, t: Mapping[str, Any], frame: str) -> Any:
         """``[controller]``: poles not given come from thesis Table A.5 for ``frame``; k₁ not
         given is the critical damping 2√k₀ of the given k₀."""
         defaults = THESIS_SIMULATION[frame]
         defaulted = frozenset(pn for pn in POLE_NAMES if f"pole_{pn}" not in t)
         poles = {f"pole_{pn}": getattr(defaults, pn) for pn in defaulted}
-        c = self.build(ControllerConfig, t, "controller", **poles, defaulted_poles=defaulted)
+        c = self.build(TABLES["controller"], t, "controller", **poles, defaulted_poles=defaulted)
         if "nullspace_k1" not in t:
             c = dataclasses.replace(c, nullspace_k1=nullspace_damping(c.nullspace_k0))
         return c
