@@ -26,10 +26,13 @@ from ropewind.sim.log import read_log
 
 START_TIMEOUT_S = 90.0  # a cold process builds the setup and loads compiled code
 SHIPPED = Path(__file__).resolve().parents[2] / "src" / "ropewind" / "scenarios"
-# A loaded CI machine may stall a process for tens of ms: these tests are about function, not
-# timing (benchmarks/bench_realtime.py measures that), so the bounds are wide.
+# A loaded CI machine may stall a process for tens or hundreds of ms: these tests are about
+# function, not timing (benchmarks/bench_realtime.py measures that). The client never stops for
+# missed deadlines (it may miss every one on a busy machine) and waits the longest allowed for a
+# state; the server's watchdog is lenient where it is not what a test proves.
 WATCHDOG_MS = "100"
-LENIENT_SAFETY = "\n[safety]\nmax_missed_cycles = 500\nlink_timeout_s = 2.0\n"
+LENIENT_WATCHDOG_MS = "10000"
+LENIENT_SAFETY = "\n[safety]\nmax_missed_cycles = 1000000000\nlink_timeout_s = 10.0\n"
 
 
 @pytest.fixture
@@ -58,8 +61,8 @@ def _ropewind(*args: str, **kw) -> subprocess.Popen:
     )  # fmt: skip
 
 
-def _start_server(port: int, *extra: str) -> subprocess.Popen:
-    p = _ropewind("sim-server", "--port", str(port), "--watchdog-ms", WATCHDOG_MS, *extra)
+def _start_server(port: int, *extra: str, watchdog_ms: str = WATCHDOG_MS) -> subprocess.Popen:
+    p = _ropewind("sim-server", "--port", str(port), "--watchdog-ms", watchdog_ms, *extra)
     line = p.stdout.readline()  # "ropewind sim-server: ... on udp://127.0.0.1:PORT ..."
     assert f"udp://127.0.0.1:{port}" in line, line
     return p
@@ -72,10 +75,13 @@ def _execute(scenario: Path, port: int, out: Path, t_end_s: float) -> subprocess
                      str(out))  # fmt: skip
 
 
-def _wait_for_rows(log: Path, rows: int, proc: subprocess.Popen) -> None:
-    """Wait until the client's log holds at least ``rows`` rows (it is running)."""
+def _wait_for_rows(log: Path, rows: int, proc: subprocess.Popen, or_exit: bool = False) -> None:
+    """Wait until the client's log holds at least ``rows`` rows (it is running), or, with
+    ``or_exit``, until the client has ended after it began to log."""
     end = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < end:
+        if or_exit and proc.poll() is not None and log.exists():
+            return
         assert proc.poll() is None, proc.stdout.read()
         if log.exists() and log.stat().st_size > 2000 + rows * 80 * 8:
             return
@@ -95,20 +101,21 @@ def test_interfaces_conform(rt_setup):
     assert isinstance(UdpRobot("127.0.0.1", 1, 1e-3), RobotInterface)
 
 
-def test_execute_over_loopback_end_to_end(tmp_path, rt_setup, lenient_scenario):
-    """3 s of the winding against sim-server: completes, writes log, summary with the timing
-    keys, figures with the timing histogram and a report; follows the in-process simulation."""
-    port = _free_port()
-    srv = _start_server(port)
-    try:
-        out = tmp_path / "ex"
-        cli = _execute(lenient_scenario, port, out, t_end_s=3.0)
-        text, _ = cli.communicate(timeout=300)
-        assert cli.returncode == 3, text  # cut short (--t-end): incomplete, the rope unchecked
-        assert "INCOMPLETE" in text and "not checked" in text
-    finally:
-        srv_text = _stop(srv)
-    assert srv.returncode == 0, srv_text
+@pytest.mark.server(grace=1000.0, watchdog_s=10.0)
+def test_execute_over_loopback_end_to_end(tmp_path, rt_setup, lenient_scenario, server):
+    """3 s of the winding against a served simulated robot over loopback: completes, writes log,
+    summary with the timing keys, figures with the timing histogram and a report; follows the
+    in-process simulation.
+
+    The robot is lenient (it steps by itself only when a command is a second late): a busy
+    machine then delays the run but does not change it, so the comparison with the in-process
+    simulation holds whatever the machine's speed.
+    """
+    out = tmp_path / "ex"
+    cli = _execute(lenient_scenario, server.port, out, t_end_s=3.0)
+    text, _ = cli.communicate(timeout=600)
+    assert cli.returncode == 3, text  # cut short (--t-end): incomplete, the rope unchecked
+    assert "INCOMPLETE" in text and "not checked" in text
     s = json.loads((out / "summary.json").read_text())
     for key in ("cycles", "deadline_misses", "deadline_miss_ratio", "cycle_us_p99",
                 "packets_lost", "rtt_us_p99"):  # fmt: skip
@@ -146,22 +153,47 @@ def test_execute_over_loopback_end_to_end(tmp_path, rt_setup, lenient_scenario):
 
 
 def test_server_watchdog_holds_when_the_client_is_killed(tmp_path, lenient_scenario):
+    """The server holds the arm by itself once commands stop for the watchdog time, and lives on.
+
+    Proved from the server's own log, whatever the machine's speed: the hold starts after the
+    last command, never before the watchdog time has passed on the wall clock, and the server
+    never ran on by itself past the watchdog time without holding. On a busy machine a stall of
+    the client may trigger the watchdog before the kill: that is the same event (commands
+    stopped), and the client stops by itself; the test waits on the log, not on time.
+    """
     port = _free_port()
     slog = tmp_path / "server.rwlog"
     srv = _start_server(port, "--log", str(slog))
     out = tmp_path / "ex"
     cli = _execute(lenient_scenario, port, out, t_end_s=60.0)
+    watchdog_s = int(WATCHDOG_MS) * 1e-3
     try:
-        _wait_for_rows(out / "log.rwlog", 1500, cli)
-        cli.send_signal(signal.SIGKILL)
-        cli.wait(10)
-        time.sleep(2.5)
+        _wait_for_rows(out / "log.rwlog", 1500, cli, or_exit=True)
+        if cli.poll() is None:
+            cli.send_signal(signal.SIGKILL)
+        cli.wait(30)
+
+        def held_long_enough() -> bool:  # 1.5 s of robot time on hold in the server's log
+            if not slog.exists():
+                return False
+            try:
+                s = read_log(slog).signals
+            except Exception:  # noqa: BLE001 - not a complete chunk yet
+                return False
+            held = np.nonzero(s["mode"] == 2.0)[0]
+            return held.size > 0 and s["t"][-1] - s["t"][held[0]] > 1.6
+
+        end = time.monotonic() + 120.0  # reading the log costs: poll every 0.2 s
+        while not held_long_enough():
+            assert time.monotonic() < end, "the server log shows no 1.6 s of hold"
+            time.sleep(0.2)
         assert srv.poll() is None, "the server died with its client"
     finally:
         if cli.poll() is None:
             cli.kill()
         text = _stop(srv)
     assert srv.returncode == 0, text
+    assert "1 watchdog events" in text
     log = read_log(slog)
     assert log.complete
     s = log.signals
@@ -169,21 +201,26 @@ def test_server_watchdog_holds_when_the_client_is_killed(tmp_path, lenient_scena
     last_cmd = fresh[-1]
     held = np.nonzero(s["mode"] == 2.0)[0]  # WATCHDOG
     assert held.size and held[0] > last_cmd
-    t = s["t"]
-    # The watchdog (100 ms) counts wall time; the robot steps on by itself meanwhile.
-    assert 0.09 <= t[held[0]] - t[last_cmd] <= 0.2
+    wall, t = s["wall_s"], s["t"]
+    # Never early: the hold came at least the watchdog time after the last command.
+    assert wall[held[0]] - wall[last_cmd] >= watchdog_s
+    # Never late by the server's own doing: it did not step on by itself past the watchdog time
+    # (the steps it took alone came before it; a stalled machine only delays them all).
+    alone = slice(last_cmd + 1, held[0])
+    assert np.all(wall[alone] - wall[last_cmd] <= watchdog_s + 1e-3)
+    assert np.all(s["mode"][alone] == 1.0)  # ACTIVE until the hold
     after = slice(held[0], None)
     q, dq = s["q"][after], s["dq"][after]
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(dq))
+    assert np.all(s["mode"][after] == 2.0)  # it held to the end
     assert t[-1] - t[held[0]] > 1.5
     assert np.abs(dq[-1]).max() < 1e-2  # at rest
     assert np.abs(q[-1] - q[0]).max() < 0.05  # held where the watchdog caught it
-    assert "1 watchdog events" in text
 
 
 def test_client_stops_when_the_server_dies(tmp_path, lenient_scenario):
     port = _free_port()
-    srv = _start_server(port)
+    srv = _start_server(port, watchdog_ms=LENIENT_WATCHDOG_MS)
     out = tmp_path / "ex"
     cli = _execute(lenient_scenario, port, out, t_end_s=60.0)
     try:

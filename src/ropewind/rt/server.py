@@ -43,8 +43,10 @@ __all__ = ["SimServer", "ServerCounters", "IDLE", "ACTIVE", "WATCHDOG", "SERVER_
 IDLE, ACTIVE, WATCHDOG = 0, 1, 2
 
 #: Signals of the server log (one row per simulated period).
+#: ``wall_s`` is the server's monotonic clock at the step [s] (from the start of ``serve``): the
+#: watchdog counts wall time, and the log shows what it saw.
 SERVER_SIGNALS = {"t": 1, "mode": 1, "fresh": 1, "cmd_seq": 1, "tau_m": 1, "q": 7, "dq": 7,
-                  "tau": 7}  # fmt: skip
+                  "tau": 7, "wall_s": 1}  # fmt: skip
 
 
 @dataclass
@@ -148,6 +150,7 @@ class SimServer:
         self._last_cmd_ns = 0
         self._due_ns = 0  # when the server steps by itself if no fresh command has come
         self._writer = None
+        self._t_start_ns = time.monotonic_ns()  # wall_s = 0 (serve() sets it again)
         if log_path is not None:
             meta = {"kind": "sim-server", "scenario": sc.to_dict(), "dt_s": self.dt}
             self._writer = LogWriter(log_path, SERVER_SIGNALS, meta)
@@ -158,7 +161,7 @@ class SimServer:
         passed; returns the counters. ``on_ready(host, port)`` is called once bound."""
         if on_ready is not None:
             on_ready(self.host, self.port)
-        now = time.monotonic_ns()
+        now = self._t_start_ns = time.monotonic_ns()
         end = None if duration_s is None else now + int(duration_s * 1e9)
         next_tick = now + self._dt_ns  # the server's own clock while idle or holding
         sock = self._sock
@@ -204,13 +207,13 @@ class SimServer:
                         next_tick = due
                     else:
                         self.counters.missed += 1
-                        self._step(fresh=False)
+                        self._step(False, now)
                         self._send_state(now)
                         self._due_ns = due + self._dt_ns  # keep the period while missing
                 else:
                     self._tau[:] = self.hold.step(self.cell.state.q, self.cell.state.dq,
                                                   self.cell.state.tau_ext)  # fmt: skip
-                    self._step(fresh=False)
+                    self._step(False, now)
                     if self.mode == WATCHDOG and self.client is not None:
                         self._send_state(now)  # the client (if alive) sees the robot hold
                     next_tick = due + self._dt_ns
@@ -258,7 +261,7 @@ class SimServer:
             self._last_cmd_stamp = int(r["stamp_ns"])
             self._last_cmd_ns = now
             c.commands += 1
-            self._step(fresh=True)
+            self._step(True, now)
             self._send_state(now)
             self._due_ns = now + self._dt_ns + self._grace_ns
             if int(r["flags"]) & P.COMMAND_LAST:
@@ -319,7 +322,7 @@ class SimServer:
         self.hold.start(self._tau, self.cell.state.q)
 
     # ------------------------------------------------------------------ the cell
-    def _step(self, fresh: bool) -> None:
+    def _step(self, fresh: bool, now: int) -> None:
         cell = self.cell
         cell.send(self._tau, self._tau_m)
         self._state_seq += 1
@@ -332,6 +335,7 @@ class SimServer:
             row[5:12] = cell.q
             row[12:19] = cell.dq
             row[19:26] = self._tau
+            row[26] = (now - self._t_start_ns) * 1e-9
             w.commit()
 
     def _send_state(self, now: int) -> None:
