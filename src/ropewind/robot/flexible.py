@@ -32,10 +32,21 @@ import numpy as np
 import pinocchio as pin
 
 from ropewind.exceptions import InvalidInputError
+from ropewind.layout import Dim, Layout
 from ropewind.robot.model import RobotModel
 from ropewind.robot.validation import check_vec as _check_vec
 
-__all__ = ["FlexibleJointParams", "FlexibleJointModel", "reduced_inertia"]
+__all__ = ["FlexibleJointParams", "FlexibleJointModel", "reduced_inertia", "FLEX_STATE"]
+
+_n = Dim("n")  # joints
+#: The state x = (q, q̇, ϑ, ϑ̇) of Eq. (2.56) [rad, rad/s, rad, rad/s], each (n,); ϑ are the
+#: motor angles referred to the link side.
+FLEX_STATE = Layout(
+    "flexible-joint state", dims=(_n,), q=(_n,), dq=(_n,), theta=(_n,), dtheta=(_n,)
+)
+_X = FLEX_STATE.slices(n=7)  # the LWR's seven joints (this model's arrays are (7,))
+_Q, _DQ, _TH, _DTH = _X["q"], _X["dq"], _X["theta"], _X["dtheta"]
+_X_SIZE = FLEX_STATE.size(n=7)
 
 _DEFAULT_K = (15000.0, 15000.0, 15000.0, 15000.0, 10000.0, 10000.0, 10000.0)
 _DEFAULT_B = (0.5, 0.5, 0.5, 0.5, 0.2, 0.2, 0.2)
@@ -106,9 +117,10 @@ def reduced_inertia(params: FlexibleJointParams) -> np.ndarray:
 class FlexibleJointModel:
     """State derivative of the flexible-joint arm with inner torque loop, for simulators.
 
-    State x = (q, dq, theta, dtheta), shape (28,) [rad, rad/s, rad, rad/s] (theta: motor
-    positions referred to the link side). Stiff: use small (sub-)steps, e.g. dt <= 1e-4 s
-    with RK4 for the default parameters (fast-mode frequency sqrt(K (1 + K_tau) / B)).
+    State x = (q, dq, theta, dtheta) (:data:`FLEX_STATE`), shape (28,) [rad, rad/s, rad,
+    rad/s] (theta: motor positions referred to the link side). Stiff: use small (sub-)steps,
+    e.g. dt <= 1e-4 s with RK4 for the default parameters (fast-mode frequency
+    sqrt(K (1 + K_tau) / B)).
 
     Args:
         robot: the rigid-body model (M, C, g, payload).
@@ -124,18 +136,17 @@ class FlexibleJointModel:
         self._Binv = 1.0 / np.array(self.params.motor_inertia)
         self._Kt = np.array(self.params.torque_gain)
         self._D = np.array(self.params.torque_damping)
-        self._dx = np.zeros(28)
 
     def joint_torque(self, x: np.ndarray) -> np.ndarray:
         """tau = K (theta - q) of Eq. (2.56a) [N m], shape (7,)."""
-        return self._K * (x[14:21] - x[0:7])
+        return self._K * (x[_TH] - x[_Q])
 
     def equilibrium_state(self, q: np.ndarray) -> np.ndarray:
         """Static state at q: dq = 0, theta = q + K^-1 g(q) (spring holds gravity), shape (28,)."""
         q = _check_vec(q, 7, "q", "rad")
-        x = np.zeros(28)
-        x[:7] = q
-        x[14:21] = q + self.robot.gravity(q) / self._K
+        x = np.zeros(_X_SIZE)
+        x[_Q] = q
+        x[_TH] = q + self.robot.gravity(q) / self._K
         return x
 
     def derivative(
@@ -151,17 +162,17 @@ class FlexibleJointModel:
         Returns:
             dx/dt, shape (28,) (a new array).
         """
-        q, dq, th, dth = x[0:7], x[7:14], x[14:21], x[21:28]
+        q, dq, th, dth = x[_Q], x[_DQ], x[_TH], x[_DTH]
         K = self._K
         tau = K * (th - q)  # Eq. (2.56a), joint torque
         dtau = K * (dth - dq)
         tau_m = tau_d - self._Kt * (tau - tau_d) - self._D * dtau  # Eq. (2.58)
         tau_link = tau if tau_ext is None else tau + tau_ext
-        dx = np.empty(28)
-        dx[0:7] = dq
-        dx[7:14] = pin.aba(self._model, self._data, q, dq, tau_link)  # Eq. (2.56a)
-        dx[14:21] = dth
-        dx[21:28] = self._Binv * (tau_m - tau)  # Eq. (2.56b)
+        dx = np.empty(_X_SIZE)
+        dx[_Q] = dq
+        dx[_DQ] = pin.aba(self._model, self._data, q, dq, tau_link)  # Eq. (2.56a)
+        dx[_TH] = dth
+        dx[_DTH] = self._Binv * (tau_m - tau)  # Eq. (2.56b)
         return dx
 
     def reduced_derivative(

@@ -25,14 +25,55 @@ import math
 import numpy as np
 from numba import njit
 
+from ropewind.layout import Dim, Layout, field_view
 from ropewind.robot.chain import rk4_aba, serial_chain, tcp_kinematics, tcp_placement
 from ropewind.robot.interface import RobotState
 from ropewind.sim.faults import FaultInjector, plant_robot
-from ropewind.sim.plant import FlexiblePlant, RigidPlant
-from ropewind.winding.rope import RopeTracker, rope_step_kernel
-from ropewind.winding.tension import SpoolMotor
+from ropewind.sim.plant import RK4_ABA, FlexiblePlant, RigidPlant
+from ropewind.winding.rope import RopeTracker, rope_step_kernel, tracker_views
+from ropewind.winding.tension import SpoolMotor, tension_from_motor_torque
 
-__all__ = ["SimulatedRobot", "warm_up_cell"]
+__all__ = ["SimulatedRobot", "warm_up_cell", "CELL_CONSTANTS", "CELL_SCRATCH", "CELL_MEASURED",
+           "CELL_TRUTH"]  # fmt: skip
+
+_n = Dim("n")  # joints
+_k = Dim("k")  # rods
+
+# The compiled period's arrays live in four buffers (a compiled call costs ~55 ns per array
+# argument; 40 of them would cost 2 µs per period), declared here once.
+
+#: The plant chain's constants (``robot.chain.serial_chain``: joint rotations E, offsets p,
+#: spatial inertias, armature, base acceleration a0) and the TCP placement
+#: (``robot.chain.tcp_placement``).
+CELL_CONSTANTS = Layout(
+    "cell constants", dims=(_n,), E=(_n, 3, 3), p=(_n, 3), inertia=(_n, 6, 6),
+    armature=(_n,), a0=(6,), tcp=(4, 4),
+)  # fmt: skip
+
+#: Scratch and per-period values: the RK4 of the rigid plant (:data:`RK4_ABA`), the
+#: kinematics' scratch, the TCP position [m] and spool axis for the rope tracker,
+#: Σ q² + q̇² (finite or not: diverged), τ̂_ext before the faults [N m], the TCP pose and
+#: Jacobian (6, n).
+CELL_SCRATCH = Layout(
+    "cell scratch", dims=(_n,), rk4=(RK4_ABA.size_expr,), kinematics=(_n + 1, 4, 3),
+    p_tcp=(3,), spool_axis=(3,), state_sq_norm=(1,), tau_hat=(_n,), T=(4, 4), J=(6, _n),
+)  # fmt: skip
+
+#: The measured state before the faults: q [rad], q̇ [rad/s], τ̂_ext [N m].
+CELL_MEASURED = Layout("cell measured state", dims=(_n,), q=(_n,), dq=(_n,), tau_ext=(_n,))
+
+#: The truth of each period, in the order of the log's last columns: q, q̇, τ_ext [N m],
+#: the TCP position [m], the rope force on the TCP [N] (base frame), the wrap angle per rod
+#: [deg].
+CELL_TRUTH = Layout(
+    "cell truth", dims=(_n, _k), q=(_n,), dq=(_n,), tau_ext=(_n,), p=(3,), rope_force=(3,),
+    wrap_deg=(_k,),
+)  # fmt: skip
+_C = CELL_CONSTANTS.spec
+_S = CELL_SCRATCH.spec
+_M = CELL_MEASURED.spec
+_T = CELL_TRUTH.spec
+_RK = RK4_ABA.spec
 
 
 class SimulatedRobot:
@@ -78,43 +119,42 @@ class SimulatedRobot:
         self._kin = tcp is not None
         self._fused = self._kin and isinstance(self.plant, RigidPlant)
         self._ws = None if self._kin else robot.workspace()
-        # The arrays of the compiled period in three buffers (constants, scratch, measured
-        # state): a compiled call costs ~55 ns per array argument, 40 of them would cost
-        # 2 µs per period. _cell_views defines the layout and gives the views.
-        self._const = np.zeros(49 * n + 22)
-        self._scr = np.zeros(175 * n + 145)
-        self._meas = np.zeros(3 * n)
-        views = _cell_views(self._const, self._scr, self._meas, n)
-        (E, p, inertia, arm, a0, tcp_v, _u, _ddq, _work, _ascr, _st, _kscr, pb, self._tau_hat,
-         self.T, self.J, q_m, dq_m, tau_ext_m) = views  # fmt: skip
+        # The arrays of the compiled period in four buffers (declared above).
+        self._const = CELL_CONSTANTS.zeros(n=n)
+        self._scr = CELL_SCRATCH.zeros(n=n)
+        self._meas = CELL_MEASURED.zeros(n=n)
+        const = CELL_CONSTANTS.views(self._const, n=n)
+        scr = CELL_SCRATCH.views(self._scr, n=n)
+        meas = CELL_MEASURED.views(self._meas, n=n)
         if self._kin:
-            for dst, src in zip((E, p, inertia, arm, a0), chain, strict=True):
-                dst[...] = src
-            tcp_v[...] = tcp
+            for name, src in zip(("E", "p", "inertia", "armature", "a0"), chain, strict=True):
+                getattr(const, name)[...] = src
+            const.tcp[...] = tcp
+        self.T, self.J, self._tau_hat = scr.T, scr.J, scr.tau_hat
         self.T[...] = np.eye(4)
-        # pb: TCP position and spool axis for the rope tracker; [2, 0]: Σ q² + q̇² (finite
-        # or not, for diverged).
-        self._pb = pb
+        self._state_sq_norm = scr.state_sq_norm  # Σ q² + q̇², finite or not (diverged)
         lag_s = sc.robot.tau_ext_estimate_lag_s
         self._lag = math.exp(-dt / lag_s) if lag_s > 0.0 else 0.0
         self._est_gain = sc.robot.tau_ext_estimate_gain
-        # The truth of each period in one block (q, q̇, τ_ext, TCP, rope force, wrap angles:
-        # the order of the log's last columns), filled by the sense kernel.
+        # The truth of each period in one block (the order of the log's last columns),
+        # filled by the sense kernel.
         k = len(sc.rods)
-        self.truth = np.zeros(3 * n + 6 + k)
-        self._truth_q = self.truth[:n]
-        self._truth_dq = self.truth[n : 2 * n]
-        self.tau_ext_true = self.truth[2 * n : 3 * n]
-        self._truth_p = self.truth[3 * n : 3 * n + 3]
-        self.rope_force = self.truth[3 * n + 3 : 3 * n + 6]
-        self._truth_wrap = self.truth[3 * n + 6 :]
+        self.truth = CELL_TRUTH.zeros(n=n, k=k)
+        truth = CELL_TRUTH.views(self.truth, n=n, k=k)
+        self._truth_q = truth.q
+        self._truth_dq = truth.dq
+        self.tau_ext_true = truth.tau_ext
+        self._truth_p = truth.p
+        self.rope_force = truth.rope_force
+        self._truth_wrap = truth.wrap_deg
         self._tau_plant = np.zeros(n)
-        self.state = RobotState(q=q_m, dq=dq_m, tau_ext=tau_ext_m)
+        self.state = RobotState(q=meas.q, dq=meas.dq, tau_ext=meas.tau_ext)
         self._fresh = False
-        # The arguments of the compiled calls after (t, tension, moment), gathered once.
+        # The arguments of the compiled calls after (t, tension, moment), gathered once; the
+        # rope tracker's state is its one arena (winding.rope.tracker_views unpacks it).
         self._sense_args = (
             self._lag, self._est_gain, self.plant.q, self.plant.dq, self._const, self._scr,
-            self._meas, self.truth, self.rope.leave_point, *self.rope.kernel_state,
+            self._meas, self.truth, self.rope.leave_point, self.rope.arena,
         )  # fmt: skip
         pl = self.plant
         self._h = pl.dt / pl.substeps if self._fused else 0.0
@@ -144,7 +184,7 @@ class SimulatedRobot:
     @property
     def diverged(self) -> bool:
         """The simulated arm's state is no longer finite (nothing can be simulated)."""
-        return not math.isfinite(self._pb[2, 0])  # Σ q² + q̇², set by the sense kernel
+        return not math.isfinite(self._state_sq_norm[0])  # set by the sense kernel
 
     # ------------------------------------------------------------------ RobotInterface
     def reset(self, q: np.ndarray | None = None) -> RobotState:
@@ -215,7 +255,7 @@ class SimulatedRobot:
             st.q[:] = self.plant.q
             st.dq[:] = self.plant.dq
             st.tau_ext[:] = self._tau_hat
-            self._pb[2, 0] = float(st.q @ st.q + st.dq @ st.dq)
+            self._state_sq_norm[0] = float(st.q @ st.q + st.dq @ st.dq)
             self._truth_q[:] = st.q
             self._truth_dq[:] = st.dq
             self._truth_p[:] = ws.p
@@ -229,7 +269,7 @@ class SimulatedRobot:
     def _rope_load(self, intact: bool, tau_m: float) -> tuple[float, float]:
         """The rope tension [N] (Eq. 4.1) and the motor's reaction moment about the spool axis
         on the housing [N m] for the motor torque τ_m [N m]; both 0 once the rope broke."""
-        return (tau_m / self._r_a, -tau_m) if intact else (0.0, 0.0)
+        return (tension_from_motor_torque(tau_m, self._r_a), -tau_m) if intact else (0.0, 0.0)
 
     def _measure(self, tension: float, tau_m: float) -> None:
         """The faults of the measurement (on the true values already in the state)."""
@@ -281,100 +321,83 @@ def _rope_torque(
 
 
 @njit(cache=True, nogil=True)
-def _cell_views(const, scr, meas, n):  # pragma: no cover - compiled
-    """The views of the cell's three buffers (n joints), the one definition of their layout.
-
-    const: E (n, 3, 3), p (n, 3), inertia (n, 6, 6), armature (n), a0 (6) of the chain
-    (robot.chain.serial_chain), tcp (4, 4) (robot.chain.tcp_placement); scr: u (n),
-    ddq (n), work (4, n, 6, 6), aba scratch (3, 6, 6), RK4 stages (10, n), kinematics scratch
-    (n + 1, 4, 3), pb (3, 3), τ̂_ext before the faults (n), T (4, 4), J (6, n); meas: the
-    measured q, q̇, τ̂_ext (n each).
-    """
-    o = 0
-    E = const[o : o + 9 * n].reshape((n, 3, 3))
-    o += 9 * n
-    p = const[o : o + 3 * n].reshape((n, 3))
-    o += 3 * n
-    inertia = const[o : o + 36 * n].reshape((n, 6, 6))
-    o += 36 * n
-    arm = const[o : o + n]
-    o += n
-    a0 = const[o : o + 6]
-    o += 6
-    tcp = const[o : o + 16].reshape((4, 4))
-    o = 0
-    u = scr[o : o + n]
-    o += n
-    ddq = scr[o : o + n]
-    o += n
-    work = scr[o : o + 144 * n].reshape((4, n, 6, 6))
-    o += 144 * n
-    ascr = scr[o : o + 108].reshape((3, 6, 6))
-    o += 108
-    st = scr[o : o + 10 * n].reshape((10, n))
-    o += 10 * n
-    kscr = scr[o : o + 12 * (n + 1)].reshape((n + 1, 4, 3))
-    o += 12 * (n + 1)
-    pb = scr[o : o + 9].reshape((3, 3))
-    o += 9
-    tau_hat = scr[o : o + n]
-    o += n
-    T = scr[o : o + 16].reshape((4, 4))
-    o += 16
-    J = scr[o : o + 6 * n].reshape((6, n))
-    return (E, p, inertia, arm, a0, tcp, u, ddq, work, ascr, st, kscr, pb, tau_hat, T, J,
-            meas[0:n], meas[n : 2 * n], meas[2 * n : 3 * n])  # fmt: skip
-
-
-@njit(cache=True, nogil=True)
 def _sense_kernel(
-    t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm, EV,
-    wrapdeg,
+    t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, rope_arena,
 ):  # pragma: no cover - compiled  # fmt: skip
     """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
     (before the faults) and the truth block (rope force and τ_ext are views of it); returns
-    the rope tracker's number of events."""
+    the rope tracker's number of events.
+
+    ``const``, ``scr``, ``meas``, ``truth``: the cell's buffers (:data:`CELL_CONSTANTS`,
+    :data:`CELL_SCRATCH`, :data:`CELL_MEASURED`, :data:`CELL_TRUTH`); ``leave``: the rope's
+    leave point (a view of the tracker's state); ``rope_arena``: ``RopeTracker.arena``.
+    """
     n = q.shape[0]
-    (E, p, _, _, _, tcp, _, _, _, _, _, kscr, pb, tau_hat, T, J, q_meas, dq_meas,
-     tau_ext_meas) = _cell_views(const, scr, meas, n)  # fmt: skip
-    force = truth[3 * n + 3 : 3 * n + 6]
-    tau_ext = truth[2 * n : 3 * n]
+    nk = (n,)
+    E = field_view(const, _C.E, nk)
+    p = field_view(const, _C.p, nk)
+    tcp = field_view(const, _C.tcp, nk)
+    kscr = field_view(scr, _S.kinematics, nk)
+    p_tcp = field_view(scr, _S.p_tcp, nk)
+    spool_axis = field_view(scr, _S.spool_axis, nk)
+    tau_hat = field_view(scr, _S.tau_hat, nk)
+    T = field_view(scr, _S.T, nk)
+    J = field_view(scr, _S.J, nk)
+    q_meas = field_view(meas, _M.q, nk)
+    dq_meas = field_view(meas, _M.dq, nk)
+    tau_ext_meas = field_view(meas, _M.tau_ext, nk)
+    G, W, IW, S, prm, EV, wrap_deg = tracker_views(rope_arena)
+    nt = (n, wrap_deg.shape[0])
+    force = field_view(truth, _T.rope_force, nt)
+    tau_ext = field_view(truth, _T.tau_ext, nt)
     tcp_kinematics(q, E, p, tcp, T, J, kscr)
     for r in range(3):
-        pb[0, r] = T[r, 3]
-        pb[1, r] = T[r, 2]
-    ne = rope_step_kernel(t, pb[0], pb[1], G, W, IW, S, prm, EV, wrapdeg)
+        p_tcp[r] = T[r, 3]
+        spool_axis[r] = T[r, 2]
+    ne = rope_step_kernel(t, p_tcp, spool_axis, G, W, IW, S, prm, EV, wrap_deg)
     _rope_torque(T, J, leave, tension, moment, lag, gain, force, tau_ext, tau_hat)
+    truth_q = field_view(truth, _T.q, nt)
+    truth_dq = field_view(truth, _T.dq, nt)
+    truth_p = field_view(truth, _T.p, nt)
+    truth_wrap = field_view(truth, _T.wrap_deg, nt)
     s = 0.0
     for j in range(n):
         q_meas[j] = q[j]
         dq_meas[j] = dq[j]
         tau_ext_meas[j] = tau_hat[j]
-        truth[j] = q[j]
-        truth[n + j] = dq[j]
+        truth_q[j] = q[j]
+        truth_dq[j] = dq[j]
         s += q[j] * q[j] + dq[j] * dq[j]
-    pb[2, 0] = s  # not finite once the plant diverged
+    field_view(scr, _S.state_sq_norm, nk)[0] = s  # not finite once the plant diverged
     for r in range(3):
-        truth[3 * n + r] = T[r, 3]
-    for k in range(wrapdeg.shape[0]):
-        truth[3 * n + 6 + k] = wrapdeg[k]
+        truth_p[r] = T[r, 3]
+    for i in range(wrap_deg.shape[0]):
+        truth_wrap[i] = wrap_deg[i]
     return ne
 
 
 @njit(cache=True, nogil=True)
 def _rigid_period(
     tau, extra, h, substeps, t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave,
-    G, W, IW, S, prm, EV, wrapdeg,
+    rope_arena,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
     then :func:`_sense_kernel` at the new state."""
     n = q.shape[0]
-    E, p, inertia, arm, a0, _, u, ddq, work, ascr, st = _cell_views(const, scr, meas, n)[:11]
-    tau_ext = truth[2 * n : 3 * n]
+    nk = (n,)
+    rk4 = field_view(scr, _S.rk4, nk)
+    u = field_view(rk4, _RK.u, nk)
+    wrap_deg = tracker_views(rope_arena)[6]  # one angle per rod: the truth's dimension k
+    tau_ext = field_view(truth, _T.tau_ext, (n, wrap_deg.shape[0]))
     for j in range(n):
         u[j] = tau[j] + tau_ext[j] + extra[j]
-    rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, ascr, st)
-    return _sense_kernel(
-        t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, G, W, IW, S, prm,
-        EV, wrapdeg,
+    rk4_aba(
+        q, dq, u, h, substeps, field_view(const, _C.E, nk), field_view(const, _C.p, nk),
+        field_view(const, _C.inertia, nk), field_view(const, _C.armature, nk),
+        field_view(const, _C.a0, nk), field_view(rk4, _RK.ddq, nk),
+        field_view(rk4, _RK.work, nk), field_view(rk4, _RK.aba, nk),
+        field_view(rk4, _RK.stages, nk),
     )  # fmt: skip
+    return _sense_kernel(
+        t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, rope_arena
+    )

@@ -15,9 +15,21 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from ropewind.layout import Dim, Layout
 from ropewind.robot.chain import rk4_aba, serial_chain
+from ropewind.robot.flexible import FLEX_STATE, FlexibleJointModel
 
-__all__ = ["RigidPlant", "FlexiblePlant"]
+__all__ = ["RigidPlant", "FlexiblePlant", "RK4_ABA"]
+
+_n = Dim("n")  # joints
+
+#: The buffers of the compiled RK4 of the articulated-body algorithm
+#: (``robot.chain.rk4_aba``) for n joints: the held input u = τ + τ_ext [N m], the last q̈
+#: [rad/s²], ABA's per-link work (4, n, 6, 6) and scratch (3, 6, 6), the RK4 stages (10, n).
+RK4_ABA = Layout(
+    "rk4 aba buffers", dims=(_n,), u=(_n,), ddq=(_n,), work=(4, _n, 6, 6), aba=(3, 6, 6),
+    stages=(10, _n),
+)  # fmt: skip
 
 
 class RigidPlant:
@@ -42,12 +54,10 @@ class RigidPlant:
         n = robot.dof
         self.q = np.zeros(n)
         self.dq = np.zeros(n)
-        self.ddq = np.zeros(n)
-        self._u = np.zeros(n)
-        self._stages = tuple(np.zeros(n) for _ in range(6))
-        self._work = np.zeros((4, n, 6, 6))
-        self._scr = np.zeros((3, 6, 6))
-        self._st = np.zeros((10, n))
+        self._rk4 = RK4_ABA.views(RK4_ABA.zeros(n=n), n=n)
+        self.ddq = self._rk4.ddq
+        self._u = self._rk4.u
+        self._stages = tuple(np.zeros(n) for _ in range(6))  # of the Pinocchio fallback
 
     def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
         """Set the state: joint angles [rad] and velocities [rad/s], shape (7,)."""
@@ -61,8 +71,9 @@ class RigidPlant:
         h = self.dt / self.substeps
         if self._chain is not None:
             E, p, inertia, arm, a0 = self._chain
-            rk4_aba(self.q, self.dq, u, h, self.substeps, E, p, inertia, arm, a0, self.ddq,
-                     self._work, self._scr, self._st)  # fmt: skip
+            b = self._rk4
+            rk4_aba(self.q, self.dq, u, h, self.substeps, E, p, inertia, arm, a0, b.ddq,
+                     b.work, b.aba, b.stages)  # fmt: skip
             return
         fd = self._fd
         q, dq = self.q, self.dq
@@ -110,23 +121,23 @@ class FlexiblePlant:
     """
 
     def __init__(self, robot, dt: float, substeps: int = 20, params=None) -> None:
-        from ropewind.robot.flexible import FlexibleJointModel
 
         self.robot = robot
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.model = FlexibleJointModel(robot, params)
         n = robot.dof
-        self.x = np.zeros(4 * n)
+        self.x = FLEX_STATE.zeros(n=n)  # (q, q̇, ϑ, ϑ̇)
         self.n = n
+        self._xv = FLEX_STATE.views(self.x, n=n)
 
     @property
     def q(self) -> np.ndarray:
-        return self.x[: self.n]
+        return self._xv.q
 
     @property
     def dq(self) -> np.ndarray:
-        return self.x[self.n : 2 * self.n]
+        return self._xv.dq
 
     @property
     def joint_torque(self) -> np.ndarray:
@@ -137,8 +148,8 @@ class FlexiblePlant:
         """Start in static equilibrium: motor angles such that K(ϑ − q) = g(q)."""
         self.x[:] = self.model.equilibrium_state(q)
         if dq is not None:
-            self.x[self.n : 2 * self.n] = dq
-            self.x[3 * self.n :] = dq
+            self._xv.dq[:] = dq
+            self._xv.dtheta[:] = dq
 
     def step(self, tau_d: np.ndarray, tau_ext: np.ndarray) -> None:
         """Advance by one control period; τ_d [N m] is the desired joint torque of the loop."""
