@@ -14,12 +14,12 @@ avoid, and leaves every logged signal in attributes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ropewind.control._pf_step import PF_BUFFER, STEP_RESULT, pf_step
 from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT
+from ropewind.control.config import ControllerConfig
 from ropewind.control.poles import pd_gains
 from ropewind.control.reference import JointReference
 from ropewind.exceptions import InvalidInputError
@@ -31,31 +31,10 @@ from ropewind.winding.spool import SpoolOrientation
 __all__ = ["PathFollowingGains", "PathFollowingController"]
 
 
-@dataclass(frozen=True)
-class PathFollowingGains:
-    """Gains of the path-following controller.
-
-    Attributes:
-        pole_tangential: double pole λ_η of the tangential loop [1/s], < 0 (Table A.5).
-        pole_transversal: double pole λ_ξ of both transversal loops [1/s], < 0.
-        pole_rotational: double pole λ_r of the orientation loop [1/s], < 0.
-        nullspace_k0: null-space stiffness K₀ (3.53) as joint acceleration per rad [1/s²], ≥ 0.
-        nullspace_k1: null-space damping K₁ (3.53) [1/s], ≥ 0.
-    """
-
-    pole_tangential: float = -10.0
-    pole_transversal: float = -20.0
-    pole_rotational: float = -10.0
-    nullspace_k0: float = 5.0
-    nullspace_k1: float = 2.0 * math.sqrt(5.0)
-
-    def __post_init__(self) -> None:
-        for name in ("pole_tangential", "pole_transversal", "pole_rotational"):
-            pd_gains(getattr(self, name))  # raises InvalidInputError for λ >= 0
-        for name in ("nullspace_k0", "nullspace_k1"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise InvalidInputError(f"{name} must be a finite number >= 0, got {v!r}")
+PathFollowingGains = ControllerConfig
+"""The gains of :class:`PathFollowingController`: the scenario's ``[controller]`` table,
+:class:`~ropewind.control.config.ControllerConfig` (poles of Table A.5, null-space gains of
+(3.53), the orientation feed-forward), declared and validated once there."""
 
 
 class PathFollowingController:
@@ -66,7 +45,10 @@ class PathFollowingController:
         curve: the path, a ``ropewind.path.Curve`` on [0, 1].
         spool: the desired spool-axis generator (``ropewind.winding.spool.SpoolOrientation``)
             for the chosen frame (FS or PT).
-        gains: :class:`PathFollowingGains`.
+        gains: the controller's configuration, :class:`~ropewind.control.config.ControllerConfig`
+            (the scenario's ``[controller]``; default: its defaults, the thesis' FS gains). Its
+            poles and null-space gains set the law; its ``orientation_feedforward`` is the
+            default of the argument below.
         q_ref: null-space reference: a :class:`~ropewind.control.reference.JointReference`
             q_ref(ϑ) planned along the path, or a fixed configuration [rad], shape (7,)
             (see ``docs/path_following.md`` for why not q = 0).
@@ -77,11 +59,12 @@ class PathFollowingController:
             components of ω normal to the spool axis, so the rotation about the spool axis
             (joint 7) is in the null space; ``"damped"``: the thesis' three rows (3.38), the
             rotation about the axis has damping but no stiffness.
-        orientation_feedforward: add the desired angular velocity ω_d = B_d × Ḃ_d to the
-            D-action of (3.59): v_r = −a₀e_r − a₁(ω − ω_d). The thesis' law (False) is a
-            regulator: against a moving B_d its error lags by ≈ 2(a₁/a₀)·|ω_d| (tens of
-            degrees on the default path), enough for the rope to miss a rod. Ḃ_d is the
-            backward difference of B_d over one step.
+        orientation_feedforward: None (default): ``gains.orientation_feedforward``. True: add
+            the desired angular velocity ω_d = B_d × Ḃ_d to the D-action of (3.59):
+            v_r = −a₀e_r − a₁(ω − ω_d). The thesis' law (False) is a regulator: against a
+            moving B_d its error lags by ≈ 2(a₁/a₀)·|ω_d| (tens of degrees on the default
+            path), enough for the rope to miss a rod. Ḃ_d is the backward difference of B_d
+            over one step.
         dt: control period [s] (for Ḃ_d).
 
     After :meth:`step`, these attributes hold the step's signals: ``theta_star``, ``alpha``,
@@ -96,18 +79,23 @@ class PathFollowingController:
         robot,
         curve,
         spool: SpoolOrientation,
-        gains: PathFollowingGains,
-        q_ref,
+        gains: ControllerConfig | None = None,
+        q_ref=None,
         added_inertia: np.ndarray | None = None,
         pt_frame: ParallelTransportFrame | None = None,
         spool_rotation: str = "free",
-        orientation_feedforward: bool = True,
+        orientation_feedforward: bool | None = None,
         dt: float = 0.001,
     ) -> None:
         if spool_rotation not in ("free", "damped"):
             raise InvalidInputError(
                 f"spool_rotation must be 'free' or 'damped', got {spool_rotation!r}"
             )
+        gains = ControllerConfig() if gains is None else gains
+        if orientation_feedforward is None:
+            orientation_feedforward = gains.orientation_feedforward
+        if q_ref is None:
+            raise InvalidInputError("q_ref is required: a JointReference or a configuration [rad]")
         if isinstance(q_ref, JointReference):
             self.reference: JointReference | None = q_ref
             q_ref = q_ref(0.0)
