@@ -67,6 +67,7 @@ from ropewind.frames._common import (
     check_thetas,
     default_normal,
 )
+from ropewind.layout import Layout
 from ropewind.rotations import quat_from_matrix_f, quat_multiply_f, quat_to_matrix_f
 
 __all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret", "DEFAULT_PATH_SPEED_M_S"]
@@ -86,21 +87,43 @@ MAX_DENSE_STEPS = 10_000_000
 # ---------------------------------------------------------------------------------------------
 # compiled kernels: the generator step (raw frame, hold, flip, smoothing, rate limit)
 # ---------------------------------------------------------------------------------------------
-# State of a FrenetSerretGenerator: one float64 array of FS_STATE_SIZE entries.
-# parameters (set once): min curvature, flip threshold², cos(jump/2), k_q dt / 2, rate limit on,
-# largest B turn per step [rad], its chord² 4 sin²(angle/2)
-_KMIN, _FLIP_SQ, _COS_HALF_JUMP, _HALF_KDT, _LIMIT, _MAX_ANGLE, _CHORD2 = range(7)
-_N = 7  # 3: N of the last step (hold / flip history)
-_SIGN = 10  # sign applied to the Eq. (4.6) normal (flipped at inflection points)
-_Q = 11  # 4: quaternion of the last raw frame (sign continuous)
-_E = 15  # 4: error quaternion output (x) raw^-1 of the smoothing
-_ACTIVE = 19  # 1.0 while smoothing
-_R = 20  # 9: output frame, row-major
-_RRAW = 29  # 9: raw frame (hold and flip repairs), row-major
-_READY = 38  # 1.0 after reset
-_NHOLDS, _NFLIPS, _NJUMPS, _NFAST, _NLIMITED = 39, 40, 41, 42, 43  # counters since reset
-_POS = 44  # 3: sigma(theta) of the last step
-FS_STATE_SIZE = 47
+# State of a FrenetSerretGenerator: one float64 array, declared once.
+FS_STATE = Layout(
+    "Frenet-Serret generator state",
+    # parameters (set once)
+    min_curvature=(1,),  # [1/m]
+    flip_threshold_sq=(1,),
+    cos_half_jump=(1,),  # cos(jump_angle_rad / 2)
+    half_kq_dt=(1,),  # k_q dt / 2
+    rate_limit_on=(1,),  # 1.0 if max_rate_rad_s is set
+    max_step_angle=(1,),  # largest B turn per step [rad]
+    max_step_chord_sq=(1,),  # its chord^2 4 sin^2(angle / 2)
+    # history
+    normal=(3,),  # N of the last step (hold / flip history)
+    normal_sign=(1,),  # sign applied to the Eq. (4.6) normal (flipped at inflection points)
+    raw_quat=(4,),  # quaternion of the last raw frame (sign continuous)
+    error_quat=(4,),  # error quaternion output (x) raw^-1 of the smoothing
+    smoothing=(1,),  # 1.0 while smoothing
+    frame=(9,),  # output frame, row-major
+    raw_frame=(9,),  # raw frame (hold and flip repairs), row-major
+    ready=(1,),  # 1.0 after reset
+    # counters since reset
+    n_holds=(1,),
+    n_flips=(1,),
+    n_jumps=(1,),
+    n_fast=(1,),
+    n_limited=(1,),
+    position=(3,),  # sigma(theta) of the last step
+)
+_o = FS_STATE.offset
+_KMIN, _FLIP_SQ, _COS_HALF_JUMP = _o("min_curvature"), _o("flip_threshold_sq"), _o("cos_half_jump")
+_HALF_KDT, _LIMIT = _o("half_kq_dt"), _o("rate_limit_on")
+_MAX_ANGLE, _CHORD2 = _o("max_step_angle"), _o("max_step_chord_sq")
+_N, _SIGN, _Q, _E = _o("normal"), _o("normal_sign"), _o("raw_quat"), _o("error_quat")
+_ACTIVE, _R, _RRAW, _READY = _o("smoothing"), _o("frame"), _o("raw_frame"), _o("ready")
+_NHOLDS, _NFLIPS, _NJUMPS = _o("n_holds"), _o("n_flips"), _o("n_jumps")
+_NFAST, _NLIMITED, _POS = _o("n_fast"), _o("n_limited"), _o("position")
+FS_STATE_SIZE = FS_STATE.size()
 FS_FRAME = _R  # offset of the output frame in the state (for the compiled spool step)
 
 
@@ -435,7 +458,7 @@ class FrenetSerretGenerator:
     @property
     def state(self) -> np.ndarray:
         """The generator state, float64 array (``FS_STATE_SIZE``,) updated in place by the
-        compiled :func:`fs_step` (layout: the ``_`` constants of this module)."""
+        compiled :func:`fs_step` (layout: :data:`FS_STATE`)."""
         return self._st
 
     n_holds = _counter(_NHOLDS, "Steps since reset that held the frame (no curvature).")

@@ -40,6 +40,7 @@ from ropewind.frames._common import (
     check_thetas,
     default_normal,
 )
+from ropewind.layout import Layout
 
 __all__ = ["pt_discrete_update", "ParallelTransportFrame", "parallel_transport"]
 
@@ -100,10 +101,11 @@ def pt_discrete_update(e_perp_prev: Any, e_par: Any) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 # compiled kernels
 # ---------------------------------------------------------------------------------------------
-# Table of a ParallelTransportFrame (float64, shape (n_samples + 1, 10)): row i < n_samples =
-# sample i: (x (3), e_par (3), e_perp (3), theta_i); the last row is scratch: its first three
-# entries hold the last evaluated point sigma(theta) (``last_position``).
-_X, _T, _RN, _TH = 0, 3, 6, 9
+# Table of a ParallelTransportFrame (float64, shape (n_samples + 1, PT_ROW.size())): row
+# i < n_samples = sample i; the last row is scratch: its first three entries hold the last
+# evaluated point sigma(theta) (``last_position``).
+PT_ROW = Layout("parallel transport table row", point=(3,), e_par=(3,), e_perp=(3,), theta=(1,))
+_X, _T, _RN, _TH = (PT_ROW.offset(f) for f in PT_ROW.fields)
 
 
 @njit(cache=True, nogil=True)
@@ -261,7 +263,7 @@ class ParallelTransportFrame:
                     "component in the normal plane"
                 )
             r = tuple((v / nv).tolist())
-        tab = np.zeros((n + 1, 10))
+        tab = np.zeros((n + 1, PT_ROW.size()))
         tab[:n, _X : _X + 3] = X
         tab[:n, _T : _T + 3] = T
         tab[0, _RN : _RN + 3] = r

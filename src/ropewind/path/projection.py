@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from ropewind.exceptions import InvalidInputError, ProjectionError
+from ropewind.layout import Layout
 from ropewind.path.curve import Curve
 from ropewind.path.spline_table import TabulatedCurve, spline_eval
 
@@ -47,14 +48,38 @@ __all__ = [
 # driver is compiled too (_project_spline: the whole projection is one call); for any other
 # Curve the driver is a Python loop over ``curve.derivatives`` (Projector._run).
 #
-# Layout of the float64 work array w (W_SIZE):
-_D = 0  # 12: sigma, sigma', sigma'', sigma''' at the current iterate (row-major (4, 3))
-_DN = 12  # 12: the same at the requested parameter w[_REQ] (written by the driver)
-_REQ = 24  # parameter at which the next derivatives are requested
-_TH, _F, _STEP, _NEW, _IT, _BT, _PHASE = 25, 26, 27, 28, 29, 30, 31
-_G, _SP2, _RS2, _CONV, _ATEND, _R = 32, 33, 34, 35, 36, 37  # _R: 3, residual y - sigma
-_TOL, _MAXSTEP, _MAXITER, _AMAX = 40, 41, 42, 43  # parameters of the Projector
-W_SIZE = 44
+# The float64 work array w, declared once (sizes and offsets follow from it):
+PROJECTION_WORK = Layout(
+    "projection work array",
+    derivs=(4, 3),  # sigma to sigma(3) at the current iterate (row-major)
+    requested_derivs=(4, 3),  # the same at the requested parameter (written by the driver)
+    requested_theta=(1,),  # parameter at which the next derivatives are requested
+    theta=(1,),  # current iterate
+    f=(1,),  # |y - sigma|^2 at the iterate
+    step=(1,),  # last Newton step (halved while backtracking)
+    candidate=(1,),  # the candidate theta + step (clamped to [0, 1])
+    iterations=(1,),
+    halvings=(1,),  # backtracking halvings of this step
+    phase=(1,),  # 0: the start point is evaluated, 1: a candidate
+    gradient=(1,),  # f', Eq. (4.25)
+    speed_sq=(1,),  # |sigma'|^2
+    residual_dot_curvature=(1,),  # (y - sigma)^T sigma''
+    converged=(1,),
+    at_end=(1,),
+    residual=(3,),  # y - sigma
+    tol=(1,),  # parameters of the Projector
+    max_step=(1,),
+    max_iter=(1,),
+    alpha_max=(1,),
+)
+_o = PROJECTION_WORK.offset
+_D, _DN, _REQ = _o("derivs"), _o("requested_derivs"), _o("requested_theta")
+_TH, _F, _STEP, _NEW = _o("theta"), _o("f"), _o("step"), _o("candidate")
+_IT, _BT, _PHASE = _o("iterations"), _o("halvings"), _o("phase")
+_G, _SP2, _RS2 = _o("gradient"), _o("speed_sq"), _o("residual_dot_curvature")
+_CONV, _ATEND, _R = _o("converged"), _o("at_end"), _o("residual")
+_TOL, _MAXSTEP, _MAXITER, _AMAX = _o("tol"), _o("max_step"), _o("max_iter"), _o("alpha_max")
+W_SIZE = PROJECTION_WORK.size()
 _MAX_HALVINGS = 40
 
 
