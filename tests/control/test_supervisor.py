@@ -2,13 +2,14 @@
 
 import numpy as np
 
-from ropewind.control.supervisor import SafetyLimits, SafetySupervisor
+from ropewind.control.config import SafetyConfig
+from ropewind.control.supervisor import SafetySupervisor
 from ropewind.robot import lwr4
 
 
 def test_check_with_clip_is_clip_torque_then_check(rng):
     robot = lwr4()
-    limits = SafetyLimits(torque_saturation_steps=3)
+    limits = SafetyConfig(torque_saturation_steps=3)
     one, two = SafetySupervisor(robot, limits), SafetySupervisor(robot, limits)
     tau_max = np.array(robot.tau_max)
     mid = 0.5 * (np.array(robot.q_min) + np.array(robot.q_max))

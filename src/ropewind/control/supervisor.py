@@ -15,12 +15,13 @@ Checks are plain comparisons against limits prepared in the constructor (no allo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-__all__ = ["SafetyLimits", "SafetySupervisor", "SafeStop", "REASONS"]
+from ropewind.control.config import SafetyConfig
+
+__all__ = ["SafetySupervisor", "SafeStop", "REASONS"]
 
 #: Stop reasons: code -> (machine-readable name, human-readable text).
 REASONS: dict[int, tuple[str, str]] = {
@@ -37,26 +38,17 @@ REASONS: dict[int, tuple[str, str]] = {
 }
 
 
-@dataclass(frozen=True)
-class SafetyLimits:
-    """What the supervisor allows (see ``SafetyConfig`` of the scenario for the meaning)."""
-
-    max_path_distance_m: float = 0.02
-    torque_saturation_steps: int = 50
-    joint_velocity_ratio: float = 0.98
-    joint_position_margin_rad: float = math.radians(1.0)
-    min_tension_ratio: float = 0.5
-
-
 class SafetySupervisor:
     """Checks one control step against the limits.
 
     Args:
         robot: the robot model (limits q_min, q_max, dq_max, tau_max).
-        limits: :class:`SafetyLimits`.
+        limits: what the supervisor allows: the scenario's ``[safety]`` table,
+            :class:`~ropewind.control.config.SafetyConfig` (default: its defaults).
     """
 
-    def __init__(self, robot, limits: SafetyLimits) -> None:
+    def __init__(self, robot, limits: SafetyConfig | None = None) -> None:
+        limits = SafetyConfig() if limits is None else limits
         self.limits = limits
         # One array of limits (rows τ_max, |q̇| bound, q_lo, q_hi), so that the compiled check
         # of clip_and_check takes one argument for them.

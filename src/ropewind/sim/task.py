@@ -22,11 +22,10 @@ import numpy as np
 from numba import njit
 
 from ropewind.control.computed_torque import ComputedTorqueController
-from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+from ropewind.control.path_following import PathFollowingController
 from ropewind.control.setpoint_filter import SetpointFilter
-from ropewind.control.supervisor import REASONS, SafeStop, SafetyLimits, SafetySupervisor
+from ropewind.control.supervisor import REASONS, SafeStop, SafetySupervisor
 from ropewind.robot.interface import RobotState
-from ropewind.winding.tension import desired_motor_torque
 
 __all__ = [
     "WindingTask",
@@ -125,41 +124,24 @@ class WindingTask:
         added = setup.added_inertia
         self.ct = ComputedTorqueController(robot, pole=-10.0, added_inertia=added)
         self.joint_filter = SetpointFilter(n, dt, rate_limit=JOINT_RATE_RAD_S)
-        gains = PathFollowingGains(
-            pole_tangential=sc.controller.pole_tangential,
-            pole_transversal=sc.controller.pole_transversal,
-            pole_rotational=sc.controller.pole_rotational,
-            nullspace_k0=sc.controller.nullspace_k0,
-            nullspace_k1=sc.controller.nullspace_k1,
-        )
         self.pf = PathFollowingController(
-            robot, setup.curve, setup.spool, gains, q_ref=setup.reference, added_inertia=added,
-            pt_frame=setup.pt_frame,
-            orientation_feedforward=sc.controller.orientation_feedforward, dt=dt,
+            robot, setup.curve, setup.spool, sc.controller, q_ref=setup.reference,
+            added_inertia=added, pt_frame=setup.pt_frame, dt=dt,
         )  # fmt: skip
         self.eta_filter = SetpointFilter(
             1, dt, rate_limit=mo.v_max_m_s, pole=sc.controller.setpoint_filter_pole
         )
         sa = sc.safety
         self._sa = sa
-        self.supervisor = SafetySupervisor(
-            robot,
-            SafetyLimits(
-                max_path_distance_m=sa.max_path_distance_m,
-                torque_saturation_steps=sa.torque_saturation_steps,
-                joint_velocity_ratio=sa.joint_velocity_ratio,
-                joint_position_margin_rad=math.radians(sa.joint_position_margin_deg),
-                min_tension_ratio=sa.min_tension_ratio,
-            ),
-        )
+        self.supervisor = SafetySupervisor(robot, sa)
         self.safe_stop = SafeStop(robot, sa.stop_ramp_s, sa.stop_damping_1_s, dt)
-        self._tau_m_d = desired_motor_torque(sc.rope.tension_N, sc.rope.spool_radius_m)
+        self._tau_m_d = sc.rope.motor_torque_Nm  # Eq. (4.1)
         self._tension_set = sc.rope.tension_N
         self._t_tension_check = mo.t_spool_on_s + TENSION_SETTLE_S
         self.length = setup.curve.length
         self.t_end_s = t_end_s
         # How long the winding should take, and the time after which it counts as stuck.
-        self.t_nominal_s = mo.t_traversal_s + self.length / mo.v_max_m_s + 2.0 + SETTLE_S
+        self.t_nominal_s = mo.t_traversal_s + mo.traversal_time_s(self.length) + 2.0 + SETTLE_S
         self.t_limit_s = t_end_s if t_end_s is not None else self.t_nominal_s + TIME_MARGIN_S
         self.tau = np.zeros(n)
         self.motor_cmd = 0.0
