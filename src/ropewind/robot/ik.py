@@ -83,6 +83,40 @@ def _wrap_np(a: np.ndarray) -> np.ndarray:
     return _PI - np.mod(_PI - a, _TWO_PI)
 
 
+def _spherical_angles_np(
+    ux: np.ndarray,
+    uy: np.ndarray,
+    uz: np.ndarray,
+    v: np.ndarray,
+    alt_y: np.ndarray,
+    alt_x: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Angles (q_a, q_b, q_c) of a spherical joint triple (shoulder q1-q3, wrist q5-q7), batch.
+
+    ``q_b = atan2(|(ux, uy)|, uz)`` and ``q_a = atan2(uy, ux)`` from the axis u of the middle
+    joint (Eq. 2.22, 2.23a for the shoulder; 2.28a, 2.28b for the wrist); where
+    ``sin q_b <= _EPS_SIN`` the outer axes coincide, q_b = 0 and q_a is half of the coupled
+    angle ``atan2(alt_y, alt_x)``. ``q_c`` from the column v (Eq. 2.23b / 2.28c).
+
+    Args:
+        ux, uy, uz: components of u, shape (N,).
+        v: the column giving q_c, shape (N, 3).
+        alt_y, alt_x: arguments of the coupled angle, shape (N,).
+
+    Returns:
+        q_a, q_b, q_c [rad] and the coupled mask, each shape (N,).
+    """
+    sb = np.hypot(ux, uy)
+    qb = np.arctan2(sb, uz)
+    qa = np.where(sb > _EPS_SIN, np.arctan2(uy, ux), 0.5 * np.arctan2(alt_y, alt_x))
+    coupled = sb <= _EPS_SIN
+    qb = np.where(coupled, 0.0, qb)
+    ca, sa, cb, sb = np.cos(qa), np.sin(qa), np.cos(qb), np.sin(qb)
+    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+    qc = np.arctan2(-sa * vx + ca * vy, ca * cb * vx + sa * cb * vy + sb * vz)
+    return qa, qb, qc, coupled
+
+
 def _flip(q: list[float], bits: int) -> list[float]:
     """Apply the sign-branch flips of Eq. (2.29) to a base solution (list of 7 floats).
 
@@ -536,36 +570,20 @@ class AnalyticIK:
         W = sp[:, None, None] * S + (1.0 - cp)[:, None, None] * S2  # Eq. (2.11)
         W[:, [0, 1, 2], [0, 1, 2]] += 1.0
         a = np.matmul(W, o)  # Eq. (2.15)
-        s2 = np.hypot(a[:, 0, 1], a[:, 1, 1])
-        q2 = np.arctan2(s2, -a[:, 2, 1])  # Eq. (2.23a)
-        q1 = np.where(
-            s2 > _EPS_SIN,
-            np.arctan2(a[:, 1, 1], a[:, 0, 1]),  # Eq. (2.22)
-            0.5 * np.arctan2(a[:, 1, 0], a[:, 0, 0]),
+        # shoulder, Eq. (2.22), (2.23a), (2.23b)
+        q1, q2, q3, coupled_sh = _spherical_angles_np(
+            a[:, 0, 1], a[:, 1, 1], -a[:, 2, 1], a[:, :, 0], a[:, 1, 0], a[:, 0, 0]
         )
-        coupled_sh = s2 <= _EPS_SIN
-        q2 = np.where(coupled_sh, 0.0, q2)
-        c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
-        ax, ay, az = a[:, 0, 0], a[:, 1, 0], a[:, 2, 0]
-        q3 = np.arctan2(-s1 * ax + c1 * ay, c1 * c2 * ax + s1 * c2 * ay + s2 * az)  # (2.23b)
         R34 = np.zeros_like(a)
         R34[:, 0, 0], R34[:, 0, 2] = c4, s4
         R34[:, 1, 0], R34[:, 1, 2] = s4, -c4
         R34[:, 2, 1] = 1.0
         b = np.matmul(a, R34)
         m = np.matmul(np.swapaxes(b, 1, 2), R)  # Eq. (2.24)
-        s6 = np.hypot(m[:, 0, 2], m[:, 1, 2])
-        q6 = np.arctan2(s6, m[:, 2, 2])  # Eq. (2.28b)
-        q5 = np.where(
-            s6 > _EPS_SIN,
-            np.arctan2(-m[:, 1, 2], -m[:, 0, 2]),  # Eq. (2.28a)
-            0.5 * np.arctan2(m[:, 1, 0], m[:, 0, 0]),
+        # wrist, Eq. (2.28a), (2.28b), (2.28c)
+        q5, q6, q7, coupled_wr = _spherical_angles_np(
+            -m[:, 0, 2], -m[:, 1, 2], m[:, 2, 2], m[:, :, 0], m[:, 1, 0], m[:, 0, 0]
         )
-        coupled_wr = s6 <= _EPS_SIN
-        q6 = np.where(coupled_wr, 0.0, q6)
-        c5, s5, c6, s6 = np.cos(q5), np.sin(q5), np.cos(q6), np.sin(q6)
-        mx, my, mz = m[:, 0, 0], m[:, 1, 0], m[:, 2, 0]
-        q7 = np.arctan2(-s5 * mx + c5 * my, c5 * c6 * mx + s5 * c6 * my + s6 * mz)  # (2.28c)
         base = np.stack([q1, q2, q3, q4, q5, q6, q7], -1)
 
         lo, hi = self.q_min, self.q_max
