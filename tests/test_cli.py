@@ -135,12 +135,17 @@ def test_plan_teach_recording(tmp_path, capsys):
     assert pts.shape == (summary["n_points"], 3)
 
 
-def test_plan_unreachable_points(tmp_path, capsys):
+def _far_csv(tmp_path):
     # a straight line from the workspace out beyond the arm's reach (~0.8 m from the shoulder)
     x = np.linspace(0.45, 1.3, 12)
     csv = tmp_path / "far.csv"
     rows = "\n".join(f"{xi:.4f},{0.05 * np.sin(4 * xi):.4f},-0.1" for xi in x)
     csv.write_text("x,y,z\n" + rows + "\n")
+    return csv
+
+
+def test_plan_unreachable_points(tmp_path, capsys):
+    csv = _far_csv(tmp_path)
     code = cli.main(["plan", str(csv), "--frame", "pt", "--out", str(tmp_path / "p")])
     text = " ".join(capsys.readouterr().out.split())  # wrapping aside
     assert code == 1, text
@@ -148,9 +153,26 @@ def test_plan_unreachable_points(tmp_path, capsys):
     assert "UNREACHABLE" in text
     summary = json.loads((tmp_path / "p" / "plan.json").read_text())
     assert summary["reachable"] is False
+    # the same plan without the command line: plan.json is the plan's to_dict()
+    from ropewind.sim.plan import plan_path
+    from ropewind.sim.scenario import default_scenario
+
+    plan = plan_path(csv, default_scenario().with_frame("pt"))
+    assert plan.kind == "points" and plan.frame == "pt" and plan.arrows.size == 24
+    assert not plan.reachable and not plan.ok and plan.preflight is None
+    assert plan.unreachable.reason and plan.to_dict() == summary
     if summary["sample_index"] is not None:
         assert f"sample {summary['sample_index']} of" in text
         assert 0.0 <= summary["theta"] <= 1.0
+
+
+def test_plan_csv_kind():
+    from ropewind.exceptions import InvalidInputError
+    from ropewind.sim.plan import csv_kind
+
+    assert csv_kind(SHIPPED / "three_rods_teach.csv") == "teach"
+    with pytest.raises(InvalidInputError, match="file not found"):
+        csv_kind(SHIPPED / "no_such.csv")
 
 
 def test_plan_bad_header_is_bad_input(tmp_path, capsys):
@@ -247,8 +269,15 @@ def test_run_verdict_and_exit_code(summaries, code, headline, tmp_path, monkeypa
     import ropewind.report as report
 
     sums = {fr: _summary(fr, **kw) for fr, kw in summaries.items()}
-    monkeypatch.setattr(report, "run_report", lambda *a, **k: _fake_report(tmp_path, sums))
+    seen = {}
+
+    def fake_run_report(*a, **k):
+        seen.update(k)
+        return _fake_report(tmp_path, sums)
+
+    monkeypatch.setattr(report, "run_report", fake_run_report)
     assert cli.main(["run", "--out", str(tmp_path), "--no-progress"]) == code
+    assert seen["progress"] is None  # no bar, no callback
     out = capsys.readouterr().out
     assert headline in out
     if code == 1 and "rods_wound" in summaries["pt"]:

@@ -6,6 +6,8 @@ A truncated run (``--t-end``) keeps this fast; one end-to-end test runs the defa
 
 from __future__ import annotations
 
+import ast
+import contextlib
 import json
 import os
 import re
@@ -44,10 +46,21 @@ CHROMIUM_ARGS = (
 )
 
 
+PROGRESS = []  # (text, fraction) as quick_report's run reported them through the callback
+
+
+@contextlib.contextmanager
+def _recording_bar(desc, off):
+    """Stands in for the command line's bar: records what the pipeline's callback is told."""
+    yield lambda text, fraction: PROGRESS.append((text, fraction))
+
+
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "out"
-    code = cli.main(["run", "--out", str(out), "--t-end", str(T_END_S), "--no-progress"])
+    with pytest.MonkeyPatch.context() as mp:  # the bar as the CLI draws it, recorded
+        mp.setattr(cli, "_progress_bar", _recording_bar)
+        code = cli.main(["run", "--out", str(out), "--t-end", str(T_END_S)])
     return out, code
 
 
@@ -75,6 +88,57 @@ def test_run_writes_the_report_folder(quick_report):
         pngs = {p.stem for p in (d / "figures").glob("*.png")}
         assert {"fig4_09_distance", "fig4_13_path3d", "fig4_16_torques"} <= pngs
         assert (d / "figures" / "arm_3d.gif").read_bytes()[:3] == b"GIF"
+
+
+def test_the_workers_progress_reaches_the_callback(quick_report):
+    """The run's progress comes through the callback (from the worker processes): what each
+    frame is doing and the fraction of the run done, rising to 1."""
+    quick_report  # noqa: B018 - the run that recorded PROGRESS
+    assert PROGRESS, "no progress reported"
+    fractions = [f for _, f in PROGRESS]
+    assert all(0.0 <= f <= 1.0 for f in fractions)
+    assert fractions == sorted(fractions) and fractions[-1] == pytest.approx(1.0)
+    texts = [t for t, _ in PROGRESS]
+    assert any("fs: simulating" in t for t in texts) and any("figures" in t for t in texts)
+    # the simulation's own progress (t of t_end) between its start and the figures
+    assert any(0.0 < f < 0.7 / 2 for t, f in PROGRESS if "simulating" in t)
+    assert texts[-1] == "comparison figures"
+
+
+def test_progress_bar_of_a_run():
+    from ropewind.sim.progress import CallbackBar, progress_bar
+
+    seen = []
+    bar = progress_bar(lambda t, total: seen.append((t, total)), 46.54, "simulate fs", "s sim")
+    assert isinstance(bar, CallbackBar) and bar.total == 46.5
+    bar.n = 12.3
+    bar.refresh()
+    bar.close()
+    assert seen == [(12.3, 46.5), (12.3, 46.5)]
+    assert progress_bar(False, 46.5, "simulate fs", "s sim") is None
+
+
+LOWER_LAYERS = ("sim", "rt", "control", "winding", "path", "frames", "robot")
+TOP_LAYER = ("ropewind.report", "ropewind.cli", "ropewind.cli_parser", "ropewind.viewer",
+             "ropewind.plotting")  # fmt: skip
+
+
+def test_lower_layers_do_not_import_the_report_cli_viewer_or_plotting():
+    """sim/, rt/ and below never import the top layer, not even inside a function."""
+    root = Path(report.__file__).parent.parent
+    found = []
+    for layer in LOWER_LAYERS:
+        for path in (root / layer).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                names = []
+                if isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.module:
+                    names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+                for n in names:
+                    if any(n == t or n.startswith(t + ".") for t in TOP_LAYER):
+                        found.append(f"{path.relative_to(root)}:{node.lineno} imports {n}")
+    assert not found, found
 
 
 def test_summary_json_has_both_frames(quick_report):
