@@ -156,3 +156,51 @@ def test_the_controllers_step_is_the_plain_law(frame, rope_plane, spool_rotation
         assert np.shares_memory(law.tau, ctrl.tau)
     if rope_plane:
         assert np.linalg.norm(ctrl.omega_d) > 0.0  # the rope-plane law's ω_d entered the law
+
+
+ALLOC_SNIPPET = r"""
+import sys
+import numpy as np
+from numba.core.runtime import rtsys
+sys.path.insert(0, sys.argv[1])
+import test_tfl_law as t
+
+rng = np.random.default_rng(3)
+for m in (5, 6):
+    a = t._random_inputs(rng, m)
+    t._kernel(a)  # compiled, and the buffers exist: count the calls only
+    path_frame = np.concatenate([a["frame"].ravel(), a["frame_dtheta"].ravel(), a["e_r"],
+                                 a["omega_d"]])
+    gains = a["gains"].copy()
+    out = t.TFL_OUT.zeros(m=m, n=t.N)
+    args = (a["M"], a["nle"], a["J"], a["dJdq"], a["T"], a["q"], a["dq"], a["tau_ext"],
+            a["sigma"], path_frame, a["q_ref_table"], gains, a["theta_star"],
+            a["theta_star_prev"], a["alpha"], a["eta1_prev"], a["sigma_speed_prev"],
+            a["eta1_d"], a["eta2_d"], a["eta1_dd"], m, out)
+    n_arrays = sum(isinstance(x, np.ndarray) for x in args)
+    t.tfl_law_kernel(*args)
+    before = rtsys.get_allocation_stats().alloc
+    for _ in range(200):
+        t.tfl_law_kernel(*args)
+    print(m, (rtsys.get_allocation_stats().alloc - before) / 200, n_arrays)
+"""
+
+
+def test_the_compiled_law_allocates_nothing():
+    """Hot path: tfl_law_kernel allocates no memory of its own (its scratch is in ``out``).
+    NRT counts one allocation per array argument at the call boundary (numba wraps each NumPy
+    array it receives), so a call must count exactly that many and not one more."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    here = str(Path(__file__).parent)
+    res = subprocess.run([sys.executable, "-c", ALLOC_SNIPPET, here], env=env,
+                         capture_output=True, text=True, timeout=600, check=True)  # fmt: skip
+    lines = [ln.split() for ln in res.stdout.strip().splitlines()]
+    assert len(lines) == 2, res.stdout + res.stderr
+    for m, per_call, n_arrays in lines:
+        assert float(n_arrays) == 13
+        assert float(per_call) == float(n_arrays), f"m = {m}: {per_call} > {n_arrays} per call"
