@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.frames._common import (
+from ropewind.frames.common import (
     as_derivs,
     check_curve,
     check_theta,

@@ -43,7 +43,7 @@ from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelTransportFrame
-from ropewind.frames._common import as_derivs, check_theta, check_thetas
+from ropewind.frames.common import as_derivs, check_theta, check_thetas
 from ropewind.frames.frenet_serret import FS_FRAME, fs_step
 from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES, pt_frame_kernel
 from ropewind.winding.rope_plane import (

@@ -1,4 +1,4 @@
-"""Validation and small helpers shared by the moving frames (private)."""
+"""Validation and small helpers shared by the moving frames and their users (e.g. the spool)."""
 
 from __future__ import annotations
 
