@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ropewind.config import read_only
 from ropewind.exceptions import InvalidInputError
 from ropewind.layout import Dim, Layout
 from ropewind.robot.model import RobotModel
@@ -53,10 +54,10 @@ _DEFAULT_B = (0.5, 0.5, 0.5, 0.5, 0.2, 0.2, 0.2)
 
 
 def _ro_pos(x: object, name: str, unit: str, allow_zero: bool = False) -> np.ndarray:
-    a = _check_vec(x, 7, name, unit).copy()
+    """A read-only copy of the 7-vector ``x``, all entries > 0 (>= 0 with ``allow_zero``)."""
+    a = read_only(_check_vec(x, 7, name, unit))
     if (a < 0).any() or (not allow_zero and (a == 0).any()):
         raise InvalidInputError(f"{name} must be {'>= 0' if allow_zero else '> 0'} [{unit}]")
-    a.setflags(write=False)
     return a
 
 
