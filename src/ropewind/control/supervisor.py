@@ -15,27 +15,46 @@ Checks are plain comparisons against limits prepared in the constructor (no allo
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 import numpy as np
 from numba import njit
 
 from ropewind.control.config import SafetyConfig
 
-__all__ = ["SafetySupervisor", "SafeStop", "REASONS"]
+__all__ = ["SafetySupervisor", "SafeStop", "StopReason"]
 
-#: Stop reasons: code -> (machine-readable name, human-readable text).
-REASONS: dict[int, tuple[str, str]] = {
-    0: ("ok", "running"),
-    1: ("non_finite", "a state or torque command is not finite"),
-    2: ("torque_saturation", "a torque command exceeded its limit for too long"),
-    3: ("joint_velocity_limit", "a joint velocity came close to its limit"),
-    4: ("joint_position_limit", "a joint came close to its position limit"),
-    5: ("path_distance", "the TCP left the path by more than the allowed distance"),
-    6: ("projection_infeasible", "the TCP left the feasible neighbourhood of the path (Eq. 3.24)"),
-    7: ("rope_tension_lost", "the rope tension was lost (rope break or slack rope)"),
-    8: ("spool_motor_saturated", "the spool motor saturated: it cannot hold the set tension"),
-    9: ("deadline_missed", "control cycles or state packets were missed beyond the bound"),
-}
+
+class StopReason(IntEnum):
+    """Why the supervisor (or the loop, from outside the step) stops a run: its code (0: go
+    on), its machine-readable :attr:`key` (``non_finite``, …, as in ``abort_reason``) and a
+    sentence, :attr:`text`."""
+
+    def __new__(cls, code: int, text: str) -> StopReason:
+        member = int.__new__(cls, code)
+        member._value_ = code
+        member.text = text
+        return member
+
+    OK = 0, "running"
+    NON_FINITE = 1, "a state or torque command is not finite"
+    TORQUE_SATURATION = 2, "a torque command exceeded its limit for too long"
+    JOINT_VELOCITY_LIMIT = 3, "a joint velocity came close to its limit"
+    JOINT_POSITION_LIMIT = 4, "a joint came close to its position limit"
+    PATH_DISTANCE = 5, "the TCP left the path by more than the allowed distance"
+    PROJECTION_INFEASIBLE = 6, "the TCP left the feasible neighbourhood of the path (Eq. 3.24)"
+    ROPE_TENSION_LOST = 7, "the rope tension was lost (rope break or slack rope)"
+    SPOOL_MOTOR_SATURATED = 8, "the spool motor saturated: it cannot hold the set tension"
+    DEADLINE_MISSED = 9, "control cycles or state packets were missed beyond the bound"
+
+    @property
+    def key(self) -> str:
+        """The machine-readable name, e.g. ``"path_distance"``."""
+        return self.name.lower()
+
+    def describe(self, detail: str = "") -> str:
+        """``key: detail`` (``key`` alone without a detail): the run's ``abort_reason``."""
+        return f"{self.key}: {detail}" if detail else self.key
 
 
 class SafetySupervisor:
@@ -63,13 +82,13 @@ class SafetySupervisor:
         self._tau_max, self._dq_lim, self._q_lo, self._q_hi = self._joint_limits
         self.saturated_steps = 0  # consecutive cycles with a clipped torque
         self.saturation_count = 0  # all clipped cycles of the run
-        self.code = 0
+        self.code = StopReason.OK
         self.detail = ""
 
     def reset(self) -> None:
         self.saturated_steps = 0
         self.saturation_count = 0
-        self.code = 0
+        self.code = StopReason.OK
         self.detail = ""
 
     def clip_torque(self, tau: np.ndarray) -> None:
@@ -94,8 +113,9 @@ class SafetySupervisor:
         tension_ratio: float | None,
         motor_saturated: bool,
         clip: bool = False,
-    ) -> int:
-        """The stop code of this step (0: go on); the reason is in :data:`REASONS`.
+    ) -> StopReason:
+        """Why this step must stop the run (:attr:`StopReason.OK`, 0: go on); with its detail:
+        :attr:`reason`.
 
         Args:
             q, dq: measured joint angles [rad] and velocities [rad/s], shape (7,).
@@ -113,36 +133,39 @@ class SafetySupervisor:
             self._count_clipped(clipped)
         else:
             state = _joint_state_code(q, dq, tau, self._dq_lim, self._q_lo, self._q_hi)
-        code = 0
+        code = StopReason.OK
         if state == 1:
-            code, self.detail = 1, ""
+            code, self.detail = StopReason.NON_FINITE, ""
         elif self.saturated_steps >= self.limits.torque_saturation_steps:
-            code, self.detail = 2, f"{self.saturated_steps} consecutive cycles"
+            code = StopReason.TORQUE_SATURATION
+            self.detail = f"{self.saturated_steps} consecutive cycles"
         elif state == 3:
             j = int(np.argmax(np.abs(dq) / self._dq_lim))
-            code, self.detail = 3, f"joint {j + 1}: |dq| = {abs(dq[j]):.3f} rad/s"
+            code = StopReason.JOINT_VELOCITY_LIMIT
+            self.detail = f"joint {j + 1}: |dq| = {abs(dq[j]):.3f} rad/s"
         elif state == 4:
             j = int(np.argmax(np.maximum(self._q_lo - q, q - self._q_hi)))
-            code, self.detail = 4, f"joint {j + 1}: q = {math.degrees(q[j]):.2f} deg"
+            code = StopReason.JOINT_POSITION_LIMIT
+            self.detail = f"joint {j + 1}: q = {math.degrees(q[j]):.2f} deg"
         elif path_active and not feasible:
-            code, self.detail = 6, ""
+            code, self.detail = StopReason.PROJECTION_INFEASIBLE, ""
         elif path_active and distance > self.limits.max_path_distance_m:
             code, self.detail = (
-                5,
+                StopReason.PATH_DISTANCE,
                 (f"{distance * 1e3:.1f} mm > {self.limits.max_path_distance_m * 1e3:.1f} mm"),
             )
         elif motor_saturated:
-            code, self.detail = 8, ""
+            code, self.detail = StopReason.SPOOL_MOTOR_SATURATED, ""
         elif tension_ratio is not None and tension_ratio < self.limits.min_tension_ratio:
-            code, self.detail = 7, f"tension at {100 * tension_ratio:.0f} % of the set value"
+            code = StopReason.ROPE_TENSION_LOST
+            self.detail = f"tension at {100 * tension_ratio:.0f} % of the set value"
         self.code = code
         return code
 
     @property
     def reason(self) -> str:
         """Machine-readable reason of the last non-zero code, with its detail."""
-        name = REASONS[self.code][0]
-        return f"{name}: {self.detail}" if self.detail else name
+        return self.code.describe(self.detail)
 
 
 @njit(cache=True, nogil=True)

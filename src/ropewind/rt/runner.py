@@ -20,19 +20,16 @@ import gc
 import math
 import os
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from ropewind.control.supervisor import StopReason
 from ropewind.rt.udp import RobotLinkError
-from ropewind.sim.cell import SimulatedRobot, warm_up_cell
-from ropewind.sim.closed_loop import SimulationResult, log_cell, run_meta, task_summary
-from ropewind.sim.log import LogWriter, read_log, temp_log_path
-from ropewind.sim.preflight import PreflightError, preflight
-from ropewind.sim.progress import progress_bar
-from ropewind.sim.task import WindingTask, run_signals, signal_offsets, warm_up_task
+from ropewind.sim.cell import SimulatedRobot
+from ropewind.sim.lifecycle import PROGRESS_EVERY, WindingRun
+from ropewind.sim.result import SimulationResult
 from ropewind.winding.rope import RopeTracker
 
 __all__ = ["run_realtime", "TIMING_SIGNALS", "timing_summary", "SPIN_S"]
@@ -116,9 +113,12 @@ def run_realtime(
             log holds no rows).
     """
     sc = setup.scenario
-    pre = preflight(setup)
-    if not pre.ok:
-        raise PreflightError(pre)
+    wr = WindingRun(
+        setup, t_end_s=t_end_s, log_path=log_path, extra_signals=TIMING_SIGNALS,
+        extra_meta={"robot": type(robot).__name__, "realtime": True},
+        chunk_rows=LOG_CHUNK_ROWS, log_prefix="ropewind-rt-",
+    )  # fmt: skip
+    task = wr.task
     dt = sc.sim.dt_s
     dt_ns = int(round(dt * 1e9))
     spin_ns = int(spin_s * 1e9)
@@ -127,34 +127,24 @@ def run_realtime(
     sa = sc.safety
     max_missed = sa.max_missed_cycles
     link_timeout_ns = int(sa.link_timeout_s * 1e9)
-    task = WindingTask(setup, t_end_s=t_end_s)
     t_limit = task.t_limit_s
-
-    if log_path is None:
-        log_path = temp_log_path("ropewind-rt-")
-    meta = run_meta(setup) | {"robot": type(robot).__name__, "realtime": True}
-    signals = run_signals(sc) | TIMING_SIGNALS
-    writer = LogWriter(log_path, signals, meta, chunk_rows=LOG_CHUNK_ROWS)
-    offs = signal_offsets(signals)
+    writer, offs = wr.writer, wr.offsets
     c_cycle, c_rtt = offs["cycle_us"].start, offs["rtt_us"].start
     c_late, c_missed = offs["wake_late_us"].start, offs["missed"].start
 
     task.bind_row(offs)
     truth = robot if hasattr(robot, "wrap_deg") else _Observed(robot, setup)
     observe = getattr(truth, "update", None)
-    bar = progress_bar(progress, task.t_nominal_s, f"execute {sc.orientation.frame}", "s")
     cycles = misses = no_state = consecutive = skipped_total = worst_run = 0
     link_lost = ""
-    wall0 = time.perf_counter()
     gc_was_enabled = gc.isenabled()
     blas = threadpool_limits(1)  # idle BLAS pool threads would spin on the other core
     # Before the handshake (the robot's watchdog runs from then on): first calls load compiled
     # code and set up caches, tens of ms.
-    warm_up_task(setup)
-    if isinstance(robot, SimulatedRobot):
-        warm_up_cell(setup)
-    else:
+    wr.warm_up(cell=isinstance(robot, SimulatedRobot))
+    if not isinstance(robot, SimulatedRobot):
         truth.warm_up()
+    wr.start_clock(progress, "execute", "s")
     gc.collect()  # a full collection takes 0.1 s or more: before the robot's watchdog runs
     gc.disable()
     try:
@@ -163,9 +153,7 @@ def run_realtime(
         if gc_was_enabled:
             gc.enable()
         blas.unregister()
-        writer.close({"summary": {"status": "aborted", "abort_reason": f"no robot: {e}"}})
-        if bar is not None:
-            bar.close()
+        wr.close_unstarted(f"no robot: {e}")
         raise
     try:
         task.start(state)
@@ -212,7 +200,9 @@ def run_realtime(
             while not fresh and time.monotonic_ns() < late_by:
                 fresh = robot.receive(0.0)
             if getattr(robot, "watchdog", False):
-                link_lost = "deadline_missed: the robot's watchdog engaged (it holds by itself)"
+                link_lost = StopReason.DEADLINE_MISSED.describe(
+                    "the robot's watchdog engaged (it holds by itself)"
+                )
                 break
             if fresh:
                 start = time.monotonic_ns()
@@ -224,9 +214,7 @@ def run_realtime(
                 missed = sent > tick + dt_ns
                 if observe is not None:
                     observe()
-                row = writer.row
-                task.fill_row(row, offs, robot.state)
-                log_cell(row, offs, truth, task.pf_started)
+                row = wr.log_row(robot.state, truth)
                 rtt = getattr(robot, "rtt_ns", -1)
                 row[c_cycle] = (sent - start) * 1e-3
                 row[c_rtt] = rtt * 1e-3 if rtt >= 0 else np.nan
@@ -250,47 +238,35 @@ def run_realtime(
                 consecutive += 1
                 worst_run = max(worst_run, consecutive)
                 if consecutive >= max_missed:
-                    task.request_stop(9, f"{consecutive} consecutive cycles", robot.state.t)
+                    task.request_stop(
+                        StopReason.DEADLINE_MISSED, f"{consecutive} consecutive cycles",
+                        robot.state.t,
+                    )  # fmt: skip
             else:
                 consecutive = 0
-            if bar is not None and k % 500 == 0:
-                bar.n = min(round(robot.state.t, 1), bar.total)
-                bar.refresh()
+            if k % PROGRESS_EVERY == 0:
+                wr.show_progress(robot.state.t)
             k += 1
     except RobotLinkError as e:
         link_lost = f"robot link lost: {e}"
     except KeyboardInterrupt:
-        task.status, task.abort_reason, task.abort_time = (
-            "aborted", "interrupted", robot.state.t
-        )  # fmt: skip
+        task.abort("interrupted", robot.state.t)
         raise
     finally:
         if gc_was_enabled:
             gc.enable()
         blas.unregister()
         if link_lost:  # it ends the run whatever happened before (said after it)
-            before = f" (after {task.abort_reason})" if task.status != "completed" else ""
-            task.status, task.abort_reason = "aborted", link_lost + before
-            task.abort_time = task.abort_time if before else robot.state.t
+            task.abort(link_lost, robot.state.t, supersede=True)
         try:
             robot.close()
         except OSError:
             pass
-        wall = time.perf_counter() - wall0
-        if bar is not None:
-            bar.close()
-        writer.flush()
-        partial = read_log(log_path)
-        if partial.signals["t"].size == 0:  # not a single cycle ran (the link failed at once)
-            summary = {"status": task.status, "abort_reason": task.abort_reason}
-        else:
-            summary = task_summary(setup, partial.signals, task, wall, pre)
-            summary.update(
-                timing_summary(partial.signals, cycles, misses, no_state, skipped_total, robot)
-            )
-            summary["max_consecutive_misses"] = int(worst_run)
-        writer.close({"summary": summary})
-    return SimulationResult(partial.signals, summary, meta, Path(log_path))
+        result = wr.finish(
+            lambda signals: timing_summary(signals, cycles, misses, no_state, skipped_total, robot)
+            | {"max_consecutive_misses": int(worst_run)}
+        )
+    return result
 
 
 def timing_summary(s: dict[str, np.ndarray], cycles: int, misses: int, no_state: int,

@@ -32,7 +32,7 @@ from ropewind.winding.rope import (
 )
 
 if TYPE_CHECKING:  # the closed loop imports this module's users, not the other way
-    from ropewind.sim.closed_loop import SimulationResult
+    from ropewind.sim.result import SimulationResult
 
 __all__ = [
     "RopeLogCheck",

@@ -24,8 +24,9 @@ from numba import njit
 from ropewind.control.computed_torque import ComputedTorqueController
 from ropewind.control.path_following import PathFollowingController
 from ropewind.control.setpoint_filter import SetpointFilter
-from ropewind.control.supervisor import REASONS, SafeStop, SafetySupervisor
+from ropewind.control.supervisor import SafeStop, SafetySupervisor, StopReason
 from ropewind.robot.interface import RobotState
+from ropewind.sim.states import Phase, RunStatus
 
 __all__ = [
     "WindingTask",
@@ -41,7 +42,7 @@ __all__ = [
 SIGNALS: dict[str, int] = {
     # Scalars first, contiguous, so that a step writes them in one assignment.
     "t": 1,
-    "phase": 1,  # 0 computed torque, 1 path following (hold), 2 traversal, 3 safe stop
+    "phase": 1,  # Phase: 0 computed torque, 1 path following (hold), 2 traversal, 3 safe stop
     "theta_star": 1,
     "alpha": 1,
     "eta1": 1,
@@ -102,14 +103,16 @@ class WindingTask:
     Attributes:
         tau: the torque command of the last step [N m], shape (7,) (after clipping).
         motor_cmd: the spool motor torque command of the last step [N m].
-        phase: 0 computed torque, 1 path following (hold), 2 traversal, 3 safe stop.
+        phase: the :class:`~ropewind.sim.states.Phase`.
         finished: the task is over (settled after the traversal, a stop has held, ``t_end_s``
             reached, or the command is not finite).
         t_nominal_s: when the winding should be over [s]: traversal start, path length at the
             speed limit, 2 s of margin, and the settling time.
         t_limit_s: ``t_end_s``, or ``TIME_MARGIN_S`` after the nominal end: the loops end the
             run there (``timed_out``).
-        status, abort_reason, abort_time: "completed" or "aborted", why, and when [s].
+        status, abort_reason, abort_time: the :class:`~ropewind.sim.states.RunStatus`, why the
+            run was aborted (``""`` if not), and when [s] (read-only: :meth:`abort` and
+            :meth:`request_stop` end a run).
     """
 
     def __init__(self, setup, t_end_s: float | None = None) -> None:
@@ -145,14 +148,14 @@ class WindingTask:
         self.t_limit_s = t_end_s if t_end_s is not None else self.t_nominal_s + TIME_MARGIN_S
         self.tau = np.zeros(n)
         self.motor_cmd = 0.0
-        self.phase = 0.0
+        self.phase = Phase.APPROACH
         self.step_us = 0.0
         self.eta1_d = self.eta2_d = self.eta1_dd = 0.0
         self.pf_started = False
         self.finished = False
-        self.status = "completed"
-        self.abort_reason = ""
-        self.abort_time: float | None = None
+        self._status = RunStatus.COMPLETED
+        self._abort_reason = ""
+        self._abort_time: float | None = None
         self._hold = 0.0
         self._t_reached: float | None = None
         self._stop_steps_left = -1  # > 0 while the safe stop ramps and holds
@@ -168,18 +171,45 @@ class WindingTask:
         self._q_last = state.q
         self._t_prev = state.t - self.dt
 
-    def request_stop(self, code: int, detail: str, t: float) -> None:
-        """Stop safely from outside the control step (missed deadlines, a lost link: code 9
-        of :data:`~ropewind.control.supervisor.REASONS`)."""
+    @property
+    def status(self) -> RunStatus:
+        """:attr:`RunStatus.COMPLETED` until the run is aborted."""
+        return self._status
+
+    @property
+    def abort_reason(self) -> str:
+        """Why the run was aborted (``key: detail``, see :class:`StopReason`), or ``""``."""
+        return self._abort_reason
+
+    @property
+    def abort_time(self) -> float | None:
+        """When the run was aborted [s] (robot time), or None."""
+        return self._abort_time
+
+    def abort(self, reason: str, t: float, *, supersede: bool = False) -> None:
+        """Mark the run aborted for ``reason`` at robot time ``t`` [s], commanding nothing: for a
+        loop that ends the run itself (the plant diverged, Ctrl-C, out of time, the link lost).
+
+        The first reason is kept; with ``supersede`` (an end that overrides what came before:
+        a lost link) ``reason`` comes first and an earlier one follows in parentheses, at the
+        earlier time.
+        """
+        if self._status is RunStatus.COMPLETED:
+            self._status, self._abort_reason, self._abort_time = RunStatus.ABORTED, reason, t
+        elif supersede:
+            self._abort_reason = f"{reason} (after {self._abort_reason})"
+
+    def request_stop(self, reason: StopReason, detail: str, t: float) -> None:
+        """Stop safely from outside the control step (missed deadlines:
+        :attr:`StopReason.DEADLINE_MISSED`): the run is aborted and the safe stop ramps and
+        holds."""
         if self._stop_steps_left >= 0:
             return
-        name = REASONS[code][0]
-        self._abort(f"{name}: {detail}" if detail else name, t)
+        self._stop(reason.describe(detail), t)
         self.safe_stop.start(self.tau, self._q_last)
 
-    def _abort(self, reason: str, t: float) -> None:
-        if self.status == "completed":
-            self.status, self.abort_reason, self.abort_time = "aborted", reason, t
+    def _stop(self, reason: str, t: float) -> None:
+        self.abort(reason, t)
         sa = self._sa
         self._stop_steps_left = int(round((sa.stop_ramp_s + sa.stop_hold_s) / self.dt))
 
@@ -200,10 +230,10 @@ class WindingTask:
         spool_on = t >= mo.t_spool_on_s
         self.motor_cmd = self._tau_m_d if spool_on else 0.0
         if self._stop_steps_left >= 0:
-            self.phase = 3.0
+            self.phase = Phase.SAFE_STOP
             tau = self.safe_stop.step(q_m, dq_m, tau_ext)
         elif t < mo.t_controller_on_s:
-            self.phase = 0.0
+            self.phase = Phase.APPROACH
             for _ in range(behind):
                 self.joint_filter.step(self.setup.q_start)
             qd, dqd, ddqd = self.joint_filter.step(self.setup.q_start)
@@ -218,7 +248,7 @@ class WindingTask:
                 self.eta_filter.reset(np.array([self._hold]))
                 self.pf_started = True
             traverse = t >= mo.t_traversal_s
-            self.phase = 2.0 if traverse else 1.0
+            self.phase = Phase.TRAVERSAL if traverse else Phase.HOLD
             target = self.length if traverse else self._hold
             for _ in range(behind):
                 self.eta_filter.step_scalar(target)
@@ -233,7 +263,7 @@ class WindingTask:
                 spool_on and state.motor_saturated, clip=True,
             )  # fmt: skip
             if code:
-                self._abort(sup.reason, t)
+                self._stop(sup.reason, t)
                 self.safe_stop.start(tau, q_m)
             tau_finite = code == 0  # code 1 is the first check: any non-finite q, dq or τ
         self.tau[:] = tau
@@ -246,7 +276,7 @@ class WindingTask:
             self.finished = True  # the stop has held long enough (or nothing can be commanded)
         elif self._stop_steps_left > 0:
             self._stop_steps_left -= 1
-        if self.pf_started and self.phase == 2.0 and self._t_reached is None:
+        if self.pf_started and self.phase is Phase.TRAVERSAL and self._t_reached is None:
             if self.eta1_d >= self.length - 1e-6:
                 self._t_reached = t
         if self.t_end_s is not None:
@@ -289,14 +319,14 @@ class WindingTask:
             # step): the controller's signals are gathered from its buffer by index.
             _fill_pf_row(
                 row, pf.buffer, self._row_cols, self._row_src, self.tau, state.tau_ext,
-                self._row_fixed, state.t, self.phase, self.eta1_d, self.eta2_d, self.eta1_dd,
+                self._row_fixed, state.t, float(self.phase), self.eta1_d, self.eta2_d, self.eta1_dd,
                 state.tau_m, self.motor_cmd, self.step_us,
             )  # fmt: skip
             return
         # Before the path follower is on (the first seconds): its signals are NaN.
         row[:_N_SCALARS] = self._nan_scalars
         row[0] = state.t
-        row[1] = self.phase
+        row[1] = float(self.phase)
         row[offs["tau_m"]] = state.tau_m
         row[offs["tau_m_d"]] = self.motor_cmd
         row[offs["step_us"]] = self.step_us
@@ -332,10 +362,8 @@ class WindingTask:
 
     def timed_out(self, t: float) -> None:
         """The task ran out of time without finishing (``t`` [s]): mark the run aborted."""
-        if self.status == "completed" and self.t_end_s is None:
-            self.status, self.abort_reason, self.abort_time = (
-                "aborted", "did not reach the path end in time", t
-            )  # fmt: skip
+        if self.t_end_s is None:
+            self.abort("did not reach the path end in time", t)
 
 
 def warm_up_task(setup, steps: int = 5) -> None:
@@ -354,7 +382,7 @@ def warm_up_task(setup, steps: int = 5) -> None:
             task.step(st)
         row = np.zeros(offs["wrap_deg"].stop)
         task.fill_row(row, offs, st)  # loads the compiled row filler (ms) now, not at 2 s
-    task.request_stop(9, "warm-up", st.t)
+    task.request_stop(StopReason.DEADLINE_MISSED, "warm-up", st.t)
     for _ in range(steps):
         task.step(st)
 
