@@ -15,13 +15,17 @@ import pytest
 
 from ropewind.config import NUMBER, check_value, table_keys
 from ropewind.control.config import ControllerConfig, SafetyConfig
-from ropewind.control.path_following import PathFollowingGains
+from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+from ropewind.control.poles import pd_gains
 from ropewind.exceptions import ScenarioError
-from ropewind.robot import RobotModel
+from ropewind.path import QuarticSpline
+from ropewind.robot import RobotModel, lwr4
 from ropewind.sim.config import MotionConfig, PathConfig, Rod, RopeConfig
-from ropewind.sim.scenario import SCHEMA, Scenario, scenario_doc_tables
+from ropewind.sim.scenario import SCHEMA, Scenario
+from ropewind.sim.scenario_doc import replace_doc_tables, scenario_doc_tables
 from ropewind.sim.scenario_parser import TABLES
 from ropewind.sim.setup import WindingSetup
+from ropewind.winding.spool import SpoolOrientation
 from ropewind.winding.tension import (
     EC90_TORQUE_LIMIT_NM,
     desired_motor_torque,
@@ -51,8 +55,16 @@ def test_document_tables_are_the_declaration() -> None:
     in_doc = text[start : text.index(last, start) + len(last)]
     assert in_doc == generated, (
         "docs/scenario.md differs from the declaration of the keys; regenerate its tables "
-        "with `python -m ropewind.sim.scenario --doc`"
+        "with `python -m ropewind.sim.scenario_doc --write docs/scenario.md`"
     )
+
+
+def test_replace_doc_tables_rewrites_only_the_generated_part() -> None:
+    stale = "intro\n" + scenario_doc_tables().replace("| `dt_s` |", "| `dt` |") + "\nend\n"
+    fixed = replace_doc_tables(stale)
+    assert fixed == "intro\n" + scenario_doc_tables() + "\nend\n"
+    with pytest.raises(ValueError, match="markers"):
+        replace_doc_tables("no markers")
 
 
 def test_every_declared_key_is_in_schema_document_and_to_dict() -> None:
@@ -174,3 +186,20 @@ def test_check_value_keeps_message_content() -> None:
     with pytest.raises(ScenarioError) as ei:
         check_value(spec, math.inf, "rope.spool_radius_m")
     assert "must be finite" in str(ei.value) and "(0, 0.5] m" in str(ei.value)
+
+
+def test_controller_without_a_scenario_takes_the_declared_defaults() -> None:
+    th = np.linspace(0.0, 1.5 * np.pi, 12)
+    curve = QuarticSpline(np.c_[0.5 + 0.1 * np.cos(th), 0.1 * np.sin(th), -0.15 + 0.03 * th])
+    spool = SpoolOrientation(curve, frame="pt", inclination_deg=10.0)
+    q_ref = np.radians([0.0, 40.0, 0.0, -70.0, 0.0, 60.0, 0.0])
+    ctrl = PathFollowingController(lwr4(), curve, spool, q_ref=q_ref)
+    assert ctrl.gains == ControllerConfig()
+    assert ctrl._a_xi == pd_gains(ControllerConfig().pole_transversal) == (400.0, 40.0)
+    assert ctrl.orientation_feedforward is ControllerConfig().orientation_feedforward
+    off = PathFollowingController(
+        lwr4(), curve, spool, ControllerConfig(orientation_feedforward=False), q_ref=q_ref
+    )
+    assert off.orientation_feedforward is False
+    with pytest.raises(ValueError, match="q_ref is required"):
+        PathFollowingController(lwr4(), curve, spool)
