@@ -566,7 +566,7 @@ def doc_table(cls: Any) -> str:
     return "\n".join(lines)
 
 
-@dataclass_transform(frozen_default=True, field_specifiers=(declared, field))
+@dataclass_transform(frozen_default=True)
 def declared_table(table: str) -> Callable[[type[_T]], type[_T]]:
     """Class decorator of a declared table: makes ``cls`` a frozen dataclass (comparing its
     arrays by value if it derives from :class:`ArrayEq`), sets ``TABLE`` and appends the
