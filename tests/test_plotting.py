@@ -202,7 +202,7 @@ def test_rope_wrap_figure_says_why_a_rod_is_not_wound():
     """The legend gives the reason of each verdict; snag intervals are shaded."""
     from types import SimpleNamespace
 
-    from ropewind.plotting import _rod_verdict, fig_rope_wrap
+    from ropewind.plotting import fig_rope_wrap
 
     t = np.linspace(0.0, 10.0, 101)
     short = SimpleNamespace(name="A", wrap_deg=np.linspace(0, 357, 101), final_wrap_deg=357.0,
@@ -213,12 +213,12 @@ def test_rope_wrap_figure_says_why_a_rod_is_not_wound():
                               slid_off=False, wound=False, snag_s=6.4)  # fmt: skip
     wound = SimpleNamespace(name="C", wrap_deg=np.linspace(0, 481, 101), final_wrap_deg=481.0,
                             turns_required=1.0, first_contact_s=3.0, wound=True)  # fmt: skip
-    assert _rod_verdict(short) == "not wound: 3° short, unwound 59°, snag 3.2 s"
-    assert _rod_verdict(snagged) == "not wound: snag 6.4 s"
-    assert _rod_verdict(wound) == "wound"
     rr = SimpleNamespace(rods=[short, snagged, wound], t=t, snag_intervals=[(2.0, 3.0), (6.0, 7.5)])
     fig = fig_rope_wrap(rr)
     ax = fig.axes[0]
     labels = [h.get_label() for h in ax.get_legend().legend_handles]
-    assert "snag" in labels and any("unwound 59°" in lb for lb in labels)
+    assert "snag" in labels
+    assert "A: 357° (not wound: 3° short, unwound 59°, snag 3.2 s)" in labels
+    assert "B: 386° (not wound: snag 6.4 s)" in labels
+    assert "C: 481° (wound)" in labels
     assert len(ax.patches) == 2  # one shaded span per snag interval

@@ -30,55 +30,37 @@ from ropewind.report.frame import rope_check_available, simulate_frame
 from ropewind.report.html import SUMMARY_LABELS, expected_images, write_html
 from ropewind.report.pipeline import FrameRunError, Progress, execute_report, run_report
 from ropewind.report.results import FrameRun, Report
-from ropewind.sim.verdict import (
-    LIMITS,
-    MAX_JOINT_VELOCITY_RATIO,
-    MAX_PATH_DISTANCE_MM,
-    MAX_TORQUE_RATIO,
-    MIN_FINAL_THETA,
-    MIN_JOINT_LIMIT_MARGIN_DEG,
-    REQUIRED_STATUS,
-    ROPE_RULE,
-    VERDICT_FAIL,
-    VERDICT_INCOMPLETE,
-    VERDICT_PASS,
-    Check,
-    Limit,
-    check_summary,
-    rope_checks,
-    summary_verdict,
-    verdict_headline,
-    verdict_of,
-)
+
+# The verdict's names, as they were when the checks lived here (sim.verdict.__all__ lists them).
+from ropewind.sim.verdict import LIMITS as LIMITS
+from ropewind.sim.verdict import MAX_JOINT_VELOCITY_RATIO as MAX_JOINT_VELOCITY_RATIO
+from ropewind.sim.verdict import MAX_PATH_DISTANCE_MM as MAX_PATH_DISTANCE_MM
+from ropewind.sim.verdict import MAX_TORQUE_RATIO as MAX_TORQUE_RATIO
+from ropewind.sim.verdict import MIN_FINAL_THETA as MIN_FINAL_THETA
+from ropewind.sim.verdict import MIN_JOINT_LIMIT_MARGIN_DEG as MIN_JOINT_LIMIT_MARGIN_DEG
+from ropewind.sim.verdict import REQUIRED_STATUS as REQUIRED_STATUS
+from ropewind.sim.verdict import ROPE_RULE as ROPE_RULE
+from ropewind.sim.verdict import VERDICT_FAIL as VERDICT_FAIL
+from ropewind.sim.verdict import VERDICT_INCOMPLETE as VERDICT_INCOMPLETE
+from ropewind.sim.verdict import VERDICT_PASS as VERDICT_PASS
+from ropewind.sim.verdict import Check as Check
+from ropewind.sim.verdict import Limit as Limit
+from ropewind.sim.verdict import check_summary as check_summary
+from ropewind.sim.verdict import rope_checks as rope_checks
+from ropewind.sim.verdict import summary_verdict as summary_verdict
+from ropewind.sim.verdict import verdict_headline as verdict_headline
+from ropewind.sim.verdict import verdict_of as verdict_of
 
 __all__ = [
-    "execute_report",
-    "MAX_PATH_DISTANCE_MM",
-    "MAX_TORQUE_RATIO",
-    "MAX_JOINT_VELOCITY_RATIO",
-    "MIN_JOINT_LIMIT_MARGIN_DEG",
-    "MIN_FINAL_THETA",
-    "REQUIRED_STATUS",
-    "LIMITS",
-    "ROPE_RULE",
     "SUMMARY_LABELS",
-    "VERDICT_PASS",
-    "VERDICT_FAIL",
-    "VERDICT_INCOMPLETE",
-    "rope_checks",
-    "summary_verdict",
-    "verdict_of",
-    "verdict_headline",
-    "Limit",
-    "Check",
     "FrameRun",
     "FrameRunError",
     "Progress",
     "Report",
-    "check_summary",
+    "execute_report",
+    "expected_images",
+    "rope_check_available",
     "run_report",
     "simulate_frame",
     "write_html",
-    "expected_images",
-    "rope_check_available",
 ]

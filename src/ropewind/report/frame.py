@@ -47,18 +47,19 @@ def rope_check_available() -> bool:
 
 
 def _rope_check(res, scenario):
-    """The rope check of a result for the figures and rope.json: the closed loop's
-    (:func:`ropewind.sim.rope_check.check_rope_signals`, the scenario's rods and rope) run
-    again for its time series; returns (RopeCheckResult or None, why there is none or "")."""
+    """The rope check of a result for the figures and rope.json: the closed loop's own
+    (:func:`ropewind.sim.rope_check.check_rope_signals` with the scenario's rods and rope) run
+    again for its time series, which the summary does not hold; returns (RopeCheckResult or
+    None, why there is none or ""). Where the closed loop's check could not run, its
+    ``rope_error`` is the reason and the check is not repeated."""
     from ropewind.sim.rope_check import check_rope_signals
 
+    err = res.summary.get("rope_error")
+    if err:
+        return None, str(err)
     if np.asarray(res["t"]).size < 2:
         return None, "rope check: fewer than 2 samples"
-    try:
-        rr = check_rope_signals(scenario, res.signals)
-    except Exception as exc:  # noqa: BLE001 - the report shows the failure instead of dying
-        return None, f"rope check failed: {type(exc).__name__}: {exc}"
-    return rr, ""
+    return check_rope_signals(scenario, res.signals), ""
 
 
 def _rope_details(rr, rods) -> list[dict]:
@@ -150,7 +151,7 @@ def simulate_frame(
         t_end_s=t_end_s,
     )
     if "verdict" not in res.summary:  # a run that ended before its summary was built
-        res.summary.update(summary_verdict(res.summary))
+        res.summary = res.summary.replace(**summary_verdict(res.summary))
     (d / "summary.json").write_text(json.dumps(jsonable(res.summary), indent=2))
     lap("simulation")
     stage("figures")
