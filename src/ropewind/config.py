@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import inspect
 import math
 import numbers
 from collections.abc import Callable, Mapping
@@ -145,8 +146,8 @@ class Key:
                 f"a number in {interval(self.lo, self.hi, self.lo_open, self.hi_open, self.unit)}"
             )
         if self.kind == INTEGER:
-            if self.hi is None:
-                return f"an integer >= {self.lo:g}"
+            if self.lo is None or self.hi is None:
+                return "an integer" + ("" if self.lo is None else f" >= {self.lo:g}")
             return f"an integer from {self.lo:g} to {self.hi:g}"
         if self.kind == CHOICE:
             return ", ".join(repr(c) for c in self.choices)
@@ -579,7 +580,7 @@ def declared_table(table: str) -> Callable[[type[_T]], type[_T]]:
         for name, spec in _keys(cls):
             unit = f" [{spec.unit}]" if spec.unit and spec.unit != "-" else ""
             lines.append(f"    {name}: {spec.doc}{unit}; allowed: {_doc_allowed(spec)}.")
-        cls.__doc__ = (cls.__doc__ or "").rstrip() + "\n" + "\n".join(lines) + "\n"
+        cls.__doc__ = inspect.cleandoc(cls.__doc__ or "") + "\n" + "\n".join(lines) + "\n"
         return cls
 
     return wrap
