@@ -180,7 +180,7 @@ def test_mujoco_check_gets_the_scenarios_tension(scenario, monkeypatch):
 def test_mujoco_rope_store_is_sized_with_the_same_rope(scenario, monkeypatch):
     """The MuJoCo check sizes its rope store with a geometric check of the same rope (spool
     radius, friction), not the defaults."""
-    import ropewind.winding.rope as rope_mod
+    import ropewind.winding.rope_mujoco as rm
 
     seen = {}
 
@@ -188,7 +188,7 @@ def test_mujoco_rope_store_is_sized_with_the_same_rope(scenario, monkeypatch):
         seen.update(kw)
         raise _Stop
 
-    monkeypatch.setattr(rope_mod, "check_rope", spy)
+    monkeypatch.setattr(rm, "check_rope_geometric", spy)
     from ropewind.winding.rope_mujoco import check_rope_mujoco
 
     sig = _signals(lambda s: 1.5 * s)

@@ -349,8 +349,8 @@ def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
     buffer -> axis_error_at with a strided B) against the public batch API over the same theta*
     (FS: the same history) and against the kernels' source run by the interpreter."""
     from ropewind.path import Projector
-    from ropewind.winding.spool import (
-        _SP_SIZE,
+    from ropewind.winding.spool_kernels import (
+        SP_SIZE,
         spool_axis_error_kernel,
         spool_step_kernel,
     )
@@ -365,7 +365,7 @@ def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
     twin = SpoolOrientation(S, frame=frame)  # stepped by the interpreted kernel source
     twin.reset(st.theta_star)
     sp = twin._sp
-    assert sp.shape == (_SP_SIZE,)
+    assert sp.shape == (SP_SIZE,)
     Rtcp = np.array([[1.0, 0.0, 0.1], [0.0, 1.0, 0.2], [0.0, 0.0, -0.97]])
     B = Rtcp[:, 2]  # strided view, like R_base_tcp[:, 2]
     thetas, Bd_hot, er_hot = [st.theta_star], [hot.spool_axis_desired], []

@@ -52,7 +52,22 @@ from typing import Any
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError, RopewindError
-from ropewind.winding.rope import rod_coordinates
+from ropewind.winding.rods import RodLike, rod_coordinates
+from ropewind.winding.rope_geometric import check_rope_geometric
+from ropewind.winding.rope_result import (
+    DEFAULT_TOLERANCE_DEG,
+    DEFAULT_UNWRAP_TOLERANCE_DEG,
+    RopeCheckResult,
+    as_trajectory,
+    assemble_result,
+)
+from ropewind.winding.tracker import (
+    DEFAULT_FRICTION,
+    DEFAULT_HOUSING_OFFSET_M,
+    DEFAULT_HOUSING_RADIUS_M,
+    DEFAULT_SNAG_ANGLE_DEG,
+    RopeEvent,
+)
 
 __all__ = ["check_rope_mujoco", "render_mujoco", "build_scene", "GATE_STRAIN", "GATE_TENSION"]
 
@@ -213,16 +228,16 @@ def check_rope_mujoco(
     p_spool,
     spool_axis,
     anchor,
-    rods: Sequence[Any],
+    rods: Sequence[RodLike],
     *,
     rope_radius_m: float = 0.002,
-    snag_angle_deg: float = 20.0,
+    snag_angle_deg: float = DEFAULT_SNAG_ANGLE_DEG,
     spool_radius_m: float = 0.03,
-    housing_radius_m: float = 0.045,
-    housing_offset_m: float = 0.015,
-    friction_coefficient: float = 0.3,
-    tolerance_deg: float = 15.0,
-    unwrap_tolerance_deg: float = 10.0,
+    housing_radius_m: float = DEFAULT_HOUSING_RADIUS_M,
+    housing_offset_m: float = DEFAULT_HOUSING_OFFSET_M,
+    friction_coefficient: float = DEFAULT_FRICTION,
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
+    unwrap_tolerance_deg: float = DEFAULT_UNWRAP_TOLERANCE_DEG,
     t_taut_s: float | None = None,
     tension_N: float = 6.0,
     node_spacing_m: float = 0.01,
@@ -239,7 +254,7 @@ def check_rope_mujoco(
     impratio: float = 10.0,
     noslip_iterations: int = 0,
     **_ignored: Any,
-):
+) -> RopeCheckResult:
     """Physics check of a spool trajectory (see the module docstring).
 
     Args:
@@ -263,14 +278,12 @@ def check_rope_mujoco(
         cone, impratio, noslip_iterations: MuJoCo friction options (see the module docstring).
 
     Returns:
-        A :class:`~ropewind.winding.rope.RopeCheckResult` with method "mujoco", ``gates`` and
+        A :class:`~ropewind.winding.rope_result.RopeCheckResult` with method "mujoco", ``gates`` and
         ``valid``; ``extras`` holds the node frames for rendering, the tension at the feeder
         per sample, the edge strain per sample and the warnings.
     """
-    from ropewind.winding.rope import RopeEvent, _as_traj, _assemble, check_rope
-
     mujoco = _mujoco()
-    t, P, B = _as_traj(t, p_spool, spool_axis)
+    t, P, B = as_trajectory(t, p_spool, spool_axis)
     if t.size < 2:
         raise InvalidInputError("the MuJoCo check needs at least 2 samples")
     if not solref_s >= 2.0 * timestep_s:
@@ -281,7 +294,7 @@ def check_rope_mujoco(
     anchor = np.asarray(anchor, dtype=float)
     if rope_length_m is None:
         # the same rope as this check: its paid-out length sizes the store
-        geo = check_rope(
+        geo = check_rope_geometric(
             t, P, B, anchor, rods, rope_radius_m=rope_radius_m, spool_radius_m=spool_radius_m,
             friction_coefficient=friction_coefficient,
         )  # fmt: skip
@@ -478,7 +491,7 @@ def check_rope_mujoco(
         solref_s=solref_s, solimp_d=solimp_d, damping=damping, rope_length_m=rope_length_m,
         tolerance_deg=tolerance_deg,
     )  # fmt: skip
-    res = _assemble(
+    res = assemble_result(
         ot, Pk, wrap, free, paid, leave, elev, snag, lastrod,
         events, rods, names, tolerance_deg, unwrap_tolerance_deg, t_taut_s, options,
         method="mujoco", valid=valid, gates=gates,

@@ -30,7 +30,7 @@ supplies the missing constraint (derivation in ``docs/frames.md``, "Rope-plane o
    singularity, which is about the arm (its forearm reaches out near the horizontal radial
    line), not about a rod.
 2. **Rope plane**: with u the unit vector from the spool centre p to the rope's leave point P
-   (from the taut-rope tracker run on the controller's side, :class:`ropewind.winding.rope.
+   (from the taut-rope tracker run on the controller's side, :class:`ropewind.winding.tracker.
    RopeTracker`, fed with the spool on the path, σ(ϑ*) - no truth from a plant, and no sensor
    noise: the TCP is within the path distance d of it), B_d is the unit vector
    normal to u closest to B_t: ``B_d = normalise(B_t − (B_t·u) u)``. The inclination is kept
@@ -44,9 +44,9 @@ is continuous there; only a slide off a rod's free end (a failure) moves P at on
 
 Rate: ``Ḃ_d`` for the angular-velocity feed-forward ω_d = B_d × Ḃ_d is derived from the map
 above: ``u̇ = (I − uuᵀ)(Ṗ − ṗ)/‖P − p‖`` with ṗ = σ′(ϑ*) ϑ̇* and Ṗ from
-:func:`~ropewind.winding.rope.leave_velocity_kernel`; the prior's rate Ḃ_t is the backward
-difference of B_t over one step (the FS frame is itself a discrete-time filter, Eq. 4.9-4.11;
-B_t has no jumps). Tested against finite differences of B_d.
+:func:`~ropewind.winding.tracker_kernels.leave_velocity_kernel`; the prior's rate Ḃ_t is the
+backward difference of B_t over one step (the FS frame is itself a discrete-time filter,
+Eq. 4.9-4.11; B_t has no jumps). Tested against finite differences of B_d.
 """
 
 from __future__ import annotations
@@ -58,15 +58,14 @@ import numpy as np
 from numba import njit
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.winding.rope import (
-    RodLike,
-    RopeTracker,
+from ropewind.winding.rods import RodLike
+from ropewind.winding.tracker import RopeTracker
+from ropewind.winding.tracker_kernels import (
     leave_point_view,
     leave_velocity_kernel,
-    new_arena,
     rope_step_kernel,
-    tracker_views,
 )
+from ropewind.winding.tracker_layout import new_arena, tracker_views
 
 __all__ = [
     "DEFAULT_BLEND_LENGTH_M",
@@ -346,7 +345,7 @@ class RopePlane:
 
     Args:
         anchor: fixed rope end [m], shape (3,), base frame.
-        rods: the rods (:class:`~ropewind.winding.rope.RodLike`), any orientation.
+        rods: the rods (:class:`~ropewind.winding.rods.RodLike`), any orientation.
         inclination_deg: inclination α [deg] (Eq. 4.17), in [0, 90).
         dt: control period [s] (backward difference of the prior).
         blend_length_m: ℓ of the rod blend [m], > 0.
@@ -354,12 +353,12 @@ class RopePlane:
             faded out towards −a.
         max_rate_rad_s: rate bound of B_d [rad/s], > 0 (it acts where the rope's leave point
             moves at once: a wrap released, a slide off a rod).
-        **tracker_options: options of :class:`~ropewind.winding.rope.RopeTracker`
+        **tracker_options: options of :class:`~ropewind.winding.tracker.RopeTracker`
             (``spool_radius_m``, ``rope_radius_m``, ``snag_angle_deg``, ...).
 
     Attributes:
         dt: control period [s].
-        tracker: the controller's :class:`~ropewind.winding.rope.RopeTracker` (a model: fed
+        tracker: the controller's :class:`~ropewind.winding.tracker.RopeTracker` (a model: fed
             with the spool on the path, never with a plant's truth).
         state: the float64 state array (layout :func:`rope_plane_layout`).
     """

@@ -39,19 +39,37 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelTransportFrame
 from ropewind.frames.common import as_derivs, check_theta, check_thetas
-from ropewind.frames.frenet_serret import FS_FRAME, fs_step
-from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES, pt_frame_kernel
-from ropewind.winding.rope_plane import (
-    RopePlane,
-    disabled_rope_plane_state,
-    rope_plane_on,
-    rope_plane_outputs,
-    rope_plane_step_kernel,
+from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES
+from ropewind.winding.rope_plane import RopePlane, disabled_rope_plane_state
+from ropewind.winding.spool_kernels import (
+    ANTIPARALLEL_TOL,
+    P_AXIS_TOL,
+    PROJECTION_TOL,
+    SP_B,
+    SP_BD,
+    SP_BD_OUT,
+    SP_ER_OUT,
+    SP_LIM,
+    SP_MAXA,
+    SP_NLIM,
+    SP_P,
+    SP_RPHI,
+    SP_SIZE,
+    SP_TAN_A,
+    axis_error_kernel,
+    modify_kernel,
+    point_on_axis_error,
+    radial_kernel,
+    spool_axis_error_kernel,
+    spool_finish_kernel,
+    spool_frame_kernel,
+    spool_outputs,
+    spool_rope_finish_kernel,
+    spool_step_kernel,
 )
 
 __all__ = [
@@ -67,14 +85,17 @@ __all__ = [
     "SpoolOrientation",
     "SpoolSamples",
     "spool_orientation_samples",
+    # the compiled kernels (ropewind.winding.spool_kernels), for compiled callers
+    "axis_error_kernel",
+    "modify_kernel",
+    "radial_kernel",
+    "spool_axis_error_kernel",
+    "spool_finish_kernel",
+    "spool_frame_kernel",
+    "spool_outputs",
+    "spool_rope_finish_kernel",
+    "spool_step_kernel",
 ]
-
-#: Minimum distance [m] of the path point from the base z axis; r (4.13) is undefined below.
-P_AXIS_TOL = 1e-9
-#: Minimum length of the r-z projection (4.16a) of the unit spool vector; below: B_d = -z.
-PROJECTION_TOL = 1e-9
-#: ``|B x B_d|`` below this with ``B . B_d < 0``: antiparallel case of (4.20).
-ANTIPARALLEL_TOL = 1e-12
 
 
 # ---------------------------------------------------------------------------------------------
@@ -102,211 +123,11 @@ def _unit3(v: Any, name: str) -> tuple[float, float, float]:
     return x / n, y / n, z / n
 
 
-# ---------------------------------------------------------------------------------------------
-# compiled kernels: the only implementation of (4.13)-(4.18), (4.20) and the B_d rate limit
-# ---------------------------------------------------------------------------------------------
-# State of a SpoolOrientation: one float64 array of _SP_SIZE entries.
-_TAN_A, _LIM, _MAXA = 0, 1, 2  # tan(alpha), B_d rate limit on, largest B_d turn per step [rad]
-_RPHI = 3  # 3: (r_x, r_y, phi) of the last step (rate limit)
-_NLIM = 6  # steps since reset with a rate-limited B_d
-_B, _BD, _P = 7, 10, 13  # 3 each: raw spool vector, B_d and sigma(theta*) of the last step
-_BD_OUT, _ER_OUT = 16, 19  # 3 each: output buffers of step_at / axis_error_at
-_R_SCR = 22  # 9: scratch for the PT frame of a step (no allocation in the hot path)
-_SP_SIZE = 31
-
-
-@njit(cache=True, nogil=True)
-def radial_kernel(px, py):  # pragma: no cover - compiled
-    """(rho, r_x, r_y) of Eq. (4.13), rho = |(p_x, p_y)|; r_z = 0. r is undefined (and the
-    caller raises) if rho < P_AXIS_TOL."""
-    rho = math.sqrt(px * px + py * py)
-    if not rho >= P_AXIS_TOL:
-        return rho, 0.0, 0.0
-    return rho, px / rho, py / rho
-
-
-@njit(cache=True, nogil=True)
-def modify_kernel(bx, by, bz, px, py, tan_alpha):  # pragma: no cover - compiled
-    """Modified unit spool vector B_d (§4.5.3) from a unit B and the point p:
-    ``(ok, B_d)``; ok is False (B_d undefined) if p lies on the base z axis."""
-    rho, rx, ry = radial_kernel(px, py)  # Eq. (4.13)
-    if not rho >= P_AXIS_TOL:
-        return False, 0.0, 0.0, -1.0
-    # Eq. (4.15): kappa = z x r = (-r_y, r_x, 0); Eq. (4.16a) removes the kappa component, leaving
-    # B_p = b_r r + b_z z  (r, z, kappa orthonormal)
-    br = bx * rx + by * ry
-    n = math.sqrt(br * br + bz * bz)
-    if n < PROJECTION_TOL:
-        return True, 0.0, 0.0, -1.0  # B parallel to kappa: documented fallback -z
-    br, bz = br / n, bz / n  # Eq. (4.16b)
-    if bz > 0.0:
-        bz = -bz  # range between -z and r: reverse a positive z-component
-    # Eq. (4.17a) corrected (see module docstring): B_z <= -tan(alpha) |b_r|, then (4.17b)
-    lim = -tan_alpha * abs(br)
-    if bz > lim:
-        bz = lim
-        n = math.sqrt(br * br + bz * bz)
-        br, bz = br / n, bz / n
-    if br < 0.0:
-        br = -br  # Eq. (4.18a): B_r = B - 2 r r^T B (reflection through the kappa-z plane)
-    return True, br * rx, br * ry, bz
-
-
-@njit(cache=True, nogil=True)
-def axis_error_kernel(bx, by, bz, dx, dy, dz):  # pragma: no cover - compiled
-    """Spool axis error e_r for unit B (current) and B_d (desired). See
-    :func:`spool_axis_error`."""
-    c = bx * dx + by * dy + bz * dz
-    # B_d x B  (the thesis' B x B_d with the sign reversed, see spool_axis_error)
-    ux = dy * bz - dz * by
-    uy = dz * bx - dx * bz
-    uz = dx * by - dy * bx
-    if c > 0.0:
-        k = 1.0 / math.sqrt(2.0 * (1.0 + c))  # Eq. (4.20), well conditioned for c > 0
-        return (k * ux, k * uy, k * uz)
-    s = math.sqrt(ux * ux + uy * uy + uz * uz)
-    if s > ANTIPARALLEL_TOL:
-        # Eq. (4.20) with |eps| = sqrt((1 - c)/2) = sin(phi/2) = |B - B_d|/2 computed from the
-        # chord (no cancellation in 1 + c near the antiparallel case)
-        ex, ey, ez = bx - dx, by - dy, bz - dz
-        k = 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez) / s
-        return (k * ux, k * uy, k * uz)
-    # antiparallel, c -> -1: (4.20) divides by zero. Rotate by 180 deg about an axis orthogonal
-    # to B: the world axis least aligned with B crossed with B, normalised; |e_r| = 1.
-    ax, ay, az = abs(bx), abs(by), abs(bz)
-    if ax <= ay and ax <= az:
-        ux, uy, uz = 0.0, bz, -by  # B x e_x
-    elif ay <= az:
-        ux, uy, uz = -bz, 0.0, bx  # B x e_y
-    else:
-        ux, uy, uz = by, -bx, 0.0  # B x e_z
-    s = math.sqrt(ux * ux + uy * uy + uz * uz)
-    return (ux / s, uy / s, uz / s)
-
-
-@njit(cache=True, nogil=True)
-def _limit_rate(sp, dx, dy, dz, px, py, limit):  # pragma: no cover - compiled
-    """Rate limit of B_d (FS only): at most ``max_rate_rad_s * dt`` of rotation per step.
-
-    After §4.5.3, B_d = cos(phi) r - sin(phi) z with r = r(p) and the elevation phi in
-    [alpha, pi/2]: phi is its only degree of freedom. The limit acts on phi, so B_d stays
-    exactly in the r-z plane of the current point (Eq. 4.19 needs B_d orthogonal to kappa)
-    and in the allowed range. The turn of r itself (path driven, ~v / |p_xy|) is counted:
-    |dphi| <= sqrt(delta_max² - (cos(phi) dpsi)²). ``limit`` False: only record phi (reset).
-    """
-    rho = math.hypot(px, py)
-    rx, ry = px / rho, py / rho
-    dr = math.hypot(dx, dy)  # = cos(phi) >= 0
-    phi = math.atan2(-dz, dr)
-    prx, pry, phi_prev = sp[_RPHI], sp[_RPHI + 1], sp[_RPHI + 2]
-    sp[_RPHI], sp[_RPHI + 1], sp[_RPHI + 2] = rx, ry, phi
-    if not limit:
-        return dx, dy, dz
-    dphi = phi - phi_prev
-    dpsi = math.atan2(abs(prx * ry - pry * rx), prx * rx + pry * ry)
-    c = math.cos(phi_prev) * dpsi
-    allowed = math.sqrt(max(sp[_MAXA] * sp[_MAXA] - c * c, 0.0))
-    if abs(dphi) <= allowed:
-        return dx, dy, dz
-    phi = phi_prev + math.copysign(allowed, dphi)
-    sp[_RPHI + 2] = phi
-    sp[_NLIM] += 1.0
-    cp = math.cos(phi)
-    return cp * rx, cp * ry, -math.sin(phi)
-
-
-@njit(cache=True, nogil=True)
-def spool_finish_kernel(sp, bx, by, bz, px, py, pz, limit):  # pragma: no cover - compiled
-    """B_d from the frame's spool vector B and the path point p (§4.5.3, then the rate limit);
-    records B, p, B_d in the state. False: p on the base z axis (the caller raises)."""
-    sp[_B], sp[_B + 1], sp[_B + 2] = bx, by, bz
-    sp[_P], sp[_P + 1], sp[_P + 2] = px, py, pz
-    ok, dx, dy, dz = modify_kernel(bx, by, bz, px, py, sp[_TAN_A])
-    if not ok:
-        return False
-    if sp[_LIM] != 0.0:
-        dx, dy, dz = _limit_rate(sp, dx, dy, dz, px, py, limit)
-    sp[_BD], sp[_BD + 1], sp[_BD + 2] = dx, dy, dz
-    sp[_BD_OUT], sp[_BD_OUT + 1], sp[_BD_OUT + 2] = dx, dy, dz
-    return True
-
-
-@njit(cache=True, nogil=True)
-def spool_frame_kernel(fs_state, pt_tab, sp, theta, d):  # pragma: no cover - compiled
-    """The frame's spool vector B (third column) at theta*: the FS generator's step
-    (:func:`~ropewind.frames.frenet_serret.fs_step`) if ``fs_state`` is not empty, else the PT
-    frame at theta (:func:`~ropewind.frames.parallel_transport.pt_frame_kernel`, into the
-    scratch of the spool state sp), from the curve derivatives d (4, 3) at theta*."""
-    if fs_state.shape[0] > 0:
-        fs_step(fs_state, d)
-        k = FS_FRAME
-        return fs_state[k + 2], fs_state[k + 5], fs_state[k + 8]
-    R = sp[_R_SCR : _R_SCR + 9].reshape((3, 3))
-    pt_frame_kernel(pt_tab, theta, d, R)
-    return R[0, 2], R[1, 2], R[2, 2]
-
-
-@njit(cache=True, nogil=True)
-def spool_rope_finish_kernel(sp, rp, arena, bx, by, bz, d, t, p, pdot, b):  # pragma: no cover
-    """B_d of the rope-plane law (:mod:`ropewind.winding.rope_plane`) from the frame's B, the
-    path point ``d[0]`` and the spool (centre p, velocity pdot, axis b); records B, sigma, B_d."""
-    rope_plane_step_kernel(rp, arena, t, bx, by, bz, d, p, pdot, b)
-    sp[_B], sp[_B + 1], sp[_B + 2] = bx, by, bz
-    sp[_P], sp[_P + 1], sp[_P + 2] = d[0, 0], d[0, 1], d[0, 2]
-    bd = rope_plane_outputs(rp)[0]
-    for i in range(3):
-        sp[_BD + i] = bd[i]
-        sp[_BD_OUT + i] = bd[i]
-
-
-@njit(cache=True, nogil=True)
-def spool_step_kernel(fs_state, pt_tab, sp, rp, arena, theta, d, t, p, pdot, b):  # pragma: no cover
-    """Hot path: the step of either frame and either law (arrays of
-    :attr:`SpoolOrientation.kernel_state`): the frame's B (:func:`spool_frame_kernel`), then
-    §4.5.3 as in the thesis (:func:`spool_finish_kernel`) or, if the rope plane (``rp``, its
-    tracker's ``arena``) is on,
-    :func:`spool_rope_finish_kernel` (which needs the spool centre p [m], its velocity pdot
-    [m/s] and axis b, and steps the rope model at time t [s]). False: the thesis' law with p on
-    the base z axis (the caller raises)."""
-    bx, by, bz = spool_frame_kernel(fs_state, pt_tab, sp, theta, d)
-    if rope_plane_on(rp):
-        spool_rope_finish_kernel(sp, rp, arena, bx, by, bz, d, t, p, pdot, b)
-        return True
-    return spool_finish_kernel(sp, bx, by, bz, d[0, 0], d[0, 1], d[0, 2], True)
-
-
-@njit(cache=True, nogil=True)
-def spool_outputs(sp):  # pragma: no cover - compiled
-    """Views of B_d of the last step and of the last e_r in the state (for compiled callers:
-    what :meth:`SpoolOrientation.step_at` and :meth:`~SpoolOrientation.axis_error_at`
-    return)."""
-    return sp[_BD_OUT : _BD_OUT + 3], sp[_ER_OUT : _ER_OUT + 3]
-
-
-@njit(cache=True, nogil=True)
-def spool_axis_error_kernel(B, sp):  # pragma: no cover - compiled
-    """Hot path: e_r between the current axis B (3,) and the last B_d into the state."""
-    bx, by, bz = B[0], B[1], B[2]
-    n = math.sqrt(bx * bx + by * by + bz * bz)
-    dx, dy, dz = sp[_BD], sp[_BD + 1], sp[_BD + 2]
-    m = math.sqrt(dx * dx + dy * dy + dz * dz)
-    e = axis_error_kernel(bx / n, by / n, bz / n, dx / m, dy / m, dz / m)
-    sp[_ER_OUT], sp[_ER_OUT + 1], sp[_ER_OUT + 2] = e
-
-
-def _on_axis_error(px: float, py: float) -> InvalidInputError:
-    rho = math.sqrt(px * px + py * py)
-    return InvalidInputError(
-        f"point p = ({px:.6g}, {py:.6g}, .) [m] lies on the base z axis (distance "
-        f"{rho:.3g} m < {P_AXIS_TOL:g} m): the radial vector r of Eq. (4.13) is undefined"
-    )
-
-
 def _radial(px: float, py: float) -> tuple[float, float]:
     """(r_x, r_y) of Eq. (4.13); raises for p on the z axis."""
     rho, rx, ry = radial_kernel(px, py)
     if not rho >= P_AXIS_TOL:
-        raise _on_axis_error(px, py)
+        raise point_on_axis_error(px, py)
     return rx, ry
 
 
@@ -374,7 +195,7 @@ def modify_spool_vector(B: Any, p: Any, inclination_rad: float) -> np.ndarray:
         raise InvalidInputError(f"inclination_rad must lie in [0, pi/2), got {inclination_rad!r}")
     ok, dx, dy, dz = modify_kernel(bx, by, bz, px, py, math.tan(a))
     if not ok:
-        raise _on_axis_error(px, py)
+        raise point_on_axis_error(px, py)
     return np.array([dx, dy, dz])
 
 
@@ -558,17 +379,17 @@ class SpoolOrientation:
         else:
             self._pt = ParallelTransportFrame(curve, n_samples=n_samples, e_perp0=e_perp0)
         self._ready = False
-        sp = np.zeros(_SP_SIZE)
-        sp[_TAN_A] = self._tan_a
+        sp = np.zeros(SP_SIZE)
+        sp[SP_TAN_A] = self._tan_a
         # B_d rate limit (FS only, see _limit_rate): per-step angle, last (r_x, r_y, phi)
         self.rope_plane = rope_plane
         limit = frame == "fs" and self._fs.params.max_rate_rad_s is not None and rope_plane is None
-        sp[_LIM] = 1.0 if limit else 0.0
-        sp[_MAXA] = self._fs.params.max_rate_rad_s * self._fs.params.dt if limit else math.pi
+        sp[SP_LIM] = 1.0 if limit else 0.0
+        sp[SP_MAXA] = self._fs.params.max_rate_rad_s * self._fs.params.dt if limit else math.pi
         self._sp = sp
         self._init_state()
-        self._Bd_out = sp[_BD_OUT : _BD_OUT + 3]
-        self._er_out = sp[_ER_OUT : _ER_OUT + 3]
+        self._Bd_out = sp[SP_BD_OUT : SP_BD_OUT + 3]
+        self._er_out = sp[SP_ER_OUT : SP_ER_OUT + 3]
         # The arrays of spool_step_kernel: the frame not used is an empty array of its kind.
         self._fs_state = self._fs.state if self._fs is not None else np.zeros(0)
         self._pt_tab = self._pt.kernel_table if self._pt is not None else np.zeros((0, 10))
@@ -579,16 +400,16 @@ class SpoolOrientation:
 
     def _init_state(self) -> None:
         sp = self._sp
-        sp[_RPHI : _RPHI + 3] = (1.0, 0.0, 0.0)
-        sp[_NLIM] = 0.0
-        sp[_B : _B + 3] = (0.0, 0.0, -1.0)
-        sp[_BD : _BD + 3] = (0.0, 0.0, -1.0)
-        sp[_P : _P + 3] = 0.0
+        sp[SP_RPHI : SP_RPHI + 3] = (1.0, 0.0, 0.0)
+        sp[SP_NLIM] = 0.0
+        sp[SP_B : SP_B + 3] = (0.0, 0.0, -1.0)
+        sp[SP_BD : SP_BD + 3] = (0.0, 0.0, -1.0)
+        sp[SP_P : SP_P + 3] = 0.0
 
     @property
     def n_limited(self) -> int:
         """Steps since reset in which B_d was rate limited (FS with ``max_rate_rad_s``)."""
-        return int(self._sp[_NLIM])
+        return int(self._sp[SP_NLIM])
 
     def reset(self, theta0: float) -> np.ndarray:
         """Start at theta0 (resets the FS generator and the rope model: the rope straight from
@@ -608,7 +429,7 @@ class SpoolOrientation:
             R = self._pt.frame(th)
             p = self._pt.last_position
         self._ready = True
-        self._sp[_NLIM] = 0.0
+        self._sp[SP_NLIM] = 0.0
         if self.rope_plane is not None:
             self.rope_plane.reset()
             d = as_derivs(self.curve.derivatives(th))
@@ -623,7 +444,7 @@ class SpoolOrientation:
 
     def _finish(self, bx: float, by: float, bz: float, p: Any, limit: bool) -> None:
         if not spool_finish_kernel(self._sp, bx, by, bz, p[0], p[1], p[2], limit):
-            raise _on_axis_error(float(p[0]), float(p[1]))
+            raise point_on_axis_error(float(p[0]), float(p[1]))
 
     def step_tuple(self, theta_star: float) -> tuple[float, float, float]:
         """Step: B_d at theta* as 3 floats."""
@@ -687,7 +508,7 @@ class SpoolOrientation:
         if pdot is None:
             pdot = self._zero3
         if spool_axis is None:
-            spool_axis = self._sp[_BD : _BD + 3].copy()
+            spool_axis = self._sp[SP_BD : SP_BD + 3].copy()
         if not spool_step_kernel(self._fs_state, self._pt_tab, self._sp, *self._rope,
                                  theta_star, derivs, t, p, pdot, spool_axis):  # fmt: skip
             raise self.on_axis_error(derivs)
@@ -709,7 +530,7 @@ class SpoolOrientation:
     def on_axis_error(derivs: np.ndarray) -> InvalidInputError:
         """The error :meth:`step_at` raises when sigma(theta*) = ``derivs[0]`` lies on the base
         z axis (for a caller of :func:`spool_step_kernel` whose step returned False)."""
-        return _on_axis_error(float(derivs[0, 0]), float(derivs[0, 1]))
+        return point_on_axis_error(float(derivs[0, 0]), float(derivs[0, 1]))
 
     def axis_error_at(self, B: Any) -> np.ndarray:
         """Hot path: spool axis error e_r between the current axis B and the last B_d.
@@ -731,21 +552,21 @@ class SpoolOrientation:
     @property
     def spool_axis_raw(self) -> np.ndarray:
         """Raw spool vector B of the last step (third frame column), shape (3,)."""
-        return self._sp[_B : _B + 3].copy()
+        return self._sp[SP_B : SP_B + 3].copy()
 
     @property
     def spool_axis_desired(self) -> np.ndarray:
         """B_d of the last step, shape (3,)."""
-        return self._sp[_BD : _BD + 3].copy()
+        return self._sp[SP_BD : SP_BD + 3].copy()
 
     @property
     def position(self) -> np.ndarray:
         """sigma(theta*) of the last step [m], shape (3,)."""
-        return self._sp[_P : _P + 3].copy()
+        return self._sp[SP_P : SP_P + 3].copy()
 
     def desired_rotation(self) -> np.ndarray:
         """R_d of Eq. (4.19) for the last step, shape (3, 3)."""
-        return desired_rotation(self._sp[_BD : _BD + 3], self._sp[_P : _P + 3])
+        return desired_rotation(self._sp[SP_BD : SP_BD + 3], self._sp[SP_P : SP_P + 3])
 
     def run(self, thetas: Any) -> SpoolSamples:
         """Batch form: reset at ``thetas[0]`` and step through the rest.
@@ -765,11 +586,11 @@ class SpoolOrientation:
         Bd = np.empty((m, 3))
         Bd[0] = self.reset(float(th[0]))
         sp = self._sp
-        B[0], P[0] = sp[_B : _B + 3], sp[_P : _P + 3]
+        B[0], P[0] = sp[SP_B : SP_B + 3], sp[SP_P : SP_P + 3]
         if self.rope_plane is None:
             for k in range(1, m):
                 Bd[k] = self.step_tuple(float(th[k]))
-                B[k], P[k] = sp[_B : _B + 3], sp[_P : _P + 3]
+                B[k], P[k] = sp[SP_B : SP_B + 3], sp[SP_P : SP_P + 3]
         else:
             # The spool on the path (p = sigma), its velocity sigma' * dtheta/dt, its axis at
             # B_d of the step before (the orientation tracked exactly).
@@ -780,7 +601,7 @@ class SpoolOrientation:
                 np.multiply(d[1], (th[k] - th[k - 1]) * inv_dt, out=pdot)
                 Bd[k] = self.step_at(float(th[k]), d, d[0], pdot, Bd[k - 1],
                                      float(k) / inv_dt)  # fmt: skip
-                B[k], P[k] = sp[_B : _B + 3], sp[_P : _P + 3]
+                B[k], P[k] = sp[SP_B : SP_B + 3], sp[SP_P : SP_P + 3]
         for a in (th, P, B, Bd):
             a.flags.writeable = False
         return SpoolSamples(theta=th, position=P, spool_axis=B, spool_axis_desired=Bd)
