@@ -155,7 +155,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             t_end_s=args.t_end,
         )
         save_all(res, d / "figures", robot=_robot_for(sc), rods=sc.rods)
-        (d / "summary.json").write_text(json.dumps(res.summary, indent=2))
+        (d / "summary.json").write_text(json.dumps(res.summary.to_dict(), indent=2))
         print(_summary_line(fr, res.summary) + f"; written to {d}")
         verdicts.append(_print_verdict(fr, res.summary))
     return _exit_for(verdicts)
@@ -297,8 +297,8 @@ def _print_points(pts: np.ndarray, head: int = 8) -> None:
 def _cmd_check_rope(args: argparse.Namespace) -> int:
     """The rope check of a saved log."""
     from ropewind.exceptions import InvalidInputError
-    from ropewind.sim.verdict import rope_checks, verdict_headline, verdict_of
     from ropewind.sim.rope_check import check_rope_log_file
+    from ropewind.sim.verdict import every_rod_wound, rope_checks, verdict_headline, verdict_of
 
     if args.render and args.method != "mujoco":
         raise InvalidInputError("--render draws the MuJoCo rope: use it with --method mujoco")
@@ -320,7 +320,7 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
     checks = rope_checks(summary, truncated=not chk.whole_run)
     verdict = verdict_of(checks)
     summary["verdict"] = verdict
-    summary["wound_all"] = bool(res is not None and res.all_wound and chk.whole_run)
+    summary["wound_all"] = every_rod_wound(summary) and chk.whole_run
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -41,6 +41,7 @@ __all__ = [
     "rope_checks",
     "verdict_of",
     "summary_verdict",
+    "every_rod_wound",
     "verdict_headline",
     "jsonable",
 ]
@@ -278,17 +279,22 @@ def summary_verdict(summary: Mapping[str, Any], truncated: bool | None = None) -
       rope included (``passed`` None: not applicable).
     """
     checks = check_summary(summary, truncated)
+    return {
+        "verdict": verdict_of(checks),
+        "wound_all": every_rod_wound(summary),
+        "checks": [c.to_dict() for c in checks],
+    }
+
+
+def every_rod_wound(summary: Mapping[str, Any]) -> bool:
+    """The rope check ran (``rods``, no ``rope_error``), its result is valid (``rope_valid``
+    or ``valid``) and every rod is wound at the end of the log: a summary's ``wound_all``."""
     rods = summary.get("rods")
-    wound_all = bool(
+    return bool(
         isinstance(rods, list) and rods and not summary.get("rope_error")
         and summary.get("rope_valid", summary.get("valid", True)) is not False
         and all(bool(r.get("wound")) for r in rods)
     )  # fmt: skip
-    return {
-        "verdict": verdict_of(checks),
-        "wound_all": wound_all,
-        "checks": [c.to_dict() for c in checks],
-    }
 
 
 def _and(items: Sequence[str]) -> str:
