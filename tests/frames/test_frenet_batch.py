@@ -87,11 +87,13 @@ def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
 def test_helix_on_any_sampling_is_the_closed_form_frenet_frame(helix, kw, rng) -> None:
     for start in (0.0, 0.3):
         for name, th in _samplings(rng, start).items():
-            F = frenet_serret(helix, th, **kw)
-            for R, t in zip(F, th, strict=True):
-                np.testing.assert_allclose(
-                    R, helix.frenet(t), atol=TOL_CLOSED_FORM, err_msg=f"{name}, theta {t}"
-                )
+            closed_form = np.array([helix.frenet(t) for t in th.tolist()])
+            np.testing.assert_allclose(
+                frenet_serret(helix, th, **kw),
+                closed_form,
+                atol=TOL_CLOSED_FORM,
+                err_msg=f"{name} from theta = {start}",
+            )
 
 
 def test_generator_over_a_coarse_sampling_is_not_the_frame() -> None:
