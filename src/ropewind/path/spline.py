@@ -205,7 +205,7 @@ class QuarticSpline(TabulatedCurve):
         self._table = spline_table(coef, breaks)
         self._init_arc_length()
         self._check_regular()
-        self._projector = None
+        self._projector: Projector | None = None
 
     # ---------------------------------------------------------------- properties
     @property
