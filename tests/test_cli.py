@@ -159,8 +159,8 @@ def test_plan_unreachable_points(tmp_path, capsys):
 
     plan = plan_path(csv, default_scenario().with_frame("pt"))
     assert plan.kind == "points" and plan.frame == "pt" and plan.arrows.size == 24
-    assert not plan.reachable and not plan.ok and plan.preflight is None
-    assert plan.unreachable.reason and plan.to_dict() == summary
+    assert not plan.reachable and not plan.ok and plan.reach.reason
+    assert plan.to_dict() == summary
     if summary["sample_index"] is not None:
         assert f"sample {summary['sample_index']} of" in text
         assert 0.0 <= summary["theta"] <= 1.0

@@ -13,7 +13,9 @@ import contextlib
 import json
 import sys
 import textwrap
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +72,7 @@ def _fmt(x, digits: int) -> str:
     return "n/a" if x is None else f"{x:.{digits}f}"
 
 
-def _summary_line(fr: str, s: dict) -> str:
+def _summary_line(fr: str, s: Mapping[str, Any]) -> str:
     return (
         f"[{fr}] {s['status']}"
         + (f" ({s['abort_reason']})" if s["status"] != "completed" else "")
@@ -117,7 +119,7 @@ def _exit_for(verdicts) -> int:
     return EXIT_OK
 
 
-def _print_verdict(fr: str, s: dict) -> str:
+def _print_verdict(fr: str, s: Mapping[str, Any]) -> str:
     """Print a run's failed checks (rods with their reasons) and its verdict line; returns
     the verdict (:func:`ropewind.sim.verdict.check_summary`, as the summary's ``verdict``)."""
     from ropewind.sim.verdict import check_summary, verdict_headline, verdict_of
@@ -203,7 +205,7 @@ def _fmt_value(v) -> str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     """Print and draw the plan of a path (:func:`ropewind.sim.plan.plan_path`)."""
     from ropewind.plotting import fig_plan, save_figure
-    from ropewind.sim.plan import plan_path
+    from ropewind.sim.plan import Unreachable, plan_path
 
     sc = _load_scenario(args.scenario)
     if args.frame:
@@ -221,26 +223,25 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     _print_points(pts)
     np.savetxt(out / "plan_points.csv", pts, delimiter=",", header="x,y,z", comments="", fmt="%.6f")
     _print_spool_vectors(plan)
-    u = plan.unreachable
-    if u is not None:
-        k, theta, pos = u.sample_index, u.theta, u.position
-        where = "" if k is None else f" at sample {k} of {u.samples} (theta = {theta:.4f}"
+    r = plan.reach
+    if isinstance(r, Unreachable):
+        k, theta, pos = r.sample_index, r.theta, r.position
+        where = "" if k is None else f" at sample {k} of {r.samples} (theta = {theta:.4f}"
         where += "" if pos is None else f", position [{pos[0]:.4f}, {pos[1]:.4f}, {pos[2]:.4f}] m"
         where += ")" if k is not None else ""
-        print(textwrap.fill(f"reachability: UNREACHABLE{where}: {u.reason}", width=100))
+        print(textwrap.fill(f"reachability: UNREACHABLE{where}: {r.reason}", width=100))
     else:
         print(
             f"reachability: reachable along the whole path ({plan.reference_samples} samples): "
-            f"arm angle psi = {plan.arm_angle_deg:.0f} deg, min joint-limit margin "
-            f"{plan.min_joint_limit_margin_deg:.1f} deg (joints 1-6)"
+            f"arm angle psi = {r.arm_angle_deg:.0f} deg, min joint-limit margin "
+            f"{r.min_joint_limit_margin_deg:.1f} deg (joints 1-6)"
         )
         print(
             "  min margin per joint [deg]: "
-            + "  ".join(f"q{i + 1} {m:.1f}" for i, m in enumerate(plan.per_joint_min_margin_deg))
+            + "  ".join(f"q{i + 1} {m:.1f}" for i, m in enumerate(r.per_joint_min_margin_deg))
         )
-        pre = plan.preflight
-        print(f"pre-flight: {'all checks pass' if pre.ok else 'FAILED'}")
-        for c in pre.checks:
+        print(f"pre-flight: {'all checks pass' if r.preflight.ok else 'FAILED'}")
+        for c in r.preflight.checks:
             mark = "pass" if c.passed else ("FAIL" if c.blocking else "warn")
             print(f"  {mark}  {c.name}: {c.detail}")
     fig = fig_plan(
@@ -250,7 +251,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         ss.spool_axis[idx],
         ss.spool_axis_desired[idx],
         rods=sc.rods,
-        unreachable_at=None if u is None else u.position,
+        unreachable_at=r.position if isinstance(r, Unreachable) else None,
         title=f"{plan.source.name}: {len(pts)} points, spline {curve.length:.3f} m, "
         f"{fr.upper()} spool vectors" + ("" if plan.reachable else " - UNREACHABLE (x)"),
     )
@@ -363,7 +364,7 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
             mark = "pass" if g.get("passed") else "FAIL"
             print(f"  gate {name}: {_fmt_gate(g.get('value'))} (limit {_fmt_gate(g.get('limit'))})"
                   f": {mark}")  # fmt: skip
-        if gates:
+        if gates and res is not None:
             print("  physics result " + ("valid" if res.valid else "INVALID: do not use it"))
         if chk.whole_run:
             line = verdict_headline(verdict, checks)
@@ -510,7 +511,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse: 0 for --help/--version, 2 for a usage error
         return int(e.code or 0)
-    func = _COMMANDS.get(getattr(args, "command", None))
+    func = _COMMANDS.get(getattr(args, "command", None) or "")
     if func is None:
         parser.print_help()
         return EXIT_BAD_INPUT

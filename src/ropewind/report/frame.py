@@ -13,6 +13,7 @@ import json
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -174,11 +175,9 @@ def simulate_frame(
         figures["rope_wrap"] = save_figure(
             fig_rope_wrap(rr, t=getattr(rr, "t", None)), fig_dir / "rope_wrap.png", 110
         )
-        np.savez_compressed(
-            d / "rope_wrap.npz",
-            t=np.asarray(getattr(rr, "t", res["t"])),
-            **{f"wrap_{r.name}": np.asarray(r.wrap_deg) for r in rr.rods},
-        )
+        arrays: dict[str, Any] = {"t": np.asarray(getattr(rr, "t", res["t"]))}
+        arrays |= {f"wrap_{r.name}": np.asarray(r.wrap_deg) for r in rr.rods}
+        np.savez_compressed(d / "rope_wrap.npz", **arrays)
     lap("rope check")
     anim = None
     if animation_frames > 0:

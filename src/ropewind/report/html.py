@@ -263,10 +263,9 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
         "<code>ropewind view DIR/fs/log.rwlog</code>.</p><div class='row'>"
     )
     for fr in frames:
-        if runs[fr].animation is not None:
-            parts.append(
-                _img(runs[fr].animation, f"3D animation {fr}", f"{FRAME_LABELS.get(fr, fr)}.")
-            )
+        anim = runs[fr].animation
+        if anim is not None:
+            parts.append(_img(anim, f"3D animation {fr}", f"{FRAME_LABELS.get(fr, fr)}."))
     parts.append("</div>")
     # --- figures
     side = " (" + " and ".join(f.upper() for f in frames) + " side by side)"
@@ -391,13 +390,13 @@ def _rope_rows(runs: Mapping[str, FrameRun], frames: list[str],
             vals += f'<td class="num">{e(w_txt)} ({e(state)})</td>'
         cells = ""
         for fr in frames:
-            c = by_fr[fr]
-            if c is None:
+            check = by_fr[fr]
+            if check is None:
                 cells += '<td class="na">–</td>'
                 continue
-            cls = {True: "pass", False: "fail", None: "na"}[c.passed]
-            note = f" ({e(c.note)})" if c.note else ""
-            cells += f'<td class="{cls}">{c.verdict}{note}</td>'
+            cls = {True: "pass", False: "fail", None: "na"}[check.passed]
+            note = f" ({e(check.note)})" if check.note else ""
+            cells += f'<td class="{cls}">{check.verdict}{note}</td>'
         label = f"rope wound on rod {name} (final wrap)" if key != "rope" else first.limit.label
         out.append(
             f"<tr><td>{e(label)}</td><td>deg</td>{vals}<td>{e(first.limit.text)}</td>{cells}</tr>"

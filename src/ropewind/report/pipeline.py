@@ -301,9 +301,9 @@ def _run_parallel(scenario, frames, out, t_end_s, n_jobs, tracker: _Tracker, ani
             pool.submit(comparison_figures, tool, inputs, out / "figures", g)
             for g in split_figures(n_jobs)
         ]
-        comparison = {}
-        for f in parts:
-            comparison.update(f.result())
+        comparison: dict[str, Path] = {}
+        for part in parts:
+            comparison.update(part.result())
         order = [*COMPARISON_NAMES, "rope_wrap"]
         comparison = {k: comparison[k] for k in order if k in comparison}
     return runs, comparison

@@ -32,7 +32,7 @@ from ropewind.sim.setup import (
     robot_for,
 )
 
-__all__ = ["PathPlan", "Unreachable", "csv_kind", "plan_path"]
+__all__ = ["PathPlan", "Reachable", "Unreachable", "csv_kind", "plan_path"]
 
 
 def csv_kind(path: str | os.PathLike) -> str:
@@ -84,6 +84,23 @@ class Unreachable:
 
 
 @dataclass(frozen=True)
+class Reachable:
+    """The planned joint reference along the whole path, within the joint limits.
+
+    Attributes:
+        arm_angle_deg: the arm angle ψ of the reference [deg].
+        min_joint_limit_margin_deg: its smallest joint-limit margin, joints 1-6 [deg].
+        per_joint_min_margin_deg: the smallest margin per joint [deg], shape (7,).
+        preflight: the pre-flight report of the plan.
+    """
+
+    arm_angle_deg: float
+    min_joint_limit_margin_deg: float
+    per_joint_min_margin_deg: np.ndarray
+    preflight: PreflightReport
+
+
+@dataclass(frozen=True)
 class PathPlan:
     """The plan of a path (:func:`plan_path`).
 
@@ -98,11 +115,8 @@ class PathPlan:
             B and B_d per step.
         arrows: the indices of the spool samples to draw, shape (n_arrows,).
         reference_samples: samples of the planned joint reference along ϑ.
-        unreachable: where the reference left the reach, or None if reachable.
-        arm_angle_deg: the arm angle ψ of the reference [deg] (None if unreachable).
-        min_joint_limit_margin_deg: its smallest joint-limit margin, joints 1-6 [deg] (or None).
-        per_joint_min_margin_deg: the smallest margin per joint [deg], shape (7,) (or None).
-        preflight: the pre-flight report (None if unreachable: not run).
+        reach: the reference and its pre-flight (:class:`Reachable`), or where it left the
+            reach (:class:`Unreachable`: the pre-flight did not run).
     """
 
     source: Path
@@ -114,11 +128,7 @@ class PathPlan:
     traversal: PlannedTraversal
     arrows: np.ndarray
     reference_samples: int
-    unreachable: Unreachable | None = None
-    arm_angle_deg: float | None = None
-    min_joint_limit_margin_deg: float | None = None
-    per_joint_min_margin_deg: np.ndarray | None = None
-    preflight: PreflightReport | None = None
+    reach: Reachable | Unreachable
 
     @property
     def frame(self) -> str:
@@ -132,12 +142,12 @@ class PathPlan:
 
     @property
     def reachable(self) -> bool:
-        return self.unreachable is None
+        return isinstance(self.reach, Reachable)
 
     @property
     def ok(self) -> bool:
         """Reachable and every blocking pre-flight check passed (``ropewind plan`` exits 0)."""
-        return self.reachable and (self.preflight is None or self.preflight.ok)
+        return isinstance(self.reach, Reachable) and self.reach.preflight.ok
 
     def to_dict(self) -> dict[str, Any]:
         """``plan.json``: file, kind, frame, points, length and the reachability (with the
@@ -149,25 +159,24 @@ class PathPlan:
             "n_points": len(self.points),
             "path_length_m": float(self.curve.length),
         }
-        u = self.unreachable
-        if u is not None:
+        r = self.reach
+        if isinstance(r, Unreachable):
             out.update(
                 reachable=False,
-                sample_index=u.sample_index,
-                samples=u.samples,
-                theta=u.theta,
-                position_m=None if u.position is None else u.position.tolist(),
-                reason=u.reason,
+                sample_index=r.sample_index,
+                samples=r.samples,
+                theta=r.theta,
+                position_m=None if r.position is None else r.position.tolist(),
+                reason=r.reason,
             )
             return out
         out.update(
             reachable=True,
-            arm_angle_deg=self.arm_angle_deg,
-            min_joint_limit_margin_deg=self.min_joint_limit_margin_deg,
-            per_joint_min_margin_deg=self.per_joint_min_margin_deg.tolist(),
+            arm_angle_deg=r.arm_angle_deg,
+            min_joint_limit_margin_deg=r.min_joint_limit_margin_deg,
+            per_joint_min_margin_deg=r.per_joint_min_margin_deg.tolist(),
+            preflight=r.preflight.to_dict(),
         )
-        if self.preflight is not None:
-            out["preflight"] = self.preflight.to_dict()
         return out
 
 
@@ -219,8 +228,10 @@ def plan_path(
     # (the timing matters for FS and for the rope model of the rope-plane law).
     traversal = plan_traversal(sc, curve)
     arrows = np.linspace(0, traversal.spool.theta.size - 1, n_arrows).astype(int)
-    common = dict(source=src, kind=kind, how=how, scenario=sc, points=pts, curve=curve,
-                  traversal=traversal, arrows=arrows, reference_samples=REFERENCE_SAMPLES)  # fmt: skip
+    common: dict[str, Any] = dict(
+        source=src, kind=kind, how=how, scenario=sc, points=pts, curve=curve,
+        traversal=traversal, arrows=arrows, reference_samples=REFERENCE_SAMPLES,
+    )  # fmt: skip
     robot = robot_for(sc)
     try:
         ref = plan_reference(sc, robot, curve, traversal)
@@ -230,12 +241,12 @@ def plan_path(
         pos = None if e.position is None else np.asarray(e.position)
         if pos is None and theta is not None:
             pos = curve(theta)
-        return PathPlan(**common, unreachable=Unreachable(k, REFERENCE_SAMPLES, theta, pos, e.reason))
+        return PathPlan(**common, reach=Unreachable(k, REFERENCE_SAMPLES, theta, pos, e.reason))
     margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
-    return PathPlan(
-        **common,
+    reach = Reachable(
         arm_angle_deg=float(np.degrees(ref.psi)),
         min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
         per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
         preflight=check_plan(sc, robot, curve, ref, traversal),
     )
+    return PathPlan(**common, reach=reach)
