@@ -59,6 +59,7 @@ def test_compiled_and_python_field_view_agree(mm, nn):
     for name, got in zip(LAY.fields, _compiled_views(buf, mm, nn), strict=True):
         want = getattr(v, name)
         assert got.shape == want.shape
+        assert got.strides == want.strides and got.flags.c_contiguous
         np.testing.assert_array_equal(got, want)
         np.testing.assert_array_equal(field_view(buf, getattr(_S, name), (mm, nn)), want)
         assert np.shares_memory(got, buf)

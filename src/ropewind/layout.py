@@ -39,12 +39,15 @@ from typing import Any
 
 import numpy as np
 from numba import types
+from numba.core import cgutils
 from numba.core.errors import TypingError
-from numba.extending import overload
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic, overload
+from numba.np.arrayobj import make_array, populate_array
 
 from ropewind.exceptions import InvalidInputError
 
-__all__ = ["Dim", "Layout", "field_view"]
+__all__ = ["Dim", "Layout", "field_view", "field_offset"]
 
 _MAX_DEGREE = 2  # the compiled evaluation (field_view) knows monomials up to degree 2
 
@@ -291,6 +294,38 @@ def _camel(name: str) -> str:
     return out if out.isidentifier() else "Layout" + out
 
 
+def field_offset(spec: tuple, dims: tuple) -> int:
+    """The offset of a field in its buffer (Python and numba-compiled code): for a scalar
+    field, ``buf[field_offset(spec, dims)]`` reads it without making a view (a view costs a
+    reference count update in compiled code; a few of them are measurable at 1 kHz).
+
+    Args: as :func:`field_view`.
+    """
+    mono = _mono_values(tuple(dims))
+    return sum(spec[j] * mono[j] for j in range(len(mono)))
+
+
+@overload(field_offset, jit_options={"nogil": True})
+def _field_offset_compiled(spec, dims):  # pragma: no cover - compiled
+    """The compiled :func:`field_offset`, unrolled as :func:`_field_view_compiled`."""
+    if not isinstance(spec, types.BaseTuple) or not isinstance(dims, types.BaseTuple):
+        raise TypingError("field_offset(spec, dims): spec and dims must be tuples")
+    mono = _mono_source(len(dims))
+    terms = " + ".join(f"spec[{j}] * {mono[j]}" for j in range(len(mono)))
+    ns: dict[str, Any] = {}
+    exec(f"def impl(spec, dims):\n    return {terms}", ns)  # noqa: S102 - ints only
+    return ns["impl"]
+
+
+def _mono_source(k: int) -> list[str]:
+    """The monomials of :func:`_monomials` for ``k`` dims as source (``dims[i]*dims[j]``)."""
+    return ["1"] + [
+        "*".join(f"dims[{i}]" for i in c)
+        for deg in range(1, _MAX_DEGREE + 1)
+        for c in combinations_with_replacement(range(k), deg)
+    ]
+
+
 def field_view(buf: np.ndarray, spec: tuple, dims: tuple) -> np.ndarray:
     """The view of one field of a flat buffer (Python and numba-compiled code).
 
@@ -322,21 +357,49 @@ def _field_view_compiled(buf, spec, dims):  # pragma: no cover - compiled
         raise TypingError(f"field_view: spec of length {len(spec)} does not fit {k} dims")
     # The source of the implementation, unrolled for this (k, ndim): no loops, no tuples
     # built at run time. Monomials in the order of _monomials.
-    mono = ["1"] + [
-        "*".join(f"dims[{i}]" for i in c)
-        for deg in range(1, _MAX_DEGREE + 1)
-        for c in combinations_with_replacement(range(k), deg)
-    ]
+    mono = _mono_source(k)
     lines = ["def impl(buf, spec, dims):"]
     for r in range(ndim + 1):
         terms = " + ".join(f"spec[{r * b + j}] * {mono[j]}" for j in range(b))
         lines.append(f"    v{r} = {terms}")
-    size = " * ".join(f"v{r}" for r in range(1, ndim + 1))
     if ndim == 1:
         lines.append("    return buf[v0 : v0 + v1]")
     else:
         shape = ", ".join(f"v{r}" for r in range(1, ndim + 1))
-        lines.append(f"    return buf[v0 : v0 + {size}].reshape(({shape},))")
-    ns: dict[str, Any] = {}
+        lines.append(f"    return _c_view(buf, v0, ({shape},))")
+    ns: dict[str, Any] = {"_c_view": _c_view}
     exec("\n".join(lines), ns)  # noqa: S102 - source built above from ints only
     return ns["impl"]
+
+
+@intrinsic
+def _c_view(typingctx, buf, start, shape):  # pragma: no cover - compiled
+    """A C-contiguous view of ``shape`` (a tuple of ints) from element ``start`` of the 1-D
+    contiguous ``buf``, sharing its memory (and its reference count, as a slice does).
+
+    Why not ``buf[a:b].reshape(shape)``: numba's reshape calls a C helper that costs ~33 ns
+    per call, a slice costs nothing; with ~20 views per 1 kHz step that is measurable. No
+    bounds check: :meth:`Layout.views` checks the buffer's size where it is made.
+    """
+    if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"):
+        raise TypingError("field_view: the buffer must be a contiguous 1-D array")
+    ndim = len(shape)
+    view_type = types.Array(buf.dtype, ndim, "C")
+    sig = view_type(buf, start, shape)
+
+    def codegen(context, builder, sig, args):
+        buf_v, start_v, shape_v = args
+        src = make_array(sig.args[0])(context, builder, buf_v)
+        dst = make_array(view_type)(context, builder)
+        item = context.get_abi_sizeof(context.get_data_type(buf.dtype))
+        itemsize = context.get_constant(types.intp, item)
+        dims = cgutils.unpack_tuple(builder, shape_v, ndim)
+        strides = [itemsize]  # C order: the last axis is contiguous
+        for d in reversed(dims[1:]):
+            strides.insert(0, builder.mul(strides[0], d))
+        data = cgutils.gep_inbounds(builder, src.data, start_v)
+        populate_array(dst, data=data, shape=dims, strides=strides, itemsize=itemsize,
+                       meminfo=src.meminfo, parent=src.parent)  # fmt: skip
+        return impl_ret_borrowed(context, builder, view_type, dst._getvalue())
+
+    return sig, codegen

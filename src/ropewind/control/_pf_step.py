@@ -18,7 +18,7 @@ from numba import njit
 
 from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law_kernel
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
-from ropewind.layout import Dim, Layout, field_view
+from ropewind.layout import Dim, Layout, field_offset, field_view
 from ropewind.path.projection import projection_derivs, projection_step_kernel
 from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
@@ -100,16 +100,16 @@ def pf_step(
     frame_dtheta = field_view(path_frame, _F.frame_dtheta, ())
     e_r_out = field_view(path_frame, _F.e_r, ())
     omega_d = field_view(path_frame, _F.omega_d, ())
-    B_out = field_view(buf, _P.B, dims)
-    B_d_out = field_view(buf, _P.B_d, dims)
+    o_B = field_offset(_P.B, dims)  # offsets, not views: a view costs a reference count
+    o_B_d = field_offset(_P.B_d, dims)
+    o_result = field_offset(_P.result, dims)
     B_d_prev = field_view(buf, _P.B_d_prev, dims)
-    result = field_view(buf, _P.result, dims)
     gains = field_view(buf, _P.gains, dims)
     out = field_view(buf, _P.out, dims)
     # Still the previous step's values here: η₁, ϑ̇*, ‖σ′(ϑ*)‖.
-    eta = field_view(out, _O.eta, dims)
-    theta_dot = field_view(out, _O.theta_dot, dims)
-    sigma_speed = field_view(out, _O.sigma_speed, dims)
+    eta1_prev = out[field_offset(_O.eta, dims)]
+    theta_dot_prev = out[field_offset(_O.theta_dot, dims)]
+    sigma_speed_prev = out[field_offset(_O.sigma_speed, dims)]
 
     # Orthogonal projection, Newton warm-started from the previous ϑ* (4.23); one derivative
     # evaluation at ϑ* is shared by the projection, the frame and the spool.
@@ -128,16 +128,15 @@ def pf_step(
     on = rope_plane_on(rope_plane_state)
     _, B_d_rate, pdot = rope_plane_outputs(rope_plane_state)
     if on:
-        thd = theta_dot[0]
         for i in range(3):
-            pdot[i] = D[1, i] * thd
+            pdot[i] = D[1, i] * theta_dot_prev
     if not spool_step_kernel(
         fs_state, spool_pt_table, spool_state, rope_plane_state, rope_plane_arena, th, D, 0.0,
         p, pdot, B,
     ):  # fmt: skip
         return False
     B_d, e_r = spool_outputs(spool_state)
-    feedforward = field_view(buf, _P.feedforward, dims)[0] != 0.0
+    feedforward = buf[field_offset(_P.feedforward, dims)] != 0.0
     if feedforward and on:
         # ω_d = B_d × Ḃ_d with the rope-plane law's own Ḃ_d (winding/rope_plane.py)
         omega_d[0] = B_d[1] * B_d_rate[2] - B_d[2] * B_d_rate[1]
@@ -145,21 +144,21 @@ def pf_step(
         omega_d[2] = B_d[0] * B_d_rate[1] - B_d[1] * B_d_rate[0]
     elif feedforward:
         # ω_d = B_d × Ḃ_d, the smallest angular velocity that turns the axis with B_d.
-        _cross_rate(B_d_prev, B_d, field_view(buf, _P.inv_dt, dims)[0], omega_d)
+        _cross_rate(B_d_prev, B_d, buf[field_offset(_P.inv_dt, dims)], omega_d)
         B_d_prev[:] = B_d
     spool_axis_error_kernel(B, spool_state)  # sign convention of (3.59)
     for i in range(3):
-        B_out[i] = B[i]
-        B_d_out[i] = B_d[i]
+        buf[o_B + i] = B[i]
+        buf[o_B_d + i] = B_d[i]
         e_r_out[i] = e_r[i]
 
     # The law (3.25)-(3.63); η₁ and ‖σ′‖ of the previous step for the trapezoidal η₁ update.
     tfl_law_kernel(
         M, nle, J, dJdq, T, q, dq, tau_ext, D, path_frame, q_ref_table, gains, th,
-        theta_star_prev, alpha, eta[0], sigma_speed[0], eta1_d, eta2_d, eta1_dd, m, out,
+        theta_star_prev, alpha, eta1_prev, sigma_speed_prev, eta1_d, eta2_d, eta1_dd, m, out,
     )  # fmt: skip
-    result[_THETA_STAR] = th
-    result[_ALPHA] = alpha
-    result[_FEASIBLE] = 1.0 if feasible else 0.0
-    result[_DISTANCE] = field_view(out, _O.distance, dims)[0]
+    buf[o_result + _THETA_STAR] = th
+    buf[o_result + _ALPHA] = alpha
+    buf[o_result + _FEASIBLE] = 1.0 if feasible else 0.0
+    buf[o_result + _DISTANCE] = out[field_offset(_O.distance, dims)]
     return True

@@ -21,7 +21,7 @@ import math
 
 from numba import njit
 
-from ropewind.layout import Dim, Layout, field_view
+from ropewind.layout import Dim, Layout, field_offset, field_view
 
 __all__ = ["tfl_law_kernel", "TFL_GAINS", "PATH_FRAME", "TFL_OUT"]
 
@@ -131,10 +131,6 @@ def tfl_law_kernel(
     Lc = field_view(out, _O.L, dims)
     lam = field_view(out, _O.lam, dims)
     ddq = field_view(out, _O.ddq, dims)
-    eta = field_view(out, _O.eta, dims)
-    distance = field_view(out, _O.distance, dims)
-    theta_dot = field_view(out, _O.theta_dot, dims)
-    sigma_speed = field_view(out, _O.sigma_speed, dims)
     for i in range(3):
         a = 0.0
         b = 0.0
@@ -206,12 +202,12 @@ def tfl_law_kernel(
                 Jh[3 + k, j] = J[3 + k, j]
 
     # Virtual inputs (3.57), (3.59) and the drift Ĵ̇q̇ = L̇[ẏ; ω] + L J̇q̇.
-    a_eta = field_view(gains, _G.a_eta, (n,))  # [a₀, a₁] of (A.1)
-    a_xi = field_view(gains, _G.a_xi, (n,))
-    a_r = field_view(gains, _G.a_r, (n,))
-    k_null = field_view(gains, _G.k_null, (n,))  # [K₀, K₁] of (3.53)
-    a0e, a1e, a0x, a1x = a_eta[0], a_eta[1], a_xi[0], a_xi[1]
-    a0r, a1r, k0, k1 = a_r[0], a_r[1], k_null[0], k_null[1]
+    o_eta = field_offset(_G.a_eta, (n,))  # [a₀, a₁] of (A.1); offsets: no views
+    o_xi = field_offset(_G.a_xi, (n,))
+    o_r = field_offset(_G.a_r, (n,))
+    o_k = field_offset(_G.k_null, (n,))  # [K₀, K₁] of (3.53)
+    a0e, a1e, a0x, a1x = gains[o_eta], gains[o_eta + 1], gains[o_xi], gains[o_xi + 1]
+    a0r, a1r, k0, k1 = gains[o_r], gains[o_r + 1], gains[o_k], gains[o_k + 1]
     v[0] = eta1_dd - a1e * (eta2 - eta2_d) - a0e * (eta1 - eta1_d)
     v[1] = -a1x * xi2 - a0x * xi1
     v[2] = -a1x * xi4 - a0x * xi3
@@ -295,8 +291,9 @@ def tfl_law_kernel(
             a += M[i, j] * ddq[j]
         tau[i] = a
 
-    eta[0] = eta1
-    eta[1] = eta2
-    distance[0] = math.sqrt(ddist)
-    theta_dot[0] = thdot
-    sigma_speed[0] = n1
+    o = field_offset(_O.eta, dims)
+    out[o] = eta1
+    out[o + 1] = eta2
+    out[field_offset(_O.distance, dims)] = math.sqrt(ddist)
+    out[field_offset(_O.theta_dot, dims)] = thdot
+    out[field_offset(_O.sigma_speed, dims)] = n1
