@@ -6,7 +6,7 @@ import pytest
 from numba import njit
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.layout import Dim, Layout, field_view
+from ropewind.layout import Dim, Layout, field_offset, field_view
 
 n = Dim("n")
 m = Dim("m")
@@ -63,6 +63,20 @@ def test_compiled_and_python_field_view_agree(mm, nn):
         np.testing.assert_array_equal(got, want)
         np.testing.assert_array_equal(field_view(buf, getattr(_S, name), (mm, nn)), want)
         assert np.shares_memory(got, buf)
+
+
+@njit(cache=False)
+def _compiled_offsets(mm, nn):
+    dims = (mm, nn)
+    return (field_offset(_S.a, dims), field_offset(_S.b, dims), field_offset(_S.c, dims),
+            field_offset(_S.d, dims), field_offset(FIXED.spec.flag, ()))  # fmt: skip
+
+
+@pytest.mark.parametrize(("mm", "nn"), [(5, 7), (3, 2)])
+def test_field_offset_is_the_start_of_the_field(mm, nn):
+    want = [sl.start for sl in LAY.slices(m=mm, n=nn).values()] + [FIXED.offset("flag")]
+    assert list(_compiled_offsets(mm, nn)) == want
+    assert [field_offset(getattr(_S, f), (mm, nn)) for f in LAY.fields] == want[:-1]
 
 
 def test_a_layout_without_dimensions_gives_int_offsets_and_can_be_nested():
