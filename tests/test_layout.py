@@ -14,6 +14,7 @@ m = Dim("m")
 LAY = Layout("test buffer", dims=(m, n), a=(m, n), b=(n + 1, 4, 3), c=(m, m), d=(5,))
 _S = LAY.spec
 FIXED = Layout("fixed", G=(8, 3), B=(3,), flag=(1,))
+_FIXED_FLAG = FIXED.spec.flag  # numba reads module-level tuples, not a Layout's attributes
 
 
 @njit(cache=False)
@@ -69,7 +70,7 @@ def test_compiled_and_python_field_view_agree(mm, nn):
 def _compiled_offsets(mm, nn):
     dims = (mm, nn)
     return (field_offset(_S.a, dims), field_offset(_S.b, dims), field_offset(_S.c, dims),
-            field_offset(_S.d, dims), field_offset(FIXED.spec.flag, ()))  # fmt: skip
+            field_offset(_S.d, dims), field_offset(_FIXED_FLAG, ()))  # fmt: skip
 
 
 @pytest.mark.parametrize(("mm", "nn"), [(5, 7), (3, 2)])
