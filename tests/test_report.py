@@ -105,6 +105,15 @@ def test_the_workers_progress_reaches_the_callback(quick_report):
     assert texts[-1] == "comparison figures"
 
 
+def test_run_report_refuses_a_progress_that_is_not_a_callback(tmp_path):
+    from ropewind.exceptions import InvalidInputError
+    from ropewind.sim.scenario import default_scenario
+
+    with pytest.raises(InvalidInputError, match="progress must be a callable"):
+        report.run_report(default_scenario(), tmp_path / "out", progress=True)
+    assert not (tmp_path / "out").exists()  # refused before anything ran
+
+
 def test_progress_bar_of_a_run():
     from ropewind.sim.progress import CallbackBar, progress_bar
 

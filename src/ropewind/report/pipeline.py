@@ -56,6 +56,11 @@ class _Tracker:
     ``progress`` with "fs: simulating, pt: figures" and the fraction of the run done."""
 
     def __init__(self, frames: Sequence[str], progress: Progress | None) -> None:
+        if progress is not None and not callable(progress):
+            raise InvalidInputError(
+                f"progress must be a callable progress(text, fraction) or None, got {progress!r} "
+                "(the command line draws a bar from the callback)"
+            )
         self.progress = progress
         self.done = dict.fromkeys(frames, 0.0)
         self.stage = dict.fromkeys(frames, "starting")
@@ -106,12 +111,12 @@ def run_report(
         The :class:`Report`.
     """
     t0 = time.perf_counter()
+    frames = list(frames)
+    tracker = _Tracker(frames, progress)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    frames = list(frames)
     n_jobs = jobs if jobs is not None else min(len(frames), os.cpu_count() or 1)
     n_jobs = max(1, min(int(n_jobs), len(frames)))
-    tracker = _Tracker(frames, progress)
     runs: dict[str, FrameRun] = {}
     if n_jobs == 1:
         for fr in frames:
