@@ -346,7 +346,8 @@ def _sense_kernel(
     q_meas = field_view(meas, _M.q, nk)
     dq_meas = field_view(meas, _M.dq, nk)
     tau_ext_meas = field_view(meas, _M.tau_ext, nk)
-    G, W, IW, S, prm, EV, wrap_deg = tracker_views(rope_arena)
+    # the tracker's rods, wraps, wrap indices, scalars, parameters, events, wrap angles
+    rods, wraps, wrap_ids, scalars, params, events, wrap_deg = tracker_views(rope_arena)
     nt = (n, wrap_deg.shape[0])
     force = field_view(truth, _T.rope_force, nt)
     tau_ext = field_view(truth, _T.tau_ext, nt)
@@ -354,7 +355,9 @@ def _sense_kernel(
     for r in range(3):
         p_tcp[r] = T[r, 3]
         spool_axis[r] = T[r, 2]
-    ne = rope_step_kernel(t, p_tcp, spool_axis, G, W, IW, S, prm, EV, wrap_deg)
+    ne = rope_step_kernel(
+        t, p_tcp, spool_axis, rods, wraps, wrap_ids, scalars, params, events, wrap_deg
+    )
     _rope_torque(T, J, leave, tension, moment, lag, gain, force, tau_ext, tau_hat)
     truth_q = field_view(truth, _T.q, nt)
     truth_dq = field_view(truth, _T.dq, nt)
