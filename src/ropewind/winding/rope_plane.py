@@ -58,6 +58,7 @@ import numpy as np
 from numba import njit
 
 from ropewind.exceptions import InvalidInputError
+from ropewind.layout import Dim, Layout
 from ropewind.winding.rods import RodLike
 from ropewind.winding.tracker import RopeTracker
 from ropewind.winding.tracker_kernels import (
@@ -72,6 +73,9 @@ __all__ = [
     "DEFAULT_MAX_RATE_RAD_S",
     "DEFAULT_STRAIGHT_CURVATURE_1_M",
     "RopePlane",
+    "ROPE_PLANE_HEAD",
+    "ROPE_PLANE_ROD",
+    "ROPE_PLANE_STATE",
     "rope_plane_layout",
     "prior_kernel",
     "rope_plane_kernel",
@@ -94,38 +98,69 @@ DEFAULT_BLEND_LENGTH_M = 0.05
 _TINY = 1e-9
 
 
-# Layout of the rope-plane state ``rp`` (float64): a head, then _RP_ROD_N entries per rod.
-_RP_ON = 0  # 1.0: rope-plane law on (0.0: the thesis' law, rp unused)
-_RP_TAN_A = 1  # tan(alpha), alpha = inclination (Eq. 4.17)
-_RP_ELL = 2  # blend length [m]
-_RP_N_RODS = 3
-_RP_INV_DT = 4  # 1/dt [1/s] (backward difference of the prior)
-_RP_BT = 5  # 3: prior B_t of the step
-_RP_BT_PREV = 8  # 3: prior of the previous step
-_RP_BT_OK = 11  # 1.0 once BT_PREV holds a value
-_RP_BD = 12  # 3: B_d of the step
-_RP_BD_DOT = 15  # 3: its time derivative [1/s]
-_RP_U = 18  # 3: unit leaving direction spool centre -> leave point
-_RP_NEAREST = 21  # index of the rod nearest to the path point
-_RP_DEGENERATE = 22  # 1.0 if the prior pointed along the rope (last B_d kept)
-_RP_KAPPA0 = 29  # curvature [1/m] from which on the frame's B counts fully
-_RP_PDOT = 23  # 3: scratch, TCP velocity [m/s]
-_RP_LDOT = 26  # 3: scratch, leave point velocity [m/s]
-_RP_MAXA = 30  # largest turn of B_d per step [rad] (its rate bound times dt)
-_RP_BD_OK = 31  # 1.0 once BD holds a B_d of this run (the bound applies from then on)
-_RP_HEAD = 32
-_RP_ROD_AXIS, _RP_ROD_BASE, _RP_ROD_LEN, _RP_ROD_D, _RP_ROD_N = 0, 3, 6, 7, 8  # D: scratch
+ROPE_PLANE_HEAD = Layout(
+    "rope plane head",
+    on=(1,),  # 1.0: rope-plane law on (0.0: the thesis' law, rp unused)
+    tan_alpha=(1,),  # tan(alpha), alpha = inclination (Eq. 4.17)
+    blend_length=(1,),  # ell of the rod blend [m]
+    n_rods=(1,),
+    inv_dt=(1,),  # 1/dt [1/s] (backward difference of the prior)
+    prior=(3,),  # prior B_t of the step
+    prior_prev=(3,),  # prior of the previous step
+    prior_ok=(1,),  # 1.0 once prior_prev holds a value
+    spool_axis_desired=(3,),  # B_d of the step
+    spool_axis_desired_rate=(3,),  # its time derivative [1/s]
+    leaving_direction=(3,),  # unit leaving direction u, spool centre -> leave point
+    nearest=(1,),  # index of the rod nearest to the path point
+    degenerate=(1,),  # 1.0 if the prior pointed along the rope (last B_d kept)
+    pdot=(3,),  # scratch, TCP velocity [m/s]
+    ldot=(3,),  # scratch, leave point velocity [m/s]
+    kappa0=(1,),  # curvature [1/m] from which on the frame's B counts fully
+    max_turn=(1,),  # largest turn of B_d per step [rad] (its rate bound times dt)
+    spool_axis_desired_ok=(1,),  # 1.0 once B_d holds a B_d of this run (the bound applies)
+)
+"""The head of the rope-plane state ``rp``: parameters, outputs and scratch of a step."""
+ROPE_PLANE_ROD = Layout(
+    "rope plane rod",
+    axis=(3,),  # unit axis, base to free end
+    base=(3,),  # [m]
+    length=(1,),  # [m]
+    distance=(1,),  # scratch: distance of the path point from the rod [m]
+)
+"""A rod's entries of the rope-plane state."""
+_n_rods = Dim("n_rods")
+ROPE_PLANE_STATE = Layout(
+    "rope plane state",
+    dims=(_n_rods,),
+    head=(ROPE_PLANE_HEAD.size(),),
+    rods=(_n_rods, ROPE_PLANE_ROD.size()),
+)
+"""The rope-plane state ``rp`` (float64): the head, then a :data:`ROPE_PLANE_ROD` per rod."""
+
+# The offsets as module-level ints (numba folds them into the kernels).
+_H = ROPE_PLANE_HEAD.offset
+_RP_ON, _RP_TAN_A, _RP_ELL = _H("on"), _H("tan_alpha"), _H("blend_length")
+_RP_N_RODS, _RP_INV_DT = _H("n_rods"), _H("inv_dt")
+_RP_BT, _RP_BT_PREV, _RP_BT_OK = _H("prior"), _H("prior_prev"), _H("prior_ok")
+_RP_BD, _RP_BD_DOT, _RP_BD_OK = (
+    _H("spool_axis_desired"), _H("spool_axis_desired_rate"), _H("spool_axis_desired_ok")
+)  # fmt: skip
+_RP_U, _RP_NEAREST, _RP_DEGENERATE = _H("leaving_direction"), _H("nearest"), _H("degenerate")
+_RP_PDOT, _RP_LDOT = _H("pdot"), _H("ldot")
+_RP_KAPPA0, _RP_MAXA = _H("kappa0"), _H("max_turn")
+_RP_HEAD = ROPE_PLANE_HEAD.size()
+_RP_ROD_AXIS, _RP_ROD_BASE = ROPE_PLANE_ROD.offset("axis"), ROPE_PLANE_ROD.offset("base")
+_RP_ROD_LEN, _RP_ROD_D = ROPE_PLANE_ROD.offset("length"), ROPE_PLANE_ROD.offset("distance")
+_RP_ROD_N = ROPE_PLANE_ROD.size()
 
 
 def rope_plane_layout(n_rods: int) -> dict[str, slice]:
     """Named slices of the state array of :class:`RopePlane` for ``n_rods`` rods."""
-    return {
-        "prior": slice(_RP_BT, _RP_BT + 3),
-        "spool_axis_desired": slice(_RP_BD, _RP_BD + 3),
-        "spool_axis_desired_rate": slice(_RP_BD_DOT, _RP_BD_DOT + 3),
-        "leaving_direction": slice(_RP_U, _RP_U + 3),
-        "rods": slice(_RP_HEAD, _RP_HEAD + _RP_ROD_N * n_rods),
-    }
+    head = ROPE_PLANE_HEAD.slices()
+    names = ("prior", "spool_axis_desired", "spool_axis_desired_rate", "leaving_direction")
+    out = {k: head[k] for k in names}
+    out["rods"] = ROPE_PLANE_STATE.slices(n_rods=n_rods)["rods"]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -135,11 +170,12 @@ def rope_plane_layout(n_rods: int) -> dict[str, slice]:
 def _rod_distance(rp, i, px, py, pz):  # pragma: no cover - compiled
     """(distance of p from the axis segment of rod i, radial vector q_r from the axis)."""
     o = _RP_HEAD + _RP_ROD_N * i
-    ax, ay, az = rp[o], rp[o + 1], rp[o + 2]
-    qx, qy, qz = px - rp[o + 3], py - rp[o + 4], pz - rp[o + 5]
+    a, b = o + _RP_ROD_AXIS, o + _RP_ROD_BASE
+    ax, ay, az = rp[a], rp[a + 1], rp[a + 2]
+    qx, qy, qz = px - rp[b], py - rp[b + 1], pz - rp[b + 2]
     h = qx * ax + qy * ay + qz * az
     rx, ry, rz = qx - h * ax, qy - h * ay, qz - h * az
-    hc = min(max(h, 0.0), rp[o + 6])
+    hc = min(max(h, 0.0), rp[o + _RP_ROD_LEN])
     dx, dy, dz = qx - hc * ax, qy - hc * ay, qz - hc * az
     return math.sqrt(dx * dx + dy * dy + dz * dz), rx, ry, rz
 
@@ -165,7 +201,8 @@ def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compi
     sx = sy = sz = 0.0
     for i in range(n):
         o = _RP_HEAD + _RP_ROD_N * i
-        ax, ay, az = rp[o], rp[o + 1], rp[o + 2]
+        a = o + _RP_ROD_AXIS
+        ax, ay, az = rp[a], rp[a + 1], rp[a + 2]
         x = (rp[o + _RP_ROD_D] - dmin) / ell
         if x > 40.0:  # weight below 1e-17: nothing to add
             continue
@@ -334,7 +371,7 @@ def rope_plane_outputs(rp):  # pragma: no cover - compiled
 
 def disabled_rope_plane_state() -> tuple:
     """``(rp, arena)`` of a switched-off rope plane (the thesis' law)."""
-    return np.zeros(_RP_HEAD), new_arena(0)
+    return ROPE_PLANE_STATE.zeros(n_rods=0), new_arena(0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -385,7 +422,7 @@ class RopePlane:
         self.tracker = RopeTracker(anchor, rods, **tracker_options)
         self.dt = float(dt)
         n = len(self.tracker.rods)
-        rp = np.zeros(_RP_HEAD + _RP_ROD_N * n)
+        rp = ROPE_PLANE_STATE.zeros(n_rods=n)
         rp[_RP_ON] = 1.0
         rp[_RP_TAN_A] = math.tan(math.radians(a))
         rp[_RP_ELL] = float(blend_length_m)
@@ -399,12 +436,13 @@ class RopePlane:
         rp[_RP_MAXA] = float(max_rate_rad_s) * float(dt)
         rp[_RP_N_RODS] = n
         rp[_RP_INV_DT] = 1.0 / float(dt)
+        rods = ROPE_PLANE_STATE.views(rp, n_rods=n).rods
         for i, rod in enumerate(self.tracker.rods):
-            o = _RP_HEAD + _RP_ROD_N * i
+            entry = ROPE_PLANE_ROD.views(rods[i])
             axis = np.asarray(rod.axis, dtype=float)
-            rp[o : o + 3] = axis / np.linalg.norm(axis)
-            rp[o + 3 : o + 6] = np.asarray(rod.base, dtype=float)
-            rp[o + 6] = float(rod.length_m)
+            entry.axis[:] = axis / np.linalg.norm(axis)
+            entry.base[:] = np.asarray(rod.base, dtype=float)
+            entry.length[0] = float(rod.length_m)
         self.state = rp
         lay = rope_plane_layout(n)
         self.prior = rp[lay["prior"]]

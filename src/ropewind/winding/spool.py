@@ -58,8 +58,8 @@ from ropewind.winding.spool_kernels import (
     SP_NLIM,
     SP_P,
     SP_RPHI,
-    SP_SIZE,
     SP_TAN_A,
+    SPOOL_STATE,
     axis_error_kernel,
     modify_kernel,
     point_on_axis_error,
@@ -379,7 +379,7 @@ class SpoolOrientation:
         else:
             self._pt = ParallelTransportFrame(curve, n_samples=n_samples, e_perp0=e_perp0)
         self._ready = False
-        sp = np.zeros(SP_SIZE)
+        sp = SPOOL_STATE.zeros()
         sp[SP_TAN_A] = self._tan_a
         # B_d rate limit (FS only, see _limit_rate): per-step angle, last (r_x, r_y, phi)
         self.rope_plane = rope_plane

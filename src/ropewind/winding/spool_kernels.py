@@ -5,7 +5,7 @@ The plain functions of :mod:`ropewind.winding.spool` and :class:`~ropewind.windi
 SpoolOrientation` call these; the path follower's fused step calls :func:`spool_step_kernel`,
 :func:`spool_outputs` and :func:`spool_axis_error_kernel` itself. The state ``sp`` of a
 :class:`~ropewind.winding.spool.SpoolOrientation` is one float64 array, its parts at the
-offsets ``SP_*`` below. Allocation-free.
+offsets ``SP_*`` that follow from its declaration :data:`SPOOL_STATE`. Allocation-free.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from numba import njit
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames.frenet_serret import FS_FRAME, fs_step
 from ropewind.frames.parallel_transport import pt_frame_kernel
+from ropewind.layout import Layout
 from ropewind.winding.rope_plane import (
     rope_plane_on,
     rope_plane_outputs,
@@ -27,6 +28,7 @@ __all__ = [
     "P_AXIS_TOL",
     "PROJECTION_TOL",
     "ANTIPARALLEL_TOL",
+    "SPOOL_STATE",
     "SP_SIZE",
     "radial_kernel",
     "modify_kernel",
@@ -48,16 +50,34 @@ PROJECTION_TOL = 1e-9
 ANTIPARALLEL_TOL = 1e-12
 
 
-# State sp of a SpoolOrientation: one float64 array of SP_SIZE entries (offsets of its parts).
-SP_TAN_A = 0  # tan(alpha), alpha the inclination of Eq. (4.17)
-SP_LIM = 1  # 1.0: the B_d rate limit is on
-SP_MAXA = 2  # largest turn of B_d per step [rad]
-SP_RPHI = 3  # 3: (r_x, r_y, phi) of the last step (rate limit)
-SP_NLIM = 6  # steps since reset with a rate-limited B_d
-SP_B, SP_BD, SP_P = 7, 10, 13  # 3 each: raw spool vector, B_d and sigma(theta*) of the last step
-SP_BD_OUT, SP_ER_OUT = 16, 19  # 3 each: output buffers of step_at / axis_error_at
-SP_R_SCR = 22  # 9: scratch for the PT frame of a step (no allocation in the hot path)
-SP_SIZE = 31
+SPOOL_STATE = Layout(
+    "spool orientation state",  # sp of a SpoolOrientation
+    tan_alpha=(1,),  # tan(alpha), alpha the inclination of Eq. (4.17)
+    rate_limit_on=(1,),  # 1.0: the B_d rate limit is on
+    max_turn=(1,),  # largest turn of B_d per step [rad]
+    r_phi=(3,),  # (r_x, r_y, phi) of the last step (rate limit)
+    n_limited=(1,),  # steps since reset with a rate-limited B_d
+    B=(3,),  # raw spool vector of the last step
+    B_d=(3,),  # B_d of the last step
+    p=(3,),  # sigma(theta*) of the last step [m]
+    B_d_out=(3,),  # output buffer of step_at
+    e_r_out=(3,),  # output buffer of axis_error_at
+    pt_scratch=(9,),  # the PT frame of a step (no allocation in the hot path)
+)
+"""The state of a :class:`~ropewind.winding.spool.SpoolOrientation`: one float64 array."""
+# Its offsets as module-level ints (numba folds them into the kernels).
+SP_TAN_A = SPOOL_STATE.offset("tan_alpha")
+SP_LIM = SPOOL_STATE.offset("rate_limit_on")
+SP_MAXA = SPOOL_STATE.offset("max_turn")
+SP_RPHI = SPOOL_STATE.offset("r_phi")
+SP_NLIM = SPOOL_STATE.offset("n_limited")
+SP_B = SPOOL_STATE.offset("B")
+SP_BD = SPOOL_STATE.offset("B_d")
+SP_P = SPOOL_STATE.offset("p")
+SP_BD_OUT = SPOOL_STATE.offset("B_d_out")
+SP_ER_OUT = SPOOL_STATE.offset("e_r_out")
+SP_R_SCR = SPOOL_STATE.offset("pt_scratch")
+SP_SIZE = SPOOL_STATE.size()
 
 
 @njit(cache=True, nogil=True)

@@ -117,12 +117,13 @@ def _rod_table(rods: Sequence[RodLike], rope_radius_m: float) -> tuple[np.ndarra
         e1 = np.cross(a, helper)
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(a, e1)
-        G[i, layout.G_BASE : layout.G_BASE + 3] = base
-        G[i, layout.G_AXIS : layout.G_AXIS + 3] = a
-        G[i, layout.G_E1 : layout.G_E1 + 3] = e1
-        G[i, layout.G_E2 : layout.G_E2 + 3] = e2
-        G[i, layout.G_LEN] = float(rod.length_m)
-        G[i, layout.G_R] = float(rod.radius_m) + rope_radius_m
+        row = layout.ROD.views(G[i])
+        row.base[:] = base
+        row.axis[:] = a
+        row.e1[:] = e1
+        row.e2[:] = e2
+        row.length[0] = float(rod.length_m)
+        row.radius[0] = float(rod.radius_m) + rope_radius_m
         names.append(str(rod.name))
     if len(set(names)) != len(names):
         raise InvalidInputError(f"rope check: rod names must be unique, got {names}")
@@ -182,22 +183,21 @@ class RopeTracker:
         self.rope_radius_m = float(rope_radius_m)
         self.snag_angle_deg = float(snag_angle_deg)
         self.spool_radius_m = float(spool_radius_m)
-        prm = np.zeros(layout.P_N)
-        prm[layout.P_ANCHOR : layout.P_ANCHOR + 3] = anchor
-        prm[layout.P_RROPE] = rope_radius_m
-        prm[layout.P_RSPOOL] = spool_radius_m
-        prm[layout.P_SNAG_SIN] = math.sin(math.radians(snag_angle_deg))
-        prm[layout.P_HRAD] = housing_radius_m
-        prm[layout.P_HOFF] = housing_offset_m
-        prm[layout.P_MAXW] = layout.MAX_WRAPS
-        prm[layout.P_MU] = friction_coefficient
         n = len(self.rods)
         # All state in one float64 arena (layout: tracker_layout), the arrays below are views
         # of it, so that a compiled caller passes one array (tracker_views unpacks it).
         self.arena = layout.new_arena(n)
         views = layout.tracker_views(self.arena)
         self._G, self._W, self._IW, self._S, self._prm, self._EV, self.wrap_deg = views
-        self._prm[:] = prm
+        prm = layout.PARAMS.views(self._prm)
+        prm.anchor[:] = anchor
+        prm.rope_radius[0] = rope_radius_m
+        prm.spool_radius[0] = spool_radius_m
+        prm.snag_sin[0] = math.sin(math.radians(snag_angle_deg))
+        prm.housing_radius[0] = housing_radius_m
+        prm.housing_offset[0] = housing_offset_m
+        prm.max_wraps[0] = layout.MAX_WRAPS
+        prm.mu[0] = friction_coefficient
         self.leave_point = self._S[layout.S_LEAVE : layout.S_LEAVE + 3]
         # The arrays of the compiled step rope_step_kernel after (t, p, b), the same objects
         # for the tracker's lifetime (reset() works in place), for step() and for a caller
