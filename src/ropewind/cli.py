@@ -299,6 +299,7 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
     """The rope check of a saved log."""
     from ropewind.exceptions import InvalidInputError
     from ropewind.sim.rope_check import check_rope_log_file
+    from ropewind.sim.summary import RodSummary
     from ropewind.sim.verdict import every_rod_wound, rope_checks, verdict_headline, verdict_of
 
     if args.render and args.method != "mujoco":
@@ -318,10 +319,12 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
     summary["valid"] = bool(res.valid) if res is not None else False
     # A log that does not hold the whole winding (killed, or cut short with --t-end) is not
     # judged: the rope checks are n/a and the verdict INCOMPLETE.
-    checks = rope_checks(summary, truncated=not chk.whole_run)
+    rods = [RodSummary.from_dict(r) for r in summary.get("rods", [])]
+    err = summary.get("rope_error")
+    checks = rope_checks(rods, err, summary["valid"], truncated=not chk.whole_run)
     verdict = verdict_of(checks)
     summary["verdict"] = verdict
-    summary["wound_all"] = every_rod_wound(summary) and chk.whole_run
+    summary["wound_all"] = every_rod_wound(rods, err, summary["valid"]) and chk.whole_run
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

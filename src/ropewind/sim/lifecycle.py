@@ -202,8 +202,8 @@ def task_summary(
     s["truncated"] = bool(task.t_end_s is not None and task.t_end_s < task.t_nominal_s)
     if add is not None:
         s.update(add(signals))
-    s.update(summary_verdict(s))
-    return RunSummary.from_dict(s)
+    summary = RunSummary.from_dict(s)
+    return summary.replace(**summary_verdict(summary))
 
 
 def _rope_summary(scenario, signals: dict[str, np.ndarray]) -> dict[str, Any]:

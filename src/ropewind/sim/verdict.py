@@ -7,10 +7,10 @@ rope check of every rod (:func:`rope_checks`). :func:`check_summary` applies the
 summary, :func:`summary_verdict` gives the summary's verdict keys, :func:`verdict_headline` the
 verdict in one line.
 
-The functions are pure and read the summary through its plain keys (``status``,
-``max_path_distance_mm``, ``rods``, ``truncated``, ...; ``docs/report.md``), so that they read a
-summary loaded from ``summary.json`` as well as one just built. This module sits in ``sim`` (the
-closed loop writes the verdict into every summary) and imports nothing of ropewind.
+The functions are pure and read a :class:`~ropewind.sim.summary.RunSummary`'s attributes
+(``status``, ``max_path_distance_mm``, ``rods``, ``truncated``, ...; ``docs/simulation.md``); a
+summary's JSON form (loaded from ``summary.json``) is read into one first. This module sits in
+``sim``: the run's lifecycle writes the verdict into every summary.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ropewind.sim.summary import RodSummary, RunSummary
 
 __all__ = [
     "MAX_PATH_DISTANCE_MM",
@@ -37,6 +39,7 @@ __all__ = [
     "VERDICT_INCOMPLETE",
     "Limit",
     "Check",
+    "as_run_summary",
     "check_summary",
     "rope_checks",
     "verdict_of",
@@ -178,12 +181,19 @@ def _fmt_num(v: Any) -> str:
     return "–" if v is None else str(v)
 
 
-def check_summary(summary: Mapping[str, Any], truncated: bool | None = None) -> list[Check]:
+def as_run_summary(summary: RunSummary | Mapping[str, Any]) -> RunSummary:
+    """``summary`` as a :class:`RunSummary` (its JSON form is read with ``from_dict``)."""
+    return summary if isinstance(summary, RunSummary) else RunSummary.from_dict(summary)
+
+
+def check_summary(
+    summary: RunSummary | Mapping[str, Any], truncated: bool | None = None
+) -> list[Check]:
     """Apply :data:`LIMITS` and the rope check to one run's summary: the one definition of
     a run's verdict (:func:`summary_verdict`, the report, the command line).
 
     Args:
-        summary: a summary of :func:`ropewind.sim.closed_loop.simulate`.
+        summary: a :class:`RunSummary` (or its JSON form).
         truncated: the run was cut short (``t_end_s``): checks that need the whole run (the
             final ϑ*, the rope) are not applicable. None: the summary's ``truncated``.
 
@@ -191,11 +201,12 @@ def check_summary(summary: Mapping[str, Any], truncated: bool | None = None) -> 
         One :class:`Check` per limit, in the order of :data:`LIMITS`, then the rope checks
         (:func:`rope_checks`).
     """
+    s = as_run_summary(summary)
     if truncated is None:
-        truncated = bool(summary.get("truncated", False))
+        truncated = bool(s.truncated)
     out = []
     for lim in LIMITS:
-        v = summary.get(lim.key)
+        v = getattr(s, lim.key)
         if lim.needs_full_run and truncated:
             out.append(Check(lim, v, None, "truncated run"))
             continue
@@ -217,40 +228,40 @@ def check_summary(summary: Mapping[str, Any], truncated: bool | None = None) -> 
         else:  # pragma: no cover - LIMITS are fixed above
             raise ValueError(lim.op)
         out.append(Check(lim, v, bool(ok)))
-    return out + rope_checks(summary, truncated)
+    return out + rope_checks(s.rods, s.rope_error, s.rope_valid is not False, truncated)
 
 
-def rope_checks(summary: Mapping[str, Any], truncated: bool) -> list[Check]:
-    """The rope check of a summary: one :class:`Check` per rod (``summary["rods"]``, written by
+def rope_checks(
+    rods: Sequence[RodSummary] | None, rope_error: str | None, valid: bool, truncated: bool
+) -> list[Check]:
+    """The rope check: one :class:`Check` per rod (a summary's ``rods``, written by
     :func:`ropewind.sim.rope_check.rope_summary`), value = the final wrap [deg].
 
-    A rod passes if it is wound (and a physics check's result is valid); the note of a rod
-    that fails gives its reasons. Not applicable (None) for a truncated run. A summary without
-    a rope result (the check could not run) gives one failing check ``rope``.
+    A rod passes if it is wound (and a physics check's result is ``valid``); the note of a rod
+    that fails gives its reasons. Not applicable (None) for a truncated run. No rope result
+    (``rope_error``: the check could not run) gives one failing check ``rope``.
     """
-    rods = summary.get("rods")
-    err = summary.get("rope_error")
-    if err or not isinstance(rods, list) or not rods:
+    err = rope_error
+    if err or not rods:
         lim = Limit("rope", "rope wound on every rod", "wound", None, "deg", True, ROPE_RULE)
         why = err or "no rope check in the summary"
         if truncated:
             return [Check(lim, None, None, f"truncated run; {why}")]
         return [Check(lim, None, False, why)]
-    valid = summary.get("rope_valid", summary.get("valid", True)) is not False
     out = []
     for r in rods:
-        name = str(r.get("name"))
-        need = r.get("min_wrap_deg")
+        name = str(r.name)
+        need = r.min_wrap_deg
         if need is None:  # an older summary: the rule's default tolerance
-            need = 360.0 * float(r.get("turns_required") or 0.0) - 15.0
+            need = 360.0 * float(r.turns_required or 0.0) - 15.0
         lim = Limit(f"rope.{name}", f"rope wound on rod {name}", "wound", float(need), "deg",
                     True, f"≥ {float(need):.0f} deg, kept once reached, no snag")  # fmt: skip
-        w = r.get("wrap_deg")
+        w = r.wrap_deg
         if truncated:
             out.append(Check(lim, w, None, "truncated run: the rope was not checked"))
             continue
-        ok = bool(r.get("wound")) and valid
-        reasons = list(r.get("reasons") or [])
+        ok = bool(r.wound) and valid
+        reasons = list(r.reasons)
         if not valid and not any("invalid" in x for x in reasons):
             reasons.append("the physics check is invalid (its gates failed)")
         if not ok and not reasons:
@@ -269,7 +280,9 @@ def verdict_of(checks: Sequence[Check]) -> str:
     return VERDICT_PASS
 
 
-def summary_verdict(summary: Mapping[str, Any], truncated: bool | None = None) -> dict[str, Any]:
+def summary_verdict(
+    summary: RunSummary | Mapping[str, Any], truncated: bool | None = None
+) -> dict[str, Any]:
     """The verdict keys of a run summary, from :func:`check_summary`:
 
     * ``verdict``: "PASS", "FAIL" or "INCOMPLETE" (:func:`verdict_of`),
@@ -278,23 +291,19 @@ def summary_verdict(summary: Mapping[str, Any], truncated: bool | None = None) -
     * ``checks``: ``[{name, key, value, limit, passed, note}]`` for every limit judged, the
       rope included (``passed`` None: not applicable).
     """
-    checks = check_summary(summary, truncated)
+    s = as_run_summary(summary)
+    checks = check_summary(s, truncated)
     return {
         "verdict": verdict_of(checks),
-        "wound_all": every_rod_wound(summary),
+        "wound_all": every_rod_wound(s.rods, s.rope_error, s.rope_valid is not False),
         "checks": [c.to_dict() for c in checks],
     }
 
 
-def every_rod_wound(summary: Mapping[str, Any]) -> bool:
-    """The rope check ran (``rods``, no ``rope_error``), its result is valid (``rope_valid``
-    or ``valid``) and every rod is wound at the end of the log: a summary's ``wound_all``."""
-    rods = summary.get("rods")
-    return bool(
-        isinstance(rods, list) and rods and not summary.get("rope_error")
-        and summary.get("rope_valid", summary.get("valid", True)) is not False
-        and all(bool(r.get("wound")) for r in rods)
-    )  # fmt: skip
+def every_rod_wound(rods: Sequence[RodSummary] | None, rope_error: str | None, valid: bool) -> bool:
+    """The rope check ran (``rods``, no ``rope_error``), its result is ``valid`` and every rod
+    is wound at the end of the log: a summary's ``wound_all``."""
+    return bool(rods and not rope_error and valid and all(r.wound for r in rods))
 
 
 def _and(items: Sequence[str]) -> str:
