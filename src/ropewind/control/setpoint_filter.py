@@ -39,7 +39,7 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from ropewind._checks import finite_float
+from ropewind.validation import finite_float
 from ropewind.exceptions import InvalidInputError
 
 __all__ = [

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ropewind._checks import finite_float
+from ropewind.validation import finite_float
 from ropewind.exceptions import InvalidInputError
 
 __all__ = [

@@ -1,4 +1,5 @@
-"""Small input checks shared by several layers (the bottom layer: imports only exceptions)."""
+"""Small input checks shared by several layers (the bottom layer: imports only exceptions;
+the robot's joint-vector checks are `ropewind.robot.validation`)."""
 
 from __future__ import annotations
 
