@@ -61,13 +61,7 @@ from ropewind.winding.rope_result import (
     as_trajectory,
     assemble_result,
 )
-from ropewind.winding.tracker import (
-    DEFAULT_FRICTION,
-    DEFAULT_HOUSING_OFFSET_M,
-    DEFAULT_HOUSING_RADIUS_M,
-    DEFAULT_SNAG_ANGLE_DEG,
-    RopeEvent,
-)
+from ropewind.winding.tracker import ROPE_OPTION_DEFAULTS, RopeEvent
 
 __all__ = ["check_rope_mujoco", "render_mujoco", "build_scene", "GATE_STRAIN", "GATE_TENSION"]
 
@@ -230,12 +224,6 @@ def check_rope_mujoco(
     anchor,
     rods: Sequence[RodLike],
     *,
-    rope_radius_m: float = 0.002,
-    snag_angle_deg: float = DEFAULT_SNAG_ANGLE_DEG,
-    spool_radius_m: float = 0.03,
-    housing_radius_m: float = DEFAULT_HOUSING_RADIUS_M,
-    housing_offset_m: float = DEFAULT_HOUSING_OFFSET_M,
-    friction_coefficient: float = DEFAULT_FRICTION,
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
     unwrap_tolerance_deg: float = DEFAULT_UNWRAP_TOLERANCE_DEG,
     t_taut_s: float | None = None,
@@ -253,15 +241,13 @@ def check_rope_mujoco(
     cone: str = "elliptic",
     impratio: float = 10.0,
     noslip_iterations: int = 0,
-    **_ignored: Any,
+    **rope_options: Any,
 ) -> RopeCheckResult:
     """Physics check of a spool trajectory (see the module docstring).
 
     Args:
         t, p_spool, spool_axis, anchor, rods: as :func:`ropewind.winding.rope.check_rope`.
-        rope_radius_m, snag_angle_deg, spool_radius_m, housing_radius_m, housing_offset_m,
-            friction_coefficient, tolerance_deg, unwrap_tolerance_deg, t_taut_s: as there
-            (friction: of the rope/rod contacts; snags: from the leave point as there).
+        tolerance_deg, unwrap_tolerance_deg, t_taut_s: the pass rule, as there.
         tension_N: the set tension of the spool motor [N].
         node_spacing_m: edge length of the rope [m].
         node_mass_kg: mass per node [kg] (heavy: see the module docstring).
@@ -276,12 +262,22 @@ def check_rope_mujoco(
         damping: velocity damping of every node, relative to the world [N s/m].
         frame_dt_s: node positions are kept every this often (for :func:`render_mujoco`) [s].
         cone, impratio, noslip_iterations: MuJoCo friction options (see the module docstring).
+        **rope_options: the rope, as :func:`~ropewind.winding.rope.check_rope` takes it
+            (``rope_radius_m``, ``snag_angle_deg``, ``spool_radius_m``, ``housing_radius_m``,
+            ``housing_offset_m``, ``friction_coefficient``; defaults
+            :data:`~ropewind.winding.tracker.ROPE_OPTION_DEFAULTS`; friction: of the rope/rod
+            contacts; snags: from the leave point as there). Other options are ignored.
 
     Returns:
         A :class:`~ropewind.winding.rope_result.RopeCheckResult` with method "mujoco", ``gates`` and
         ``valid``; ``extras`` holds the node frames for rendering, the tension at the feeder
         per sample, the edge strain per sample and the warnings.
     """
+    rope = dict(ROPE_OPTION_DEFAULTS)
+    rope.update((k, v) for k, v in rope_options.items() if k in rope)
+    rope_radius_m, snag_angle_deg = rope["rope_radius_m"], rope["snag_angle_deg"]
+    spool_radius_m, friction_coefficient = rope["spool_radius_m"], rope["friction_coefficient"]
+    housing_radius_m, housing_offset_m = rope["housing_radius_m"], rope["housing_offset_m"]
     mujoco = _mujoco()
     t, P, B = as_trajectory(t, p_spool, spool_axis)
     if t.size < 2:

@@ -9,8 +9,10 @@ without events) and reads it out; :class:`Wrap` and :class:`RopeEvent` are its s
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
@@ -28,6 +30,7 @@ __all__ = [
     "Wrap",
     "RopeEvent",
     "RopeTracker",
+    "ROPE_OPTION_DEFAULTS",
 ]
 
 DEFAULT_SNAG_ANGLE_DEG = 20.0
@@ -299,3 +302,15 @@ class RopeTracker:
     def slid_off(self) -> np.ndarray:
         """Whether the rope has slid off each rod's free end since reset, shape (n_rods,)."""
         return self._G[:, layout.G_SLID] > 0.5
+
+
+ROPE_OPTION_DEFAULTS = MappingProxyType(
+    {
+        name: p.default
+        for name, p in inspect.signature(RopeTracker.__init__).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+)
+"""The rope's options (the keyword arguments of :class:`RopeTracker`: ``rope_radius_m``,
+``snag_angle_deg``, ``spool_radius_m``, ``housing_radius_m``, ``housing_offset_m``,
+``friction_coefficient``) with their defaults, read-only: declared once, in the signature."""
