@@ -30,6 +30,10 @@ projection direction is undefined -> B_d = -z, the spool pointing down, which is
 orientation for upright rods and is always in the allowed range.
 
 Orientation error (Eq. 4.20) and its sign: see :func:`spool_axis_error`.
+
+The formulas exist once, as the compiled kernels of :mod:`ropewind.winding.spool_kernels`
+(re-exported here for compiled callers); this module holds the validated functions and the
+stateful :class:`SpoolOrientation` that call them.
 """
 
 from __future__ import annotations
