@@ -11,6 +11,7 @@ re-entrant. Use one :class:`RobotWorkspace` (``robot.workspace()``) per thread /
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -432,27 +433,9 @@ class RobotModel:
         """
         return self._ik.ik_all(T_base_tcp, psi)
 
-    def ik_batch(
-        self,
-        T_base_tcp: np.ndarray,
-        psi: np.ndarray | float,
-        *,
-        on_failure: Literal["raise", "mask"] = "raise",
-        search_psi: bool = True,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised IK for many poses (e.g. a sampled path); equals :meth:`ik` row by row.
-
-        Args:
-            T_base_tcp: poses, shape (N, 4, 4).
-            psi: arm angles [rad], shape (N,) or scalar.
-            on_failure: ``"raise"``: raise UnreachableError for the first bad pose (its
-                ``point_index``); ``"mask"``: return NaN rows and ``valid == False`` for them.
-            search_psi: as in :meth:`ik`.
-
-        Returns:
-            (q, valid): q shape (N, 7) [rad], valid shape (N,) bool.
-        """
-        return self._ik.ik_batch(T_base_tcp, psi, on_failure=on_failure, search_psi=search_psi)
+    @functools.wraps(AnalyticIK.ik_batch)  # the same signature and docstring, stated once
+    def ik_batch(self, *args, **kwargs) -> tuple[np.ndarray, np.ndarray]:
+        return self._ik.ik_batch(*args, **kwargs)
 
     def arm_angle(self, q: np.ndarray) -> float:
         """Arm angle psi of a configuration (thesis Fig. 2.2) [rad], in (-pi, pi].

@@ -34,6 +34,9 @@ from ropewind.sim.verdict import summary_verdict
 __all__ = ["WindingRun", "run_meta", "log_cell", "task_summary"]
 
 PROGRESS_EVERY = 500  # update the progress this many steps apart (a bar costs µs)
+#: What only the robot side knows: (logged signal, the robot's attribute), in the log's order.
+_ROBOT_SIDE = (("q", "q"), ("dq", "dq"), ("tau_ext", "tau_ext_true"), ("y_t", "p"),
+               ("rope_force", "rope_force"), ("wrap_deg", "wrap_deg"))  # fmt: skip
 
 
 class WindingRun:
@@ -172,12 +175,8 @@ def log_cell(row: np.ndarray, offs: dict[str, slice], cell, pf_on: bool) -> None
         c = offs["q"].start
         row[c : c + truth.shape[0]] = truth
     else:
-        row[offs["q"]] = cell.q
-        row[offs["dq"]] = cell.dq
-        row[offs["tau_ext"]] = cell.tau_ext_true
-        row[offs["y_t"]] = cell.p
-        row[offs["rope_force"]] = cell.rope_force
-        row[offs["wrap_deg"]] = cell.wrap_deg
+        for signal, attribute in _ROBOT_SIDE:
+            row[offs[signal]] = getattr(cell, attribute)
     if not pf_on:
         row[offs["B"]] = cell.R[:, 2]
 
