@@ -39,8 +39,8 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from ropewind.validation import finite_float
 from ropewind.exceptions import InvalidInputError
+from ropewind.validation import finite_float
 
 __all__ = [
     "DEFAULT_FILTER_POLE",

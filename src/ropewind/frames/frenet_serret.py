@@ -76,9 +76,9 @@ __all__ = ["FrenetSerretParams", "FrenetSerretGenerator", "frenet_serret", "DEFA
 #: and the output snaps to the raw frame.
 _SMOOTHING_DONE = 1e-10
 
-#: Path speed [m/s] of the dense run behind :func:`frenet_serret`: the default scenario's maximum
-#: path speed ``motion.v_max_m_s`` (kept equal by ``tests/frames/test_frenet_batch.py``), the
-#: speed at which the controller steps the generator on most of the path.
+#: Path speed [m/s] of the dense run behind :func:`frenet_serret`, the speed at which the
+#: controller steps the generator on most of the path: it is the scenario's default maximum path
+#: speed ``motion.v_max_m_s`` (``sim.config.MotionConfig`` declares its default as this).
 DEFAULT_PATH_SPEED_M_S = 0.07
 #: Most generator steps one :func:`frenet_serret` call runs (about 20 s of Python at ~2 us/step);
 #: beyond it the call refuses instead of running for minutes.

@@ -263,8 +263,10 @@ def run_realtime(
         except OSError:
             pass
         result = wr.finish(
-            lambda signals: timing_summary(signals, cycles, misses, no_state, skipped_total, robot)
-            | {"max_consecutive_misses": int(worst_run)}
+            lambda signals: (
+                timing_summary(signals, cycles, misses, no_state, skipped_total, robot)
+                | {"max_consecutive_misses": int(worst_run)}
+            )
         )
     return result
 

@@ -36,7 +36,13 @@ from ropewind.config import (
     read_only,
 )
 from ropewind.control.config import ControllerConfig, SafetyConfig
-from ropewind.winding.tension import EC90_TORQUE_LIMIT_NM, desired_motor_torque, max_tension_N
+from ropewind.frames.frenet_serret import DEFAULT_PATH_SPEED_M_S
+from ropewind.winding.tension import (
+    EC90_TORQUE_LIMIT_NM,
+    TENSION_DEFAULT_N,
+    desired_motor_torque,
+    max_tension_N,
+)
 
 __all__ = [
     "RobotConfig",
@@ -62,8 +68,6 @@ PATH_SOURCES = ("points", "points_file", "teach_file")
 
 
 # --------------------------------------------------------------------------- rules between keys
-TENSION_DEFAULT_N = 6.0
-"""Desired rope tension of the thesis (§4.3) [N]."""
 
 
 def _tension_allowed(cfg: Any) -> str:
@@ -252,8 +256,8 @@ class MotionConfig(ConfigTable):
     """Timing and speed of the run (``[motion]``); defaults from thesis §4.7."""
 
     v_max_m_s: float = declared(
-        0.07, NUMBER, "rate limit of the desired arc length η₁ᵈ (max. path speed)", unit="m/s",
-        lo=0.0, hi=0.5, lo_open=True,
+        DEFAULT_PATH_SPEED_M_S, NUMBER, "rate limit of the desired arc length η₁ᵈ (max. path "
+        "speed)", unit="m/s", lo=0.0, hi=0.5, lo_open=True,
     )  # fmt: skip
     initial_offset_m: float = declared(
         0.010, NUMBER, "initial distance d₀ of the TCP from the path start", unit="m",

@@ -61,6 +61,7 @@ from ropewind.winding.rope_result import (
     as_trajectory,
     assemble_result,
 )
+from ropewind.winding.tension import TENSION_DEFAULT_N
 from ropewind.winding.tracker import ROPE_OPTION_DEFAULTS, RopeEvent
 
 __all__ = ["check_rope_mujoco", "render_mujoco", "build_scene", "GATE_STRAIN", "GATE_TENSION"]
@@ -227,7 +228,7 @@ def check_rope_mujoco(
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
     unwrap_tolerance_deg: float = DEFAULT_UNWRAP_TOLERANCE_DEG,
     t_taut_s: float | None = None,
-    tension_N: float = 6.0,
+    tension_N: float = TENSION_DEFAULT_N,
     node_spacing_m: float = 0.01,
     node_mass_kg: float = 0.01,
     timestep_s: float = 0.001,

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ropewind.validation import finite_float
 from ropewind.exceptions import InvalidInputError
+from ropewind.validation import finite_float
 
 __all__ = [
     "EC90_TORQUE_LIMIT_NM",
@@ -37,6 +37,8 @@ __all__ = [
 
 EC90_TORQUE_LIMIT_NM = 0.56
 """Nominal (max. continuous) torque of the EC 90 flat [N·m], thesis §4.3 and Table A.3."""
+TENSION_DEFAULT_N = 6.0
+"""Desired rope tension of the thesis (§4.3) [N]: the scenario's and the rope checks' default."""
 EC90_TORQUE_CONSTANT_NM_PER_A = 0.109
 """Torque constant of the EC 90 flat [N·m/A], thesis Table A.3."""
 EC90_NOMINAL_CURRENT_A = 4.76
