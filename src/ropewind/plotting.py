@@ -18,6 +18,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ropewind.sim.states import Phase
+
 __all__ = [
     "FIGURES",
     "COMPARISON_FIGURES",
@@ -279,7 +281,7 @@ def fig_path3d(res, n_arrows: int = 24, rods=None, path_points=None, arrow_lengt
             P0 = np.asarray(path_points)
             ax.plot(P0[:, 0], P0[:, 1], P0[:, 2], ":", color="0.5", lw=1.0, label="path σ")
         ax.plot(y[:, 0], y[:, 1], y[:, 2], lw=1.0, color="C0", label="TCP y_t")
-        trav = np.nonzero(np.asarray(r["phase"]) >= 2.0)[0]
+        trav = np.nonzero(np.asarray(r["phase"]) >= Phase.TRAVERSAL)[0]  # and a stop after it
         if trav.size:
             idx = trav[np.linspace(0, trav.size - 1, n_arrows).astype(int)]
             P, B, Bd = y[idx], np.asarray(r["B"])[idx], np.asarray(r["B_d"])[idx]

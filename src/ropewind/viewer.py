@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from ropewind.sim.states import Phase
+
 __all__ = [
     "ArmScene",
     "RodGeometry",
@@ -153,7 +155,7 @@ def scene_from_result(
     chain_arr = np.array([c + [c[-1]] * (n - len(c)) for c in chain])
     y = np.asarray(res["y_t"])
     if path_points is None:
-        trav = np.asarray(res["phase"]) >= 2.0
+        trav = np.asarray(res["phase"]) >= Phase.TRAVERSAL  # and a stop after it
         path_points = y[trav] if np.any(trav) else y
     frame = str(meta.get("frame", ""))
     return ArmScene(
