@@ -1,4 +1,4 @@
-"""Speed of the robot layer: python benchmarks/bench_robot.py
+"""Speed of the robot layer: python benchmarks/bench_robot.py [--robot lwr4|iiwa7|iiwa14]
 
 Prints median and p99 [us per call] (timed in blocks of ``INNER`` calls, so the clock overhead
 is amortised) for every call twice: the raw Pinocchio call(s) it is built from ("pin") and the
@@ -11,13 +11,16 @@ quietest run.
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
-from ropewind.robot import lwr4
+from ropewind.robot import iiwa7, iiwa14, lwr4
+
+ROBOTS = {"lwr4": lwr4, "iiwa7": iiwa7, "iiwa14": iiwa14}
 
 INNER = 20
 REPEAT = 1000
@@ -49,7 +52,9 @@ def pair(name: str, raw: Callable[[], object], wrapped: Callable[[], object], ta
 
 
 def main() -> None:
-    robot = lwr4(tool_offset=0.1)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default="lwr4", help="robot model")
+    robot = ROBOTS[parser.parse_args().robot](tool_offset=0.1)
     rng = np.random.default_rng(0)
     q = rng.uniform(robot.q_min, robot.q_max)
     dq = rng.normal(size=7)
@@ -58,7 +63,7 @@ def main() -> None:
     m, d = robot.pin_model, robot.pin_model.createData()
     fid = robot.tcp_frame_id
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    print(f"pinocchio {pin.__version__}, numpy {np.__version__}")
+    print(f"{robot.params.name}: pinocchio {pin.__version__}, numpy {np.__version__}")
     print("-- kinematics and dynamics: raw pinocchio vs validated wrapper")
 
     def fk_raw() -> np.ndarray:

@@ -1,7 +1,11 @@
-"""Kinematics and rigid-body dynamics of the KUKA LWR IV+ (thesis §2.1, §2.3, §2.4).
+"""Kinematics and rigid-body dynamics of an SRS 7-DoF arm (thesis §2.1, §2.3, §2.4).
 
-The Pinocchio model is built programmatically from the DH table of the thesis (Table 2.1,
-Eq. (2.2)) and the Gaz et al. (2016) link parameters: Pinocchio joint i rotates about z_{i-1}
+``lwr4()`` builds the KUKA LWR IV+ of the thesis; ``iiwa7()`` and ``iiwa14()`` the KUKA LBR
+iiwa 7 R800 and 14 R820 (same DH alpha pattern, other lengths, limits and dynamics; see
+:mod:`ropewind.robot.iiwa`).
+
+The Pinocchio model is built programmatically from the DH table (thesis Table 2.1,
+Eq. (2.2)) and the link parameters (LWR: Gaz et al. 2016): Pinocchio joint i rotates about z_{i-1}
 (it sits at DH frame i-1), and DH frame i = joint frame i * Tz(d_i) Tx(a_i) Rx(alpha_i). Link i
 is rigidly attached to DH frame i.
 
@@ -13,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -20,11 +25,12 @@ import numpy as np
 import pinocchio as pin
 
 from ropewind.exceptions import InvalidInputError
+from ropewind.robot.iiwa import IiwaVariant, load_iiwa
 from ropewind.robot.ik import AnalyticIK
 from ropewind.robot.params import THESIS_REDUCED_INERTIA_KGM2, RobotParams, load_lwr4p
 from ropewind.robot.validation import Q_NAME, check_q_dq, check_vec
 
-__all__ = ["Payload", "RobotModel", "RobotWorkspace", "lwr4"]
+__all__ = ["Payload", "RobotModel", "RobotWorkspace", "iiwa7", "iiwa14", "lwr4"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _compute_all_terms = pin.computeAllTerms
@@ -80,10 +86,11 @@ def _dh_placement(d: float, a: float, alpha: float) -> pin.SE3:
 
 
 class RobotModel:
-    """Rigid-body model of the KUKA LWR IV+: kinematics, Jacobians, dynamics, analytic IK.
+    """Rigid-body model of an SRS arm: kinematics, Jacobians, dynamics, analytic IK.
 
-    Build it with :func:`lwr4`. All arrays are SI: m, rad, rad/s, N m. Joint vectors have shape
-    (7,). Poses are homogeneous transforms ``T_base_<frame>`` of shape (4, 4).
+    Build it with :func:`lwr4`, :func:`iiwa7` or :func:`iiwa14`. All arrays are SI: m, rad,
+    rad/s, N m. Joint vectors have shape (7,). Poses are homogeneous transforms
+    ``T_base_<frame>`` of shape (4, 4).
     """
 
     def __init__(
@@ -98,7 +105,8 @@ class RobotModel:
         """Build the model.
 
         Args:
-            params: robot parameters (:func:`ropewind.robot.params.load_lwr4p`).
+            params: robot parameters (:func:`ropewind.robot.params.load_lwr4p`,
+                :func:`ropewind.robot.iiwa.load_iiwa`).
             tool_offset: distance of the TCP (spool centre) from the wrist centre along z7 [m].
             base: ``"shoulder"`` (DH frame 0, thesis Fig. 2.1) or ``"flange"`` (mounting flange,
                 ``params.base_to_shoulder`` below the shoulder).
@@ -553,3 +561,52 @@ def lwr4(
         The robot model.
     """
     return RobotModel(load_lwr4p(), tool_offset, base, payload, reduced_inertia, armature)
+
+
+_IIWA_DOC = """The KUKA LBR {title} (issue 16): the thesis' SRS model with the {title}'s lengths,
+    limits and dynamics.
+
+    Kinematics (the lengths d_bs, d_se, d_ew, d_wf) and the joint, velocity and torque limits
+    are those of ``data/iiwa.json`` (``robot.params``); the joint angles follow the
+    thesis' DH convention (Table 2.1), which for joints 2, 4 and 6 turns the other way than
+    the URDF's: q_URDF = ``robot.params.urdf_joint_sign`` * q. Link dynamics: {dynamics},
+    converted from the URDF link frames to the DH frames (:mod:`ropewind.robot.iiwa`).
+
+    The thesis-specific options keep the LWR's defaults: B~ of Eq. (2.61) is a controller
+    design choice, not a robot property, and the thesis' tuning (I with B~_22 = 0) is the only
+    evidence there is, so it stays the default; the URDF sets carry no rotor inertia, so the
+    armature defaults to zero as for the LWR.
+
+    Args: those of :func:`lwr4`; ``base="flange"`` puts the base d_bs
+    (``robot.params.base_to_shoulder``) below the shoulder.
+
+    Returns:
+        The robot model.
+    """
+
+
+def _iiwa_constructor(variant: IiwaVariant, **doc: object) -> Callable[..., RobotModel]:
+    """The constructor of one LBR iiwa variant: :func:`lwr4`'s signature (stated once, there),
+    that variant's parameters (:func:`ropewind.robot.iiwa.load_iiwa`)."""
+
+    @functools.wraps(lwr4)
+    def make(*args: object, **kwargs: object) -> RobotModel:
+        return RobotModel(load_iiwa(variant), *args, **kwargs)  # type: ignore[arg-type]
+
+    make.__name__ = make.__qualname__ = variant
+    make.__doc__ = _IIWA_DOC.format(**doc)
+    return make
+
+
+iiwa7 = _iiwa_constructor(
+    "iiwa7",
+    title="iiwa 7 R800",
+    dynamics="the URDF set of facebookresearch/differentiable-robot-model's iiwa7.urdf "
+    "(the only public set; provenance undocumented)",
+)
+iiwa14 = _iiwa_constructor(
+    "iiwa14",
+    title="iiwa 14 R820",
+    dynamics="Drake's iiwa14_no_collision.urdf set (maintained; the Stürz et al. 2017 "
+    "identified set has two public transcriptions that disagree)",
+)

@@ -1,4 +1,6 @@
-"""Robot parameters of the KUKA LWR IV+ loaded from ``data/lwr4p.json``.
+"""Robot parameters (:class:`RobotParams`) and those of the KUKA LWR IV+ from ``data/lwr4p.json``.
+
+(The LBR iiwa's are loaded by :mod:`ropewind.robot.iiwa` into the same dataclasses.)
 
 The file holds the DH table of the thesis (Table 2.1, Table A.1), the joint limits (Table A.2),
 velocity and torque limits from public robot descriptions, and the link dynamic parameters of
@@ -88,6 +90,9 @@ class RobotParams:
         gravity: magnitude of the gravitational acceleration [m/s^2], along -z of the base.
         base_to_shoulder: height of the shoulder (DH frame 0) above the mounting flange [m].
         wrist_centre_to_flange: distance of the tool flange from the wrist centre along z7 [m].
+        urdf_joint_sign: for parameters converted from a URDF (the LBR iiwa,
+            :mod:`ropewind.robot.iiwa`), the direction of each URDF joint relative to the DH
+            axis, q_URDF = urdf_joint_sign * q [-], shape (7,); None for the LWR.
     """
 
     name: str
@@ -100,10 +105,16 @@ class RobotParams:
     gravity: float
     base_to_shoulder: float
     wrist_centre_to_flange: float
+    urdf_joint_sign: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ("q_min", "q_max", "dq_max", "tau_max"):
             object.__setattr__(self, name, _ro(getattr(self, name), (7,)))
+        if self.urdf_joint_sign is not None:
+            sign = _ro(self.urdf_joint_sign, (7,))
+            if not np.isin(sign, (-1.0, 1.0)).all():
+                raise InvalidInputError(f"urdf_joint_sign must be +-1 per joint, got {sign}")
+            object.__setattr__(self, "urdf_joint_sign", sign)
         if len(self.links) != 7:
             raise InvalidInputError(f"expected 7 links, got {len(self.links)}")
 
