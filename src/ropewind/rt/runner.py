@@ -16,11 +16,11 @@ collector is paused during the loop (its pauses would be missed deadlines).
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import math
 import os
 import time
-from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -30,6 +30,7 @@ from ropewind.rt.udp import RobotLinkError
 from ropewind.sim.cell import SimulatedRobot
 from ropewind.sim.lifecycle import PROGRESS_EVERY, WindingRun
 from ropewind.sim.result import SimulationResult
+from ropewind.sim.summary import RealtimeTiming
 from ropewind.winding.rope import RopeTracker
 
 __all__ = ["run_realtime", "TIMING_SIGNALS", "timing_summary", "SPIN_S"]
@@ -141,8 +142,9 @@ def run_realtime(
     blas = threadpool_limits(1)  # idle BLAS pool threads would spin on the other core
     # Before the handshake (the robot's watchdog runs from then on): first calls load compiled
     # code and set up caches, tens of ms.
-    wr.warm_up(cell=isinstance(robot, SimulatedRobot))
-    if not isinstance(robot, SimulatedRobot):
+    simulated = isinstance(robot, SimulatedRobot)
+    wr.warm_up(cell=simulated)
+    if not simulated:
         truth.warm_up()
     wr.start_clock(progress, "execute", "s")
     gc.collect()  # a full collection takes 0.1 s or more: before the robot's watchdog runs
@@ -263,24 +265,23 @@ def run_realtime(
         except OSError:
             pass
         result = wr.finish(
-            lambda signals: (
-                timing_summary(signals, cycles, misses, no_state, skipped_total, robot)
-                | {"max_consecutive_misses": int(worst_run)}
+            lambda signals: dataclasses.asdict(
+                timing_summary(signals, cycles, misses, no_state, skipped_total, worst_run, robot)
             )
         )
     return result
 
 
 def timing_summary(s: dict[str, np.ndarray], cycles: int, misses: int, no_state: int,
-                   skipped: int, robot) -> dict[str, Any]:  # fmt: skip
-    """The timing keys of a real-time run's summary.
+                   skipped: int, worst_run: int, robot) -> RealtimeTiming:  # fmt: skip
+    """The timing of a real-time run (its summary's timing keys).
 
     ``cycles`` (ticks, skipped ones included), ``deadline_misses`` and
     ``deadline_miss_ratio``, ``cycle_us_{median,p99,max}`` (state taken → command sent),
     ``rtt_us_{median,p99,max}`` (command → its state), ``wake_late_us_p99``,
     ``packets_lost`` (states lost on the link + periods the robot stepped without a fresh
     command), ``state_timeouts`` (cycles without a state), ``skipped_cycles``, and the robot's
-    own counters where it reports them. (``run_realtime`` adds ``max_consecutive_misses``.)
+    own counters where it reports them, ``max_consecutive_misses`` (``worst_run``).
     """
 
     def pct(a: np.ndarray, p: float) -> float | None:
@@ -290,21 +291,22 @@ def timing_summary(s: dict[str, np.ndarray], cycles: int, misses: int, no_state:
     cyc, rtt, late = s["cycle_us"], s["rtt_us"], s["wake_late_us"]
     lost = int(getattr(robot, "states_lost", 0))
     robot_missed = int(getattr(robot, "robot_missed", 0))
-    return {
-        "cycles": int(cycles),
-        "deadline_misses": int(misses),
-        "deadline_miss_ratio": float(misses / cycles) if cycles else None,
-        "cycle_us_median": pct(cyc, 50),
-        "cycle_us_p99": pct(cyc, 99),
-        "cycle_us_max": pct(cyc, 100),
-        "rtt_us_median": pct(rtt, 50),
-        "rtt_us_p99": pct(rtt, 99),
-        "rtt_us_max": pct(rtt, 100),
-        "wake_late_us_p99": pct(late, 99),
-        "packets_lost": lost + robot_missed,
-        "state_packets_lost": lost,
-        "robot_missed_commands": robot_missed,
-        "robot_rejected_commands": int(getattr(robot, "robot_rejected", 0)),
-        "state_timeouts": int(no_state),
-        "skipped_cycles": int(skipped),
-    }
+    return RealtimeTiming(
+        cycles=int(cycles),
+        deadline_misses=int(misses),
+        deadline_miss_ratio=float(misses / cycles) if cycles else None,
+        cycle_us_median=pct(cyc, 50),
+        cycle_us_p99=pct(cyc, 99),
+        cycle_us_max=pct(cyc, 100),
+        rtt_us_median=pct(rtt, 50),
+        rtt_us_p99=pct(rtt, 99),
+        rtt_us_max=pct(rtt, 100),
+        wake_late_us_p99=pct(late, 99),
+        packets_lost=lost + robot_missed,
+        state_packets_lost=lost,
+        robot_missed_commands=robot_missed,
+        robot_rejected_commands=int(getattr(robot, "robot_rejected", 0)),
+        state_timeouts=int(no_state),
+        skipped_cycles=int(skipped),
+        max_consecutive_misses=int(worst_run),
+    )

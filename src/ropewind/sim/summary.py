@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -23,7 +24,7 @@ from ropewind import __version__
 from ropewind.exceptions import InvalidInputError
 from ropewind.sim.states import Phase, RunStatus
 
-__all__ = ["RunSummary", "RodSummary", "RealtimeTiming", "summarise"]
+__all__ = ["RunSummary", "RodSummary", "RealtimeTiming", "summarise", "jsonable"]
 
 
 def _frozen(value: Any) -> Any:
@@ -35,15 +36,21 @@ def _frozen(value: Any) -> Any:
     return value
 
 
-def _jsonable(value: Any) -> Any:
-    """The JSON form of :func:`_frozen` data (and of NumPy scalars)."""
-    if isinstance(value, Mapping):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+def jsonable(x: Any) -> Any:
+    """``x`` with NumPy arrays and scalars, paths and tuples turned into JSON types (lists,
+    floats, ints, str), mappings and sequences recursively (also the JSON form of
+    :func:`_frozen` data)."""
+    if isinstance(x, Mapping):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    return x
 
 
 @dataclass(frozen=True)
@@ -75,7 +82,7 @@ class RodSummary:
     def to_dict(self) -> dict[str, Any]:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         for key in ("snag_intervals", "reasons"):
-            d[key] = _jsonable(d[key])
+            d[key] = jsonable(d[key])
         for key in ("min_wrap_deg", "snag_s", "slid_off"):  # absent from a bare check's digest
             if d[key] is None:
                 del d[key]
@@ -198,10 +205,10 @@ class RunSummary(Mapping[str, Any]):
                 value = [r.to_dict() for r in value]
             elif name == "status":
                 value = str(value)
-            out[name] = _jsonable(value)
+            out[name] = jsonable(value)
         if self.timing is not None:
             out.update(dataclasses.asdict(self.timing))
-        out.update(_jsonable(self.extra))
+        out.update(jsonable(self.extra))
         return out
 
     @classmethod

@@ -18,12 +18,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ropewind.sim.summary import RodSummary, RunSummary
+from ropewind.sim.summary import RodSummary, RunSummary, jsonable
 
 __all__ = [
     "MAX_PATH_DISTANCE_MM",
@@ -339,19 +336,3 @@ def verdict_headline(verdict: str, checks: Sequence[Check], t_end_s: float | Non
         f"INCOMPLETE: {cut + ': ' if cut else ''}{_and(not_checked)} {were} not checked; "
         "every check that ran passed"
     )
-
-
-def jsonable(x: Any) -> Any:
-    """``x`` with NumPy arrays and scalars, paths and tuples turned into JSON types (lists,
-    floats, ints, str), mappings and sequences recursively."""
-    if isinstance(x, Mapping):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, Path):
-        return str(x)
-    return x
