@@ -125,7 +125,7 @@ class RealtimeTiming:
         return tuple(f.name for f in fields(cls))
 
 
-#: The top-level keys of a summary in their JSON order, the rope's and the timing's aside.
+#: Fields to_dict and from_dict treat apart: typed rods, the flattened timing, kept keys.
 _RODS, _TIMING, _EXTRA = "rods", "timing", "extra"
 
 
