@@ -3,9 +3,9 @@
 Run: python benchmarks/bench_controller.py [--runs N]
 Prints median and p99 µs of PathFollowingController.step along the default scenario's path
 (FS and PT; with the rope-plane spool law, the default, and with the thesis' law,
-``rope_plane = false``, in the same process), the time of its parts, and the real-time factor of full simulations: N runs per
-frame, alternating (default 5), their median, min and max. A shared VM's speed varies by up
-to ±30 % over seconds, so one run says little.
+``rope_plane = false``, in the same process), the time of its parts, and the real-time
+factor of full simulations: N runs per frame, alternating (default 5), their median, min and
+max. A shared VM's speed varies by up to ±30 % over seconds, so one run says little.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ import numpy as np
 
 from ropewind import __version__
 from ropewind.cli_parser import build_parser
-from ropewind.exceptions import RopewindError
+from ropewind.exceptions import InvalidInputError, RopewindError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INCOMPLETE = 0, 1, 2, 3
 
@@ -53,12 +53,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- scenario helpers
-def _load_scenario(path: str | None, plant: str | None = None):
+def _load_scenario(path: str | None, plant: str | None = None, frames=None):
+    """The scenario of a command; a ``plan = "rods"`` path is planned and proved for the
+    ``frames`` that will run (``ropewind.sim.planner``; a refusal is bad input, exit 2)."""
+    from ropewind.sim.planner import resolve_plan
     from ropewind.sim.scenario import default_scenario, load_scenario
 
     sc = load_scenario(path) if path else default_scenario()
     if plant:
         sc = sc.with_plant(plant)
+    if sc.path.plan is not None:
+        runs = frames or (sc.orientation.frame,)
+        print(f"planning the path from {len(sc.rods)} rods ({', '.join(runs).upper()}) ...",
+              flush=True)  # fmt: skip
+        sc = resolve_plan(sc, runs)
     return sc
 
 
@@ -139,12 +147,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from ropewind.plotting import save_all
     from ropewind.sim.closed_loop import simulate
 
-    sc = _load_scenario(args.scenario, args.plant)
-    out = Path(args.out)
     if args.frame == "both":
         frames = ["fs", "pt"]
     else:
-        frames = [args.frame] if args.frame else [sc.orientation.frame]
+        frames = [args.frame] if args.frame else None
+    sc = _load_scenario(args.scenario, args.plant, frames)
+    frames = frames or [sc.orientation.frame]
+    out = Path(args.out)
     verdicts = []
     for fr in frames:
         d = out if len(frames) == 1 else out / fr
@@ -167,7 +176,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from ropewind.report import run_report
 
-    sc = _load_scenario(args.scenario, args.plant)
+    sc = _load_scenario(args.scenario, args.plant, ("fs", "pt"))
     out = Path(args.out)
     with _progress_bar("ropewind run", args.no_progress) as progress:
         rep = run_report(
@@ -205,12 +214,28 @@ def _fmt_value(v) -> str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     """Print and draw the plan of a path (:func:`ropewind.sim.plan.plan_path`)."""
     from ropewind.plotting import fig_plan, save_figure
-    from ropewind.sim.plan import Unreachable, plan_path
+    from ropewind.sim.plan import Unreachable, plan_path, plan_rods_path
+    from ropewind.sim.scenario import load_scenario
 
-    sc = _load_scenario(args.scenario)
-    if args.frame:
-        sc = sc.with_frame(args.frame)
-    plan = plan_path(args.csv, sc, tolerance_m=args.tolerance, n_arrows=args.arrows)
+    if args.csv.lower().endswith(".toml"):  # a scenario: its path is planned from its rods
+        if args.scenario:
+            raise InvalidInputError("give either SCENARIO.toml or --scenario, not both")
+        sc = load_scenario(args.csv)
+        if sc.path.plan is None:
+            raise InvalidInputError(
+                f"{args.csv}: [path] has {sc.path.source}, not plan = \"rods\"; plan a "
+                "teach-in or points CSV with: ropewind plan FILE.csv --scenario SCENARIO.toml"
+            )
+        frames = (args.frame,) if args.frame else (sc.orientation.frame,)
+        plan = plan_rods_path(sc, frames, n_arrows=args.arrows)
+        sc = plan.scenario
+        points_name = "points.csv"
+    else:
+        sc = _load_scenario(args.scenario)
+        if args.frame:
+            sc = sc.with_frame(args.frame)
+        plan = plan_path(args.csv, sc, tolerance_m=args.tolerance, n_arrows=args.arrows)
+        points_name = "plan_points.csv"
     pts, curve, ss, idx, fr = plan.points, plan.curve, plan.traversal.spool, plan.arrows, plan.frame
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -220,8 +245,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"spline: C3 quartic through {len(pts)} points, length {curve.length:.4f} m, "
         f"{plan.traversal_time_s:.1f} s at v_max = {sc.motion.v_max_m_s} m/s"
     )
-    _print_points(pts)
-    np.savetxt(out / "plan_points.csv", pts, delimiter=",", header="x,y,z", comments="", fmt="%.6f")
+    if plan.rods_plan is not None:
+        _print_rods_plan(plan.rods_plan)
+    _print_points(pts, points_name)
+    np.savetxt(out / points_name, pts, delimiter=",", header="x,y,z", comments="", fmt="%.6f")
     _print_spool_vectors(plan)
     r = plan.reach
     if isinstance(r, Unreachable):
@@ -257,7 +284,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     )
     png = save_figure(fig, out / "plan.png", 110)
     (out / "plan.json").write_text(json.dumps(plan.to_dict(), indent=2))
-    print(f"written: {png}, {out / 'plan_points.csv'}, {out / 'plan.json'}")
+    print(f"written: {png}, {out / points_name}, {out / 'plan.json'}")
     return EXIT_OK if plan.ok else EXIT_FAILED
 
 
@@ -281,9 +308,22 @@ def _print_spool_vectors(plan) -> None:
         )
 
 
-def _print_points(pts: np.ndarray, head: int = 8) -> None:
+def _print_rods_plan(rp) -> None:
+    """The planner's table: per rod direction, height, loop radius, wrap and clearance."""
+    print("plan per rod (wrap: the taut-rope tracker along the planned traversal):")
+    print("  rod        dir  height [m]  loop R [m]  loop turns  wrap [deg]  margin [deg]"
+          "  clearance [mm]")  # fmt: skip
+    for r in rp.rods:
+        print(f"  {r.name:<10} {r.direction:<4} {r.height_m:10.3f}  {r.loop_radius_m:10.3f}  "
+              f"{r.loop_turns:10.2f}  {r.predicted_wrap_deg:10.0f}  {r.margin_deg:+12.0f}  "
+              f"{r.clearance_mm:14.1f}")  # fmt: skip
+    print(f"  spool to the table {rp.table_clearance_mm:.0f} mm, to the robot's base "
+          f"{rp.base_clearance_mm:.0f} mm")  # fmt: skip
+
+
+def _print_points(pts: np.ndarray, name: str = "plan_points.csv", head: int = 8) -> None:
     n = len(pts)
-    print(f"selected points [m] ({n}; all in plan_points.csv):")
+    print(f"path points [m] ({n}; all in {name}):")
     print("      #      x        y        z")
     show = range(n) if n <= 2 * head + 2 else [*range(head), None, *range(n - head, n)]
     for i in show:
@@ -403,7 +443,7 @@ def _cmd_execute(args: argparse.Namespace) -> int:
     from ropewind.rt.protocol import parse_robot_url
 
     parse_robot_url(args.robot)  # a bad address is bad input before anything is built
-    sc = _load_scenario(args.scenario, args.plant)
+    sc = _load_scenario(args.scenario, args.plant, (args.frame,) if args.frame else None)
     out = Path(args.out)
     with _progress_bar(
         f"execute {args.frame or sc.orientation.frame}", args.no_progress
@@ -441,7 +481,7 @@ def _cmd_sim_server(args: argparse.Namespace) -> int:
     from ropewind.rt.server import SimServer
     from ropewind.sim.setup import build_setup
 
-    sc = _load_scenario(args.scenario, args.plant)
+    sc = _load_scenario(args.scenario, args.plant, (args.frame,) if args.frame else None)
     if args.frame:
         sc = sc.with_frame(args.frame)
     srv = SimServer(

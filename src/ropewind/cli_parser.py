@@ -320,7 +320,13 @@ def build_parser() -> argparse.ArgumentParser:
         "DIR/plan_points.csv and DIR/plan.json. Exit code 0 if reachable, 1 if not, 2 for bad "
         "input.",
     )
-    pl.add_argument("csv", metavar="TEACH.csv|POINTS.csv", help="teach-in or points CSV file")
+    pl.add_argument(
+        "csv",
+        metavar="TEACH.csv|POINTS.csv|SCENARIO.toml",
+        help="teach-in or points CSV file, or a scenario with [path] plan = \"rods\": its path "
+        "is planned from the rods and proved by the pre-flight (DIR/points.csv is then usable "
+        "as path.points_file); a layout that cannot be wound exits 2 with the reason",
+    )
     _add_frame(
         pl,
         "moving frame of the spool vectors: fs (Frenet-Serret) or pt (parallel "

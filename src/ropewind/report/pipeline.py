@@ -30,6 +30,7 @@ from ropewind.report.comparison import (
 from ropewind.report.frame import STAGE_FLOORS, simulate_frame
 from ropewind.report.html import write_html
 from ropewind.report.results import FrameRun, Report
+from ropewind.sim.planner import resolve_plan
 from ropewind.sim.verdict import check_summary, jsonable
 
 __all__ = ["FrameRunError", "Progress", "execute_report", "run_report"]
@@ -112,6 +113,7 @@ def run_report(
     """
     t0 = time.perf_counter()
     frames = list(frames)
+    scenario = resolve_plan(scenario, frames)  # plan = "rods": planned and proved for all frames
     tracker = _Tracker(frames, progress)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -194,6 +196,7 @@ def execute_report(
     t0 = time.perf_counter()
     out = Path(out_dir)
     fr = frame or scenario.orientation.frame
+    scenario = resolve_plan(scenario, (fr,))
     tracker = _Tracker([fr], progress)
     run = simulate_frame(
         scenario, fr, out, t_end_s,

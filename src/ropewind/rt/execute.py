@@ -13,6 +13,7 @@ from ropewind.rt.protocol import parse_robot_url, scenario_fingerprint
 from ropewind.rt.runner import run_realtime
 from ropewind.rt.udp import UdpRobot
 from ropewind.sim.cell import SimulatedRobot
+from ropewind.sim.planner import resolve_plan
 from ropewind.sim.setup import build_setup
 
 __all__ = ["connect", "execute"]
@@ -51,7 +52,7 @@ def execute(
     """
     if frame is not None:
         scenario = scenario.with_frame(frame)
-    setup = build_setup(scenario)
+    setup = build_setup(resolve_plan(scenario))  # plan = "rods": planned for this frame
     return run_realtime(
         setup, connect(robot, setup), log_path=log_path, t_end_s=t_end_s, progress=progress
     )

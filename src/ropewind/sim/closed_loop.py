@@ -19,6 +19,7 @@ import os
 from ropewind.control.supervisor import StopReason
 from ropewind.sim.cell import SimulatedRobot
 from ropewind.sim.lifecycle import PROGRESS_EVERY, WindingRun
+from ropewind.sim.planner import resolve_plan
 from ropewind.sim.progress import ProgressCallback
 from ropewind.sim.result import SimulationResult, load_result
 from ropewind.sim.setup import WindingSetup, build_setup
@@ -50,7 +51,8 @@ def simulate(
     """
     if frame is not None:
         scenario = scenario.with_frame(frame)
-    setup = build_setup(scenario)
+    # a path planned from the rods (plan = "rods") is planned and proved for this frame first
+    setup = build_setup(resolve_plan(scenario))
     return run(setup, log_path=log_path, progress=progress, t_end_s=t_end_s)
 
 

@@ -57,6 +57,10 @@ __all__ = [
     "PLANTS",
     "FRAMES",
     "PATH_SOURCES",
+    "PLANS",
+    "DIRECTIONS",
+    "PLAN_ONLY_PATH_KEYS",
+    "PLAN_ONLY_ROD_KEYS",
     "TENSION_DEFAULT_N",
     "TABLES",
 ]
@@ -64,7 +68,13 @@ __all__ = [
 ROBOT_MODELS = ("lwr4",)
 PLANTS = ("rigid", "flexible")
 FRAMES = ("fs", "pt")
-PATH_SOURCES = ("points", "points_file", "teach_file")
+PATH_SOURCES = ("points", "points_file", "teach_file", "plan")
+PLANS = ("rods",)
+DIRECTIONS = ("ccw", "cw")
+#: Keys that only the planner reads (``plan = "rods"``): given with another path source they
+#: would be ignored, so they are refused (:meth:`ropewind.sim.scenario.Scenario.__post_init__`).
+PLAN_ONLY_PATH_KEYS = ("loop_radius_m", "pitch_m")
+PLAN_ONLY_ROD_KEYS = ("direction", "wind_height_m")
 
 
 # --------------------------------------------------------------------------- rules between keys
@@ -103,6 +113,16 @@ def _flatten_within_points(ranges: tuple[tuple[int, int], ...], key: str, cfg: A
     return ranges
 
 
+def _height_on_rod(height: float | None, key: str, cfg: Any) -> float | None:
+    """A wind height lies on the rod: 0 < h < length_m."""
+    if height is not None and not 0.0 < height < cfg.length_m:
+        raise KeyValueError(
+            f"{height:g} m is not on the rod; allowed: (0, {cfg.length_m:g}) m (its length_m)",
+            key=key,
+        )
+    return height
+
+
 # --------------------------------------------------------------------------- tables
 @declared_table("robot")
 class RobotConfig(ConfigTable):
@@ -133,7 +153,8 @@ class RobotConfig(ConfigTable):
 
 @declared_table("path")
 class PathConfig(ArrayEq, ConfigTable):
-    """The desired path (``[path]``): exactly one of ``points``, ``points_file``, ``teach_file``.
+    """The desired path (``[path]``): exactly one of ``points``, ``points_file``, ``teach_file``,
+    ``plan``.
 
     The path is kept as data: inline points, or the (absolute, once loaded from a file) name
     of a points or teach-in file, whose content :mod:`ropewind.path` reads.
@@ -149,6 +170,29 @@ class PathConfig(ArrayEq, ConfigTable):
     teach_file: Path | None = declared(
         None, FILE, "teach-in recording, CSV columns `t,x,y,z` (SI); points are selected from "
         "it (thesis §4.4)", optional=True, doc_default="–",
+    )  # fmt: skip
+    plan: str | None = declared(
+        None, CHOICE, "`\"rods\"`: the path is planned from the `[[rods]]` list, in order, "
+        "starting from the rope anchor ([planner.md](planner.md), `ropewind.sim.planner`)",
+        choices=PLANS, optional=True, doc_default="–",
+    )  # fmt: skip
+    loop_radius_m: float | None = declared(
+        None, NUMBER, "planner: TCP distance from each rod's axis on its loop; absent: chosen "
+        "per rod from the rod and spool radii, the clearance and the reach", unit="m",
+        lo=0.0, hi=0.5, lo_open=True, optional=True, doc_default="chosen",
+    )  # fmt: skip
+    clearance_m: float = declared(
+        0.015, NUMBER, "planner: least gap between the spool and any rod's surface, the table "
+        "and the robot's base", unit="m", lo=0.0, hi=0.2,
+    )  # fmt: skip
+    wrap_margin_deg: float = declared(
+        30.0, NUMBER, "planner: wrap beyond 360°·turns the rope must reach on every rod, as the "
+        "taut-rope tracker predicts along the planned traversal", unit="deg", lo=0.0, hi=360.0,
+    )  # fmt: skip
+    pitch_m: float | None = declared(
+        None, NUMBER, "planner: advance of the loop along the rod per turn, so that the turns "
+        "never cross; absent: three rope diameters (12 mm)", unit="m", lo=0.0, hi=0.1,
+        optional=True, doc_default="chosen",
     )  # fmt: skip
     select_tolerance_m: float = declared(
         0.004, NUMBER, "teach-in point-selection tolerance (`ropewind.path.teach`)", unit="m",
@@ -166,13 +210,23 @@ class PathConfig(ArrayEq, ConfigTable):
         if len(given) != 1:
             what = "none" if not given else ", ".join(given)
             raise KeyValueError(
-                f"give exactly one of points, points_file, teach_file (got {what})", key="path"
+                f"give exactly one of points, points_file, teach_file, plan (got {what})",
+                key="path",
             )
         super().__post_init__()
+        if self.plan is None:
+            for k in PLAN_ONLY_PATH_KEYS:
+                if getattr(self, k) is not None:
+                    raise KeyValueError(
+                        f"is read by the planner only; allowed with plan = \"rods\" (this path "
+                        f"comes from {given[0]})",
+                        key=f"path.{k}",
+                    )
 
     @property
     def source(self) -> str:
-        """Which source the path comes from: ``"points"``, ``"points_file"`` or ``"teach_file"``."""
+        """Which source the path comes from: ``"points"``, ``"points_file"``, ``"teach_file"``
+        or ``"plan"``."""
         for name in PATH_SOURCES:
             if getattr(self, name) is not None:
                 return name
@@ -195,6 +249,17 @@ class Rod(ArrayEq, ConfigTable):
     length_m: float = declared(doc="rod length", unit="m", lo=0.0, hi=5.0, lo_open=True)
     radius_m: float = declared(doc="rod radius", unit="m", lo=0.0, hi=0.5, lo_open=True)
     turns: float = declared(1.0, NUMBER, "rope turns to wind around the rod", lo=0.0, hi=1000.0)
+    direction: str | None = declared(
+        None, CHOICE, "planner: winding sense about the rod's axis (right-handed: `\"ccw\"` "
+        "seen from the free end); absent: chosen by the planner", choices=DIRECTIONS,
+        optional=True, doc_default="chosen",
+    )  # fmt: skip
+    wind_height_m: float | None = declared(
+        None, NUMBER, "planner: where along the rod, from its base, the loop winds; absent: "
+        "chosen by the planner", unit="m", lo=0.0, lo_open=True, optional=True,
+        doc_default="chosen", stage=1, check=_height_on_rod,
+        doc_allowed="(0, `length_m`)",
+    )  # fmt: skip
 
     @property
     def tip(self) -> np.ndarray:

@@ -22,6 +22,7 @@ import numpy as np
 from ropewind.exceptions import InvalidInputError, UnreachableError
 from ropewind.path import QuarticSpline
 from ropewind.path import teach as teach_mod
+from ropewind.sim.planner import RodsPlan, plan_rods
 from ropewind.sim.preflight import PreflightReport, check_plan
 from ropewind.sim.scenario import Scenario
 from ropewind.sim.setup import (
@@ -32,7 +33,7 @@ from ropewind.sim.setup import (
     robot_for,
 )
 
-__all__ = ["PathPlan", "Reachable", "Unreachable", "csv_kind", "plan_path"]
+__all__ = ["PathPlan", "Reachable", "Unreachable", "csv_kind", "plan_path", "plan_rods_path"]
 
 
 def csv_kind(path: str | os.PathLike) -> str:
@@ -117,6 +118,7 @@ class PathPlan:
         reference_samples: samples of the planned joint reference along ϑ.
         reach: the reference and its pre-flight (:class:`Reachable`), or where it left the
             reach (:class:`Unreachable`: the pre-flight did not run).
+        rods_plan: for a path planned from the rods (``kind == "rods"``), the planner's plan.
     """
 
     source: Path
@@ -129,6 +131,7 @@ class PathPlan:
     arrows: np.ndarray
     reference_samples: int
     reach: Reachable | Unreachable
+    rods_plan: RodsPlan | None = None
 
     @property
     def frame(self) -> str:
@@ -177,6 +180,8 @@ class PathPlan:
             per_joint_min_margin_deg=r.per_joint_min_margin_deg.tolist(),
             preflight=r.preflight.to_dict(),
         )
+        if self.rods_plan is not None:
+            out["rods_plan"] = self.rods_plan.to_dict()
         return out
 
 
@@ -250,3 +255,36 @@ def plan_path(
         preflight=check_plan(sc, robot, curve, ref, traversal),
     )
     return PathPlan(**common, reach=reach)
+
+
+def plan_rods_path(
+    scenario: Scenario, frames: tuple[str, ...] | None = None, n_arrows: int = 24
+) -> PathPlan:
+    """The plan of a ``plan = "rods"`` scenario (:func:`ropewind.sim.planner.plan_rods`),
+    proved for ``frames`` (default: the scenario's), as a :class:`PathPlan` of the first frame.
+
+    Raises:
+        PlanRefused: the rods cannot be wound (the rod and why).
+    """
+    rp = plan_rods(scenario, frames)
+    fr = frames[0] if frames else scenario.orientation.frame
+    sc = rp.scenario.with_frame(fr)
+    robot = robot_for(sc)
+    ref, traversal = rp.reference, rp.traversal
+    margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
+    reach = Reachable(
+        arm_angle_deg=float(np.degrees(ref.psi)),
+        min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
+        per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
+        preflight=rp.preflight[fr],
+    )
+    src = scenario.source_file if scenario.source_file is not None else Path(scenario.name)
+    turns = ", ".join(f"{r.name} {r.direction} {r.loop_turns:.2f} turns" for r in rp.rods)
+    how = (f"planned from {len(rp.rods)} rods ({turns}); {len(rp.points)} points, proved with "
+           f"{'/'.join(rp.preflight).upper()} after {rp.candidates} candidate(s)")  # fmt: skip
+    arrows = np.linspace(0, traversal.spool.theta.size - 1, n_arrows).astype(int)
+    return PathPlan(
+        source=src, kind="rods", how=how, scenario=sc, points=np.asarray(rp.points),
+        curve=rp.curve, traversal=traversal, arrows=arrows,
+        reference_samples=ref.theta.size, reach=reach, rods_plan=rp,
+    )  # fmt: skip

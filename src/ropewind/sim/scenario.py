@@ -45,6 +45,7 @@ from ropewind.exceptions import ScenarioError
 from ropewind.sim.config import (
     FRAMES,
     PATH_SOURCES,
+    PLAN_ONLY_ROD_KEYS,
     PLANTS,
     ROBOT_MODELS,
     TABLES,
@@ -119,6 +120,18 @@ class Scenario(ArrayEq):
     safety: SafetyConfig = SafetyConfig()
     source_file: Path | None = None
     base_dir: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.path.plan is None:  # the rods' planner keys would be ignored: refuse them
+            for i, rod in enumerate(self.rods):
+                for k in PLAN_ONLY_ROD_KEYS:
+                    if getattr(rod, k) is not None:
+                        raise KeyValueError(
+                            f"is read by the planner only; allowed with [path] plan = \"rods\" "
+                            f"(this path comes from {self.path.source})",
+                            self.source_file,
+                            f"rods[{i}].{k}",
+                        )
 
     # ------------------------------------------------------------------ construction
     @classmethod

@@ -79,8 +79,19 @@ class WindingSetup:
 
 
 def build_path(scenario: Scenario) -> QuarticSpline:
-    """The C³ path of a scenario: inline points, a points CSV, or a teach-in recording."""
+    """The C³ path of a scenario: inline points, a points CSV, or a teach-in recording.
+
+    Raises:
+        InvalidInputError: a path still to be planned (``plan = "rods"``): plan it first,
+            :func:`ropewind.sim.planner.resolve_plan` (the commands and ``simulate`` do).
+    """
     pc = scenario.path
+    if pc.plan is not None:
+        raise InvalidInputError(
+            f'path.plan = "{pc.plan}": the path is not planned yet; plan it first with '
+            "ropewind.sim.planner.resolve_plan(scenario) (ropewind simulate, run, execute and "
+            "ropewind.sim.closed_loop.simulate do it)"
+        )
     if pc.points is not None:
         pts = np.asarray(pc.points, dtype=float)
     elif pc.points_file is not None:
