@@ -119,6 +119,46 @@ def test_demo():
     assert cli.main(["demo"]) == 0
 
 
+def _demo_vector(out: str, label: str) -> np.ndarray:
+    line = next(ln for ln in out.splitlines() if ln.startswith(label))
+    return np.array(line.split("[", 2)[-1].strip("[] ").split(), dtype=float)
+
+
+@pytest.mark.parametrize(
+    ("model", "name"),
+    [
+        ("lwr4", "KUKA LWR IV+"),
+        ("iiwa7", "KUKA LBR iiwa 7 R800"),
+        ("iiwa14", "KUKA LBR iiwa 14 R820"),
+    ],
+)
+def test_demo_robot(model, name, capsys):
+    """``demo --robot`` prints that model: its name, and g(q) of its own dynamics (the iiwa 14
+    is heavier than the LWR: |g2| larger), with IK(FK(q)) = q."""
+    from ropewind.robot import robot_model
+
+    assert cli.main(["demo", "--robot", model, "--tool-offset", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert f"- {name} (tool offset 0.050 m)" in out
+    q = np.radians([10.0, 40.0, -15.0, -70.0, 20.0, 45.0, 30.0])
+    g = robot_model(model, tool_offset=0.05).gravity(q)
+    np.testing.assert_allclose(_demo_vector(out, "gravity g(q)"), g, atol=1e-4)  # printed 4 dp
+    err = float(out.split("|IK(FK(q)) - q|    =")[1].split()[0])
+    assert err < 1e-9
+
+
+def test_demo_robot_names_are_the_models():
+    from ropewind.cli_parser import ROBOT_MODEL_NAMES
+    from ropewind.robot import ROBOT_MODELS
+
+    assert ROBOT_MODEL_NAMES == tuple(ROBOT_MODELS)
+
+
+def test_demo_unknown_robot_exits_2(capsys):
+    assert cli.main(["demo", "--robot", "ur5"]) == 2
+    assert "invalid choice: 'ur5'" in capsys.readouterr().err
+
+
 # --------------------------------------------------------------------------- plan
 def test_plan_teach_recording(tmp_path, capsys):
     out = tmp_path / "plan"

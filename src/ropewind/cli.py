@@ -28,16 +28,16 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INCOMPLETE = 0, 1, 2, 3
 
 # --------------------------------------------------------------------------- demo
 def _cmd_demo(args: argparse.Namespace) -> int:
-    """FK, IK and dynamics of a sample configuration."""
-    from ropewind.robot import lwr4
+    """FK, IK and dynamics of a sample configuration of the chosen robot model."""
+    from ropewind.robot import robot_model
 
-    robot = lwr4(tool_offset=args.tool_offset)
+    robot = robot_model(args.robot, tool_offset=args.tool_offset)
     q = np.radians([10.0, 40.0, -15.0, -70.0, 20.0, 45.0, 30.0])
     np.set_printoptions(precision=4, suppress=True, linewidth=100)
     T = robot.fk(q)
     psi = robot.arm_angle(q)
     q_back = robot.ik(T, psi, q_ref=q)  # the branch nearest q
-    print(f"ropewind {__version__} - KUKA LWR IV+ (tool offset {args.tool_offset:.3f} m)")
+    print(f"ropewind {__version__} - {robot.params.name} (tool offset {args.tool_offset:.3f} m)")
     print(f"q [deg]            = {np.degrees(q)}")
     print(f"TCP position [m]   = {T[:3, 3]}")
     print(f"spool axis z7      = {T[:3, 2]}")

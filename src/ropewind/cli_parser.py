@@ -13,7 +13,11 @@ import textwrap
 
 from ropewind import __version__
 
-__all__ = ["build_parser"]
+__all__ = ["build_parser", "ROBOT_MODEL_NAMES"]
+
+#: ``demo --robot`` choices: the names of ``ropewind.robot.ROBOT_MODELS``, written out so that
+#: the parser (and ``--help``) does not import Pinocchio; tests/test_cli.py checks they agree.
+ROBOT_MODEL_NAMES = ("lwr4", "iiwa7", "iiwa14")
 
 _EPILOG = """\
 commands:
@@ -421,7 +425,15 @@ def build_parser() -> argparse.ArgumentParser:
         "demo",
         "print FK, IK and dynamics of a sample configuration",
         "Print forward and inverse kinematics and the dynamics (gravity, mass "
-        "matrix) of the KUKA LWR IV+ at a sample configuration.",
+        "matrix) of a robot model (KUKA LWR IV+, LBR iiwa 7 R800, LBR iiwa 14 R820) at a "
+        "sample configuration.",
+    )
+    d.add_argument(
+        "--robot",
+        choices=ROBOT_MODEL_NAMES,
+        default="lwr4",
+        help="robot model: lwr4 (KUKA LWR IV+), iiwa7 (LBR iiwa 7 R800), iiwa14 (LBR iiwa 14 "
+        "R820) (default: lwr4)",
     )
     d.add_argument(
         "--tool-offset",

@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 LINK_RADIUS_M = 0.06  # radius of the capsule links (LWR IV+ links are ~0.06-0.07 m) [m]
-TABLE_Z_M = -0.3105  # robot mounting plane in the shoulder base frame [m]
+TABLE_Z_M = -0.3105  # the LWR IV+'s mounting plane in the shoulder base frame [m] (default)
 SPOOL_RADIUS_M = 0.03  # drawn spool radius [m]
 _MIN_SEGMENT_M = 1e-3  # link segments shorter than this are not drawn
 
@@ -75,6 +75,8 @@ class ArmScene:
         trace: the full TCP trace [m], shape (K, 3).
         frame: "fs" or "pt" (or "").
         title: a title.
+        table_z_m: height of the robot's mounting plane in the base frame [m] (the shoulder
+            base: minus the model's ``base_to_shoulder``).
     """
 
     t: np.ndarray
@@ -87,6 +89,13 @@ class ArmScene:
     trace: np.ndarray
     frame: str = ""
     title: str = ""
+    table_z_m: float = TABLE_Z_M
+
+
+def _table_z(robot) -> float:
+    """The robot's mounting plane in its base frame [m]: the flange, ``base_to_shoulder``
+    below the shoulder (0 with ``base="flange"``)."""
+    return -float(robot.params.base_to_shoulder) if robot.base == "shoulder" else 0.0
 
 
 def _rods_geometry(rods) -> tuple[RodGeometry, ...]:
@@ -116,7 +125,8 @@ def scene_from_result(
 
     Args:
         res: a :class:`~ropewind.sim.closed_loop.SimulationResult` (signals t, q, y_t, B).
-        robot: the robot model; default ``lwr4`` with the tool offset of the result's scenario.
+        robot: the robot model; default: the model (``[robot] model``) and tool offset of the
+            result's scenario.
         rods: rods (``Rod`` objects or scenario dicts); default: from the result's meta.
         anchor: rope anchor [m], shape (3,); default: from the result's meta.
         path_points: the desired path sampled [m], shape (M, 3); default: the TCP trace of the
@@ -126,9 +136,12 @@ def scene_from_result(
     meta = getattr(res, "meta", None) or {}
     sc = meta.get("scenario") or {}
     if robot is None:
-        from ropewind.robot import lwr4
+        from ropewind.robot import robot_model
 
-        robot = lwr4(tool_offset=float(sc.get("robot", {}).get("tool_offset_m", 0.0)))
+        rc = sc.get("robot", {})
+        robot = robot_model(
+            str(rc.get("model", "lwr4")), tool_offset=float(rc.get("tool_offset_m", 0.0))
+        )
     if rods is None:
         rods = sc.get("rods", ())
     if anchor is None and "rope" in sc:
@@ -141,9 +154,10 @@ def scene_from_result(
         idx = np.append(idx, t_all.size - 1)
     q = np.asarray(res["q"])[idx]
     chain = []
+    table_z = _table_z(robot)
     for qk in q:
         T = robot.link_poses(qk)
-        pts = [np.array([0.0, 0.0, TABLE_Z_M])]
+        pts = [np.array([0.0, 0.0, table_z])]
         for p in T[:, :3, 3]:
             if np.linalg.norm(p - pts[-1]) > _MIN_SEGMENT_M:
                 pts.append(p)
@@ -169,6 +183,7 @@ def scene_from_result(
         trace=y[idx],
         frame=frame,
         title=f"{sc.get('name', 'run')} ({frame.upper()})" if frame else str(sc.get("name", "")),
+        table_z_m=table_z,
     )
 
 
@@ -338,7 +353,9 @@ def serve(
         server.initial_camera.look_at = (0.45, 0.0, -0.1)
     except AttributeError:  # older viser: default camera
         pass
-    sc.add_grid("/table", width=2.0, height=2.0, position=(0.4, 0.0, TABLE_Z_M), cell_size=0.1)
+    sc.add_grid(
+        "/table", width=2.0, height=2.0, position=(0.4, 0.0, scene.table_z_m), cell_size=0.1
+    )
     for r in scene.rods:
         axis = r.tip - r.base
         L = float(np.linalg.norm(axis))

@@ -54,3 +54,51 @@ def test_unreachable_path_is_reported():
     curve = QuarticSpline(pts)
     with pytest.raises(UnreachableError, match="joint limits"):
         plan_joint_reference(robot, curve, np.tile([0.0, 0.0, -1.0], (11, 1)))
+
+
+def _mean_speed_ratio(robot, ref, times):
+    """max |Δq_k| / (Δt_k q̇_max) over the plan's intervals, joints 1-6 (independent of the
+    planner's own check)."""
+    dq = np.abs(np.diff(ref.q[:, :6], axis=0))
+    return float(np.max(dq / (np.diff(times)[:, None] * robot.dq_max[:6])))
+
+
+@pytest.fixture(scope="module")
+def iiwa14_pt_plan():
+    """The shipped three-rod path with the PT frame on the LBR iiwa 14: the plan that clears
+    the wrist singularity by the least (q6 ~ 10.7 deg) is among the best-margin ones, and its
+    wrist joint would exceed the iiwa 14's 130 deg/s."""
+    import dataclasses
+
+    from ropewind.sim.scenario import default_scenario
+    from ropewind.sim.setup import build_path, plan_traversal, robot_for
+
+    sc = default_scenario().with_frame("pt")
+    sc = sc.replace(robot=dataclasses.replace(sc.robot, model="iiwa14"))
+    robot, curve = robot_for(sc), build_path(sc)
+    tr = plan_traversal(sc, curve)
+    thetas = np.linspace(0.0, 1.0, 301)
+    idx = np.clip(np.searchsorted(tr.theta, thetas, side="right") - 1, 0, tr.theta.size - 1)
+    times = tr.t[np.clip(np.searchsorted(tr.theta, thetas), 0, tr.theta.size - 1)]
+    return robot, curve, tr.spool.spool_axis_desired[idx], times
+
+
+@pytest.mark.slow
+def test_planner_keeps_the_joint_speeds_within_the_velocity_limits(iiwa14_pt_plan):
+    robot, curve, B_d, times = iiwa14_pt_plan
+    blind = plan_joint_reference(robot, curve, B_d)
+    assert _mean_speed_ratio(robot, blind, times) > 0.98  # the case this guards against
+    ref = plan_joint_reference(robot, curve, B_d, sample_times=times, max_velocity_ratio=0.98)
+    assert _mean_speed_ratio(robot, ref, times) <= 0.98
+    # the margin to the joint limits is not given up for it
+    assert ref.min_margin_rad == pytest.approx(blind.min_margin_rad, abs=1e-9)
+
+
+def test_planner_rejects_bad_sample_times(planned):
+    from ropewind.exceptions import InvalidInputError
+
+    robot, curve, B_d, _ = planned
+    with pytest.raises(InvalidInputError, match="sample_times"):
+        plan_joint_reference(robot, curve, B_d, sample_times=np.linspace(1.0, 0.0, 61))
+    with pytest.raises(InvalidInputError, match="sample_times"):
+        plan_joint_reference(robot, curve, B_d, sample_times=np.zeros(5))

@@ -6,7 +6,11 @@ configuration; the thesis uses q = 0 (3.53). A fixed reference cannot suit a pat
 of a grid and each IK branch (signs of q2, q4, q6; thesis §2.2) it solves the IK of the desired
 pose [R_d(ϑ), σ(ϑ)] (Eq. 4.19) at samples of ϑ, keeping each branch continuous, and keeps the
 (ψ, branch) whose configurations stay farthest from the joint limits and from the wrist
-singularity over the whole path. The controller pulls the null space towards q_ref(ϑ*).
+singularity over the whole path, and, given the times at which the traversal reaches the
+samples, whose joint speeds stay within the robot's velocity limits (near the wrist singularity
+q5 and q7 turn fast: on an arm with slower joints, e.g. the LBR iiwa 14, a plan that clears the
+singularity by a hair can ask for more than q̇_max). The controller pulls the null space
+towards q_ref(ϑ*).
 
 Joint 7 rotates about z7, which is the spool axis, and the TCP lies on it: q7 changes neither
 the TCP position nor the spool axis. It is the free rotation about the spool axis of the thesis'
@@ -40,7 +44,8 @@ class JointReference:
         q: configurations [rad], shape (M, 7), within the joint limits.
         psi: arm angle ψ of the plan [rad].
         min_margin_rad: smallest distance of any joint (1..6) to its limits along the plan [rad].
-        score: the selection score (normalised margin, penalised near singularities).
+        score: the selection score (normalised margin, penalised near singularities and for
+            joint speeds above the allowed fraction of the velocity limits).
         slopes: dq/dϑ on each interval, shape (M − 1, 7) (derived).
     """
 
@@ -140,8 +145,15 @@ def plan_joint_reference(
     spool_axis_desired: np.ndarray,
     psi_grid: np.ndarray | None = None,
     q7: float | None = None,
+    sample_times: np.ndarray | None = None,
+    max_velocity_ratio: float = 1.0,
 ) -> JointReference:
     """Plan q_ref(ϑ) along the path (module docstring).
+
+    A plan's score is its smallest joint-limit margin (joints 1-6) relative to each joint's
+    range; 1 is subtracted for coming within 10° of the wrist (|q6|) or elbow (|q4|)
+    singularity and, with ``sample_times``, for a joint speed above ``max_velocity_ratio``
+    times the robot's ``dq_max`` (mean speed |Δq|/Δt on each interval between samples).
 
     Args:
         robot: ``ropewind.robot.RobotModel``.
@@ -149,6 +161,10 @@ def plan_joint_reference(
         spool_axis_desired: B_d at M uniformly spaced ϑ = linspace(0, 1, M), shape (M, 3).
         psi_grid: arm angles to try [rad]; default every 10°.
         q7: the constant joint-7 value [rad]; default the middle of its range.
+        sample_times: when the traversal reaches each sample ϑ_k [s], shape (M,),
+            non-decreasing; None: the speeds are not checked.
+        max_velocity_ratio: allowed |q̇|/q̇_max of a plan [-], > 0 (the supervisor's
+            ``joint_velocity_ratio``).
 
     Returns:
         The best :class:`JointReference`.
@@ -162,6 +178,19 @@ def plan_joint_reference(
         raise InvalidInputError(f"spool_axis_desired must have shape (M >= 2, 3), got {B_d.shape}")
     M = B_d.shape[0]
     thetas = np.linspace(0.0, 1.0, M)
+    speed_limit = None
+    if sample_times is not None:
+        t_s = np.asarray(sample_times, dtype=float)
+        if t_s.shape != (M,) or not np.isfinite(t_s).all() or np.any(np.diff(t_s) < 0.0):
+            raise InvalidInputError(
+                f"sample_times must be non-decreasing finite times [s] of shape ({M},), "
+                f"got shape {t_s.shape}"
+            )
+        if not max_velocity_ratio > 0.0:
+            raise InvalidInputError(f"max_velocity_ratio must be > 0, got {max_velocity_ratio}")
+        # |Δq_k| <= ratio * dq_max * Δt_k on every interval (an interval of zero duration
+        # allows no motion).
+        speed_limit = max_velocity_ratio * np.diff(t_s)[:, None] * robot.dq_max[None, :6]
     Ts = _poses(curve, thetas, B_d)
     psis = np.radians(np.arange(-180.0, 180.0, 10.0)) if psi_grid is None else np.asarray(psi_grid)
     q7c = 0.5 * (robot.q_min[6] + robot.q_max[6]) if q7 is None else float(q7)
@@ -188,6 +217,10 @@ def plan_joint_reference(
                 if np.min(np.abs(qs[:, 5])) < WRIST_SINGULAR_RAD:
                     score -= 1.0
                 if np.min(np.abs(qs[:, 3])) < ELBOW_SINGULAR_RAD:
+                    score -= 1.0
+                if speed_limit is not None and np.any(
+                    np.abs(np.diff(qs[:, :6], axis=0)) > speed_limit
+                ):
                     score -= 1.0
                 if best is None or score > best.score:
                     best = JointReference(thetas, qs, float(psi), float(np.min(margin)), score)

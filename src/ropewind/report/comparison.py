@@ -54,20 +54,23 @@ def rope_inputs(runs: Mapping[str, FrameRun]) -> dict[str, tuple[Path, Any, Path
     return out
 
 
-def comparison_figures(tool_offset_m: float, inputs, fig_dir: Path, only) -> dict[str, Path]:
-    """Write the FS-vs-PT figures named in ``only`` (None: all) from the logs; name -> PNG."""
+def comparison_figures(robot_config, inputs, fig_dir: Path, only) -> dict[str, Path]:
+    """Write the FS-vs-PT figures named in ``only`` (None: all) from the logs; name -> PNG.
+
+    ``robot_config``: the scenario's ``[robot]`` table (``RobotConfig``): the model and tool
+    offset that draw the arm."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     from ropewind.plotting import fig_rope_wrap, save_comparison, save_figure
-    from ropewind.robot import lwr4
+    from ropewind.robot import robot_model
     from ropewind.sim.closed_loop import load_result
 
     names = [k for k in COMPARISON_NAMES if only is None or k in only]
     written: dict[str, Path] = {}
     if names:
         results = {fr: load_result(log) for fr, (log, _, _) in inputs.items()}
-        robot = lwr4(tool_offset=tool_offset_m)
+        robot = robot_model(robot_config.model, tool_offset=robot_config.tool_offset_m)
         written = save_comparison(results, fig_dir, robot=robot, only=names)
     if only is None or "rope_wrap" in only:
         rope = {

@@ -121,9 +121,8 @@ def simulate_frame(
 
     matplotlib.use("Agg", force=False)
     from ropewind.plotting import fig_rope_wrap, fig_timing, save_all, save_figure
-    from ropewind.robot import lwr4
     from ropewind.sim.closed_loop import simulate
-    from ropewind.sim.setup import build_path
+    from ropewind.sim.setup import build_path, robot_for
     from ropewind.viewer import render_gif, scene_from_result
 
     def stage(name: str) -> None:
@@ -156,7 +155,7 @@ def simulate_frame(
     (d / "summary.json").write_text(json.dumps(jsonable(res.summary), indent=2))
     lap("simulation")
     stage("figures")
-    robot = lwr4(tool_offset=scenario.robot.tool_offset_m)
+    robot = robot_for(scenario)  # the scenario's model (its kinematics draw the arm)
     try:
         path_points = build_path(scenario)(np.linspace(0.0, 1.0, 2000))
     except Exception:  # noqa: BLE001 - the path was built by simulate(); keep the figures going

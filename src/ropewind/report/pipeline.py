@@ -131,9 +131,7 @@ def run_report(
         if on_message:
             on_message("writing the report")
         tracker.emit("comparison figures")
-        comparison = comparison_figures(
-            scenario.robot.tool_offset_m, rope_inputs(runs), out / "figures", None
-        )
+        comparison = comparison_figures(scenario.robot, rope_inputs(runs), out / "figures", None)
     else:
         runs, comparison = _run_parallel(
             scenario, frames, out, t_end_s, n_jobs, tracker, animation_frames
@@ -201,7 +199,7 @@ def execute_report(
         animation_frames=animation_frames, simulate_fn=functools.partial(execute, robot=robot),
     )  # fmt: skip
     runs = {fr: run}
-    comparison = comparison_figures(scenario.robot.tool_offset_m, rope_inputs(runs),
+    comparison = comparison_figures(scenario.robot, rope_inputs(runs),
                                     out / "figures", None)  # fmt: skip
     return _finish_report(scenario, out, runs, comparison, t_end_s, t0)
 
@@ -301,9 +299,9 @@ def _run_parallel(scenario, frames, out, t_end_s, n_jobs, tracker: _Tracker, ani
         tracker.emit()
         tracker.emit("comparison figures")
         inputs = rope_inputs(runs)
-        tool = scenario.robot.tool_offset_m
+        robot_cfg = scenario.robot
         parts = [
-            pool.submit(comparison_figures, tool, inputs, out / "figures", g)
+            pool.submit(comparison_figures, robot_cfg, inputs, out / "figures", g)
             for g in split_figures(n_jobs)
         ]
         comparison: dict[str, Path] = {}

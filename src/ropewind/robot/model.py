@@ -30,7 +30,16 @@ from ropewind.robot.ik import AnalyticIK
 from ropewind.robot.params import THESIS_REDUCED_INERTIA_KGM2, RobotParams, load_lwr4p
 from ropewind.robot.validation import Q_NAME, check_q_dq, check_vec
 
-__all__ = ["Payload", "RobotModel", "RobotWorkspace", "iiwa7", "iiwa14", "lwr4"]
+__all__ = [
+    "Payload",
+    "RobotModel",
+    "RobotWorkspace",
+    "ROBOT_MODELS",
+    "iiwa7",
+    "iiwa14",
+    "lwr4",
+    "robot_model",
+]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _compute_all_terms = pin.computeAllTerms
@@ -160,7 +169,7 @@ class RobotModel:
     def _build(self, z0: float) -> None:
         p = self.params
         model = pin.Model()
-        model.name = "lwr4p"
+        model.name = p.name  # the arm's own name ("KUKA LWR IV+", "KUKA LBR iiwa 14 R820")
         model.gravity = pin.Motion(np.array([0.0, 0.0, -p.gravity]), np.zeros(3))
         base_place = pin.SE3(np.eye(3), np.array([0.0, 0.0, z0]))
         self._dh_frame_ids = [
@@ -610,3 +619,34 @@ iiwa14 = _iiwa_constructor(
     dynamics="Drake's iiwa14_no_collision.urdf set (maintained; the Stürz et al. 2017 "
     "identified set has two public transcriptions that disagree)",
 )
+
+
+#: The robot models by their scenario name (``[robot] model``), each a constructor with
+#: :func:`lwr4`'s signature.
+ROBOT_MODELS: dict[str, Callable[..., RobotModel]] = {
+    "lwr4": lwr4,
+    "iiwa7": iiwa7,
+    "iiwa14": iiwa14,
+}
+
+
+def robot_model(name: str, **kwargs: object) -> RobotModel:
+    """The robot model called ``name`` in scenarios (:data:`ROBOT_MODELS`).
+
+    Args:
+        name: ``"lwr4"``, ``"iiwa7"`` or ``"iiwa14"``.
+        **kwargs: the constructor's arguments (:func:`lwr4`: ``tool_offset``, ``base``, ...).
+
+    Returns:
+        The robot model.
+
+    Raises:
+        InvalidInputError: unknown name.
+    """
+    try:
+        make = ROBOT_MODELS[name]
+    except (KeyError, TypeError):
+        raise InvalidInputError(
+            f"unknown robot model {name!r}; allowed: {', '.join(ROBOT_MODELS)}"
+        ) from None
+    return make(**kwargs)

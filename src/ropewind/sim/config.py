@@ -37,6 +37,7 @@ from ropewind.config import (
 )
 from ropewind.control.config import ControllerConfig, SafetyConfig
 from ropewind.frames.frenet_serret import DEFAULT_PATH_SPEED_M_S
+from ropewind.robot import ROBOT_MODELS as _CONSTRUCTORS
 from ropewind.winding.tension import (
     EC90_TORQUE_LIMIT_NM,
     TENSION_DEFAULT_N,
@@ -54,6 +55,7 @@ __all__ = [
     "SimConfig",
     "FaultsConfig",
     "ROBOT_MODELS",
+    "FLEXIBLE_PLANT_MODELS",
     "PLANTS",
     "FRAMES",
     "PATH_SOURCES",
@@ -61,7 +63,13 @@ __all__ = [
     "TABLES",
 ]
 
-ROBOT_MODELS = ("lwr4",)
+ROBOT_MODELS = tuple(_CONSTRUCTORS)  # "lwr4", "iiwa7", "iiwa14" (ropewind.robot.ROBOT_MODELS)
+#: The models the flexible-joint plant has parameters for: the joint stiffness and motor
+#: inertia of ``ropewind.robot.flexible.FlexibleJointParams`` are (assumed) values for the LWR
+#: IV+'s joints (docs/robot.md). Nothing comparable is published for the LBR iiwa, and scaling
+#: the LWR's guesses to other gears and motors would be a second guess on the first, so an
+#: iiwa with ``plant = "flexible"`` is refused rather than simulated with made-up joints.
+FLEXIBLE_PLANT_MODELS = ("lwr4",)
 PLANTS = ("rigid", "flexible")
 FRAMES = ("fs", "pt")
 PATH_SOURCES = ("points", "points_file", "teach_file")
@@ -103,19 +111,38 @@ def _flatten_within_points(ranges: tuple[tuple[int, int], ...], key: str, cfg: A
     return ranges
 
 
+def _plant_for_model(plant: str, key: str, cfg: Any) -> str:
+    """The flexible plant only for the models it has joint parameters for."""
+    if plant == "flexible" and cfg.model not in FLEXIBLE_PLANT_MODELS:
+        raise KeyValueError(
+            f"plant 'flexible' has no joint stiffness / motor inertia for robot.model "
+            f"{cfg.model!r} (its parameters are the LWR IV+'s); allowed: 'rigid' for "
+            f"{cfg.model!r}, 'flexible' only with model = "
+            + " or ".join(repr(m) for m in FLEXIBLE_PLANT_MODELS),
+            key=key,
+        )
+    return plant
+
+
 # --------------------------------------------------------------------------- tables
 @declared_table("robot")
 class RobotConfig(ConfigTable):
     """The robot (``[robot]``)."""
 
-    model: str = declared("lwr4", CHOICE, "robot model: KUKA LWR IV+", choices=ROBOT_MODELS)
+    model: str = declared(
+        "lwr4", CHOICE, "robot model: KUKA LWR IV+ (`lwr4`, the thesis' arm), KUKA LBR iiwa 7 "
+        "R800 (`iiwa7`), LBR iiwa 14 R820 (`iiwa14`) ([robot.md](robot.md))",
+        choices=ROBOT_MODELS,
+    )  # fmt: skip
     tool_offset_m: float = declared(
         0.0, NUMBER, "TCP = spool centre, moved from DH frame 7 along z₇", unit="m",
         lo=-0.5, hi=0.5,
     )  # fmt: skip
     plant: str = declared(
-        "rigid", CHOICE, "simulated plant (flexible joints: thesis Eq. 2.56–2.61)", choices=PLANTS
-    )
+        "rigid", CHOICE, "simulated plant (flexible joints: thesis Eq. 2.56–2.61, with the "
+        "LWR IV+'s joint parameters)", choices=PLANTS, stage=1, check=_plant_for_model,
+        doc_allowed='`"rigid"`, `"flexible"` (`"flexible"` only with `model = "lwr4"`)',
+    )  # fmt: skip
     tau_ext_estimate_gain: float = declared(
         1.0, NUMBER, "the robot's external-torque estimate, compensated in Eq. 3.49, is this "
         "multiple of the true value (1 exact, 0 none)", unit="-", lo=0.0, hi=2.0,
@@ -125,9 +152,9 @@ class RobotConfig(ConfigTable):
     )
     reduced_inertia: bool = declared(
         True, BOOLEAN, "the rigid plant is the arm with its joint-torque loop: M + B̃ (Eq. 2.61, "
-        "B̃ = I with B̃₂₂ = 0, as the thesis identified on the real arm), in plant and "
-        "controllers; `false`: bare link dynamics (3.1) as in the thesis simulation; ignored "
-        "by the flexible plant, which has its own motor inertia",
+        "B̃ = I with B̃₂₂ = 0, as the thesis identified on the real LWR; used for the iiwa too, "
+        "unverified there), in plant and controllers; `false`: bare link dynamics (3.1) as in "
+        "the thesis simulation; ignored by the flexible plant, which has its own motor inertia",
     )  # fmt: skip
 
 

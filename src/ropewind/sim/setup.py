@@ -16,11 +16,10 @@ import numpy as np
 
 from ropewind.control.reference import JointReference, plan_joint_reference
 from ropewind.control.setpoint_filter import SetpointFilter
-from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
 from ropewind.path import QuarticSpline
 from ropewind.path import teach as teach_mod
-from ropewind.robot import RobotModel, lwr4
+from ropewind.robot import RobotModel, robot_model
 from ropewind.robot.flexible import FlexibleJointParams, reduced_inertia
 from ropewind.sim.scenario import Scenario
 from ropewind.winding.rope_plane import RopePlane
@@ -165,12 +164,22 @@ def plan_reference(
     B_d(ϑ) is taken from the planned traversal (:func:`plan_traversal`, computed here if not
     given): the spool-orientation generator stepped at the control period at the run's
     timing, then sampled at ``n_samples`` ϑ (the last sample of the plan at or before each).
+    The times at which the traversal first reaches each ϑ let the planner keep the joint
+    speeds within the robot's limits times ``[safety] joint_velocity_ratio``.
     """
     tr = traversal if traversal is not None else plan_traversal(scenario, curve)
     thetas = np.linspace(0.0, 1.0, n_samples)
+    last = tr.theta.size - 1
     idx = np.searchsorted(tr.theta, thetas, side="right") - 1
-    B_d = tr.spool.spool_axis_desired[np.clip(idx, 0, tr.theta.size - 1)]
-    return plan_joint_reference(robot, curve, B_d)
+    B_d = tr.spool.spool_axis_desired[np.clip(idx, 0, last)]
+    reached = tr.t[np.clip(np.searchsorted(tr.theta, thetas, side="left"), 0, last)]
+    return plan_joint_reference(
+        robot,
+        curve,
+        B_d,
+        sample_times=reached,
+        max_velocity_ratio=scenario.safety.joint_velocity_ratio,
+    )
 
 
 def build_spool(scenario: Scenario, curve: QuarticSpline) -> SpoolOrientation:
@@ -197,14 +206,21 @@ def build_spool(scenario: Scenario, curve: QuarticSpline) -> SpoolOrientation:
 
 
 def robot_for(scenario: Scenario) -> RobotModel:
-    """The robot model of a scenario: with the rigid plant and ``reduced_inertia``, the arm
-    with its joint-torque loop, M + B̃ (Eq. 2.61), in plant and controllers alike."""
+    """The robot model of a scenario (``[robot] model``): with the rigid plant and
+    ``reduced_inertia``, the arm with its joint-torque loop, M + B̃ (Eq. 2.61), in plant and
+    controllers alike.
+
+    B̃ = I with B̃₂₂ = 0 (``robot.reduced_inertia``) is what the thesis identified on the real
+    LWR IV+. The LBR iiwa has the same kind of joint-torque loop (torque sensor in every joint)
+    and no identified B̃; the thesis' value is kept for it as the model's default (it is a
+    controller design choice: docs/robot.md), not as a property of the iiwa's motors.
+    ``reduced_inertia = false`` gives the bare link dynamics of any model. The flexible plant
+    exists only for the LWR (``FLEXIBLE_PLANT_MODELS``, checked by the scenario).
+    """
     rc = scenario.robot
-    if rc.model != "lwr4":
-        raise InvalidInputError(f"robot model {rc.model!r} is not supported (allowed: lwr4)")
-    robot = lwr4(tool_offset=rc.tool_offset_m)
+    robot = robot_model(rc.model, tool_offset=rc.tool_offset_m)
     if rc.plant == "rigid" and rc.reduced_inertia:
-        robot = lwr4(tool_offset=rc.tool_offset_m, armature=robot.reduced_inertia)
+        robot = robot_model(rc.model, tool_offset=rc.tool_offset_m, armature=robot.reduced_inertia)
     return robot
 
 
