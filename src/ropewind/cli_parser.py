@@ -164,9 +164,9 @@ def _add_scenario_args(s: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ropewind",
-        description="Robotic rope winding with a 7-DoF torque-controlled arm (KUKA LWR IV+): "
-        "C3 paths from teach-in, spool orientation from the path, path-following control and "
-        "closed-loop simulation.",
+        description="Robotic rope winding with a 7-DoF torque-controlled arm (KUKA LWR IV+, "
+        "LBR iiwa): C3 paths from teach-in, spool orientation from the path, path-following "
+        "control and closed-loop simulation.",
         epilog=_EPILOG,
         formatter_class=_Formatter,
     )

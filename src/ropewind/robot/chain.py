@@ -1,4 +1,4 @@
-"""Compiled dynamics and kinematics of a serial chain of revolute joints (the LWR).
+"""Compiled dynamics and kinematics of a serial chain of revolute joints (every SRS model).
 
 Pinocchio is the robot model of ropewind; this module repeats two of its algorithms in numba
 for the simulated plant only, because the simulation calls them thousands of times per second

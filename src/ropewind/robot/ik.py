@@ -1,4 +1,4 @@
-"""Analytic inverse kinematics of the S-R-S arm KUKA LWR IV+ (thesis §2.2, Eq. (2.7)-(2.30)).
+"""Analytic IK of an S-R-S arm, LWR IV+ or LBR iiwa (thesis §2.2, Eq. (2.7)-(2.30)).
 
 Conventions
 -----------
@@ -15,8 +15,8 @@ Conventions
   q7, applied once each in that order) if the result is within limits; (2) else the first
   feasible branch in the order base, flip2, flip4, flip6, flip2+4, flip2+6, flip4+6, all three;
   with ``q_ref`` the feasible branch closest to ``q_ref``. (3) If no branch is within limits
-  (q2 or q6 beyond +-120 deg), the nearest arm angle with a feasible branch is searched on a
-  0.5 deg grid (thesis §2.2, last paragraph).
+  (q2 or q6 beyond its limit, +-120 deg on the LWR and the iiwa), the nearest arm angle with a
+  feasible branch is searched on a 0.5 deg grid (thesis §2.2, last paragraph).
 * Departures from the thesis: atan2 instead of tan (2.22), (2.23b), (2.28a), (2.28c), with the
   signs chosen for sin(q2) > 0, sin(q6) > 0; the reference-plane angles q1^o, q2^o of
   Eq. (2.18), which the thesis leaves implicit, are solved in closed form; at sin(q2) = 0 or

@@ -11,7 +11,7 @@ Each period: the rope (taut-rope tracker: where the rope leaves its last contact
 motor give the force on the TCP (Eq. 4.1); the plant feels it through Jᵀ, the robot's estimate
 of it lags (``robot.tau_ext_estimate_lag_s``); the faults corrupt what is measured.
 
-A period of the rigid plant of a serial chain (the LWR) is one compiled call: RK4 of the
+A period of the rigid plant of a serial chain (every SRS model) is one compiled call: RK4 of the
 forward dynamics, the TCP kinematics, the rope tracker and the rope torque
 (:func:`_rigid_period`); each call from Python costs about as much as the arithmetic it
 starts, and the simulation makes 1000 periods per simulated second. Other plants step in

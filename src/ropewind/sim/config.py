@@ -150,6 +150,12 @@ class RobotConfig(ConfigTable):
     tau_ext_estimate_lag_s: float = declared(
         0.002, NUMBER, "time constant of the estimate's first-order lag", unit="s", lo=0.0, hi=1.0
     )
+    urdf: Path | None = declared(
+        None, FILE, "a URDF of this arm with your own (e.g. identified) link inertials, used "
+        "instead of the model's; its kinematics are checked against the model's on load "
+        "(0.1 mm, 0.1 mrad) and kept from the model, as are the limits "
+        "([robot.md](robot.md), \"Own dynamics from a URDF\")", optional=True, doc_default="–",
+    )  # fmt: skip
     reduced_inertia: bool = declared(
         True, BOOLEAN, "the rigid plant is the arm with its joint-torque loop: M + B̃ (Eq. 2.61, "
         "B̃ = I with B̃₂₂ = 0, as the thesis identified on the real LWR; used for the iiwa too, "

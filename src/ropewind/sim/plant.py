@@ -4,9 +4,9 @@ Both advance the state by one control period with the torque command and the ext
 held constant over the period (zero-order hold, as a 1 kHz torque interface does). The rigid
 plant integrates with classical RK4 at the control period; its forward dynamics is the
 articulated-body algorithm, compiled together with the RK4 stages for a serial chain of revolute
-joints (the LWR; equal to Pinocchio's ABA to rounding, tested), else Pinocchio's ``aba``. The
-flexible plant, whose joint stiffness makes it stiff, integrates with RK4 on ``substeps``
-sub-steps.
+joints (every model of ``ropewind.robot``; equal to Pinocchio's ABA to rounding, tested), else
+Pinocchio's ``aba``. The flexible plant, whose joint stiffness makes it stiff, integrates with
+RK4 on ``substeps`` sub-steps.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ class RigidPlant:
         model, data = robot.pin_model, robot.pin_model.createData()
         aba = pin.aba
         self._fd = lambda q, dq, u: aba(model, data, q, dq, u)  # hot path: no validation
-        # A serial chain of revolute-z joints (the LWR): RK4 and ABA in one compiled call
+        # A serial chain of revolute-z joints (every SRS model): RK4 and ABA in one compiled call
         # (Pinocchio's ABA is exact and fast, but each call from Python costs ~2 µs).
         self._chain = serial_chain(model)
         n = robot.dof

@@ -135,6 +135,8 @@ class ScenarioParser:
         for table, cls in TABLES.items():  # in documentation order, which errors follow
             if table == "path":
                 parts[table] = self.path(self.table(data["path"], "path"))
+            elif table == "robot":
+                parts[table] = self.robot(self.sub(data, table))
             elif table == "rods":
                 parts[table] = self.rods(data["rods"])
             elif table == "controller":
@@ -143,6 +145,14 @@ class ScenarioParser:
             else:
                 parts[table] = self.build(cls, self.sub(data, table), table)
         return {**parts, "source_file": self.file, "base_dir": self.base_dir}
+
+    def robot(self, t: Mapping[str, Any]) -> Any:
+        """``[robot]``: the ``urdf`` file resolved against the scenario's folder (and checked
+        to exist); its content is checked when the robot is built (``sim.setup.robot_for``)."""
+        rc = self.build(TABLES["robot"], t, "robot")
+        if rc.urdf is None:
+            return rc
+        return dataclasses.replace(rc, urdf=self.file_path(rc.urdf, "robot.urdf"))
 
     def path(self, t: Mapping[str, Any]) -> Any:
         pc = self.build(TABLES["path"], t, "path")

@@ -21,6 +21,7 @@ from ropewind.path import QuarticSpline
 from ropewind.path import teach as teach_mod
 from ropewind.robot import RobotModel, robot_model
 from ropewind.robot.flexible import FlexibleJointParams, reduced_inertia
+from ropewind.robot.urdf import srs_params_from_urdf
 from ropewind.sim.scenario import Scenario
 from ropewind.winding.rope_plane import RopePlane
 from ropewind.winding.spool import SpoolOrientation, SpoolSamples, spool_rotation
@@ -216,11 +217,22 @@ def robot_for(scenario: Scenario) -> RobotModel:
     controller design choice: docs/robot.md), not as a property of the iiwa's motors.
     ``reduced_inertia = false`` gives the bare link dynamics of any model. The flexible plant
     exists only for the LWR (``FLEXIBLE_PLANT_MODELS``, checked by the scenario).
+
+    With ``[robot] urdf``, the link inertials are the file's (``ropewind.robot.urdf``: its
+    kinematics checked against the model's); everything else is the model's.
+
+    Raises:
+        InvalidInputError: the URDF is not an arm of the model's kinematics (the message
+            names the file and what differs).
     """
     rc = scenario.robot
     robot = robot_model(rc.model, tool_offset=rc.tool_offset_m)
-    if rc.plant == "rigid" and rc.reduced_inertia:
-        robot = robot_model(rc.model, tool_offset=rc.tool_offset_m, armature=robot.reduced_inertia)
+    armature = robot.reduced_inertia if rc.plant == "rigid" and rc.reduced_inertia else None
+    if rc.urdf is not None:
+        params = srs_params_from_urdf(rc.urdf, robot.params)
+        return RobotModel(params, tool_offset=rc.tool_offset_m, armature=armature)
+    if armature is not None:
+        robot = robot_model(rc.model, tool_offset=rc.tool_offset_m, armature=armature)
     return robot
 
 

@@ -90,8 +90,8 @@ DEFAULT_STRAIGHT_CURVATURE_1_M = 5.0
 −a (a straight path has no osculating plane; the loops about a rod curve 10-15 1/m)."""
 DEFAULT_MAX_RATE_RAD_S = 3.0
 """Rate bound of B_d [rad/s]: above what it needs on a winding path (the default path: 1.4 rad/s
-at most), within what the wrist joints can follow (LWR: 2-3.6 rad/s); it acts only where the
-rope's leave point moves at once."""
+at most), within what the wrist joints can follow (LWR: 2-3.6 rad/s; LBR iiwa 14: 2.3-2.4
+rad/s); it acts only where the rope's leave point moves at once."""
 DEFAULT_BLEND_LENGTH_M = 0.05
 """ℓ of the rod blend [m]: a rod 3ℓ farther from the path point than the nearest weighs 5 %."""
 
