@@ -1,8 +1,8 @@
-"""Acceptance on the LBR iiwa 14 R820 (issue 16): the shipped three-rod scenario with
-``[robot] model = "iiwa14"`` winds with both frames.
+"""Acceptance on the LBR iiwa (issue 16): the shipped three-rod scenario with ``[robot] model =
+"iiwa14"`` (the issue's case) and ``"iiwa7"`` winds with both frames.
 
 The run must complete on the path (max path distance <= 1 mm), wind every rod, pass every
-check of its verdict, and stay inside the iiwa 14's own limits, read here from the shared data
+check of its verdict, and stay inside the arm's own limits, read here from the shared data
 file (not from the code under test): the joint angles from the log against its +-170/120/175
 deg, the joint speeds against its velocity limits.
 """
@@ -22,18 +22,24 @@ from ropewind.sim.scenario import default_scenario
 MAX_PATH_DISTANCE_MM = 1.0
 SHARED = Path("/work/shared/data/iiwa.json")
 _here = Path(__file__).resolve().parents[3] / "shared" / "data" / "iiwa.json"
-IIWA14 = json.loads((_here if _here.is_file() else SHARED).read_text())["iiwa14_R820"]
+DATA = json.loads((_here if _here.is_file() else SHARED).read_text())
+KEYS = {"iiwa14": "iiwa14_R820", "iiwa7": "iiwa7_R800"}
 
 
-@pytest.fixture(scope="module", params=["fs", "pt"])
+@pytest.fixture(
+    scope="module",
+    params=[(m, fr) for m in KEYS for fr in ("fs", "pt")],
+    ids=lambda p: f"{p[0]}-{p[1]}",
+)
 def run(request):
-    sc = default_scenario().with_frame(request.param)
-    sc = sc.replace(robot=dataclasses.replace(sc.robot, model="iiwa14"))
+    model, frame = request.param
+    sc = default_scenario().with_frame(frame)
+    sc = sc.replace(robot=dataclasses.replace(sc.robot, model=model))
     return sc, simulate(sc)
 
 
 @pytest.mark.slow
-def test_iiwa14_completes_on_the_path_and_winds_every_rod(run):
+def test_completes_on_the_path_and_winds_every_rod(run):
     sc, res = run
     s = res.summary
     assert s["status"] == "completed", (s["status"], s.get("abort_reason"), s.get("abort_time_s"))
@@ -49,10 +55,11 @@ def test_iiwa14_completes_on_the_path_and_winds_every_rod(run):
 
 
 @pytest.mark.slow
-def test_iiwa14_stays_inside_its_own_limits(run):
+def test_stays_inside_its_own_limits(run):
     sc, res = run
-    q_lim = np.radians(IIWA14["joint_limits_deg"])
-    dq_lim = np.radians(IIWA14["velocity_limits_deg_s"])
+    data = DATA[KEYS[sc.robot.model]]
+    q_lim = np.radians(data["joint_limits_deg"])
+    dq_lim = np.radians(data["velocity_limits_deg_s"])
     q = np.asarray(res["q"])
     dq = np.asarray(res["dq"])
     margin_deg = np.degrees(np.min(q_lim - np.abs(q)))
