@@ -102,3 +102,17 @@ def test_planner_rejects_bad_sample_times(planned):
         plan_joint_reference(robot, curve, B_d, sample_times=np.linspace(1.0, 0.0, 61))
     with pytest.raises(InvalidInputError, match="sample_times"):
         plan_joint_reference(robot, curve, B_d, sample_times=np.zeros(5))
+
+
+def test_follow_poses_reports_the_failing_sample(planned):
+    """An unreachable pose in the middle: the error names its index and position."""
+    from ropewind.control.reference import follow_poses
+
+    robot, _, _, ref = planned
+    Ts = np.array([robot.fk(q) for q in ref.q[:5]])
+    Ts[3, :3, 3] = [2.0, 0.0, 0.0]  # beyond reach
+    with pytest.raises(UnreachableError) as exc:
+        follow_poses(robot, Ts, ref.psi, ref.q[0])
+    assert exc.value.point_index == 3
+    np.testing.assert_array_equal(exc.value.position, [2.0, 0.0, 0.0])
+    assert "no continuous IK branch" in exc.value.reason

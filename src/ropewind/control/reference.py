@@ -135,7 +135,9 @@ def follow_poses(robot, Ts: np.ndarray, psi: float, q0: np.ndarray) -> np.ndarra
     out = _follow(robot, Ts, psi, np.asarray(q0, float), 0.0, float(q0[6]))
     if isinstance(out, int):
         p = Ts[out, :3, 3]
-        raise UnreachableError(out, p, f"no continuous IK branch at the arm angle {psi:.3f} rad")
+        raise UnreachableError(
+            f"no continuous IK branch at the arm angle {psi:.3f} rad", position=p, point_index=out
+        )
     return out
 
 
