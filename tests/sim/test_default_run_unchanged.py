@@ -1,10 +1,14 @@
-"""The architecture redesign (issue 14) changes no behaviour: the default run's summaries equal
-the ones of the code before it to 1e-9.
+"""The default run does not change unnoticed: its summaries equal the pinned ones to 1e-9.
 
-``tests/data/default_run_summaries.json`` is the ``summary.json`` that ``ropewind run`` wrote at
-commit dfbb3b9, before the redesign. It is a regression pin, not a correctness reference: the
-figures in it are checked against independent physics by the other tests. Wall-clock figures
-(step times, real-time factor) and the version are not compared.
+``tests/data/default_run_summaries.json`` was first the ``summary.json`` that ``ropewind run``
+wrote at commit dfbb3b9, before the architecture redesign (issue 14), which this test showed to
+change no behaviour. It was re-pinned once, on purpose, when the rope-plane prior began to fold
+back a frame vector more than 45° off a rod's axis (issue 15, ``docs/frames.md``): PT max d
+0.174 -> 0.180 mm, FS max |tau|/tau_max 0.2479 -> 0.2476, the same wraps, both runs PASS. A
+change of these figures must be deliberate: re-pin the file (the summaries of ``simulate`` for
+both frames) and say why in the commit. It is a regression pin, not a correctness reference:
+the figures in it are checked against independent physics by the other tests. Wall-clock
+figures (step times, real-time factor) and the version are not compared.
 """
 
 from __future__ import annotations

@@ -127,20 +127,51 @@ def test_rate_with_a_moving_prior_is_first_order() -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_prior_of_an_upright_rod_is_the_thesis_law(seed: int) -> None:
-    """For a vertical rod and B in the r-z plane the restated §4.5.3 is the thesis' own step
-    (ropewind.winding.spool.modify_spool_vector, an independent implementation)."""
+    """For a vertical rod and B in the r-z plane within 45° of the axis the restated §4.5.3 is
+    the thesis' own step (ropewind.winding.spool.modify_spool_vector, an independent
+    implementation); a B farther from the axis is folded back about 45° (its r- and
+    z-components swap) and then takes the thesis' step."""
     rng = np.random.default_rng(seed)
     rod = _upright()
     rp = RopePlane([0.1, 0.5, -0.2], [rod], inclination_deg=12.0, dt=1e-3)
+    z = np.array([0.0, 0.0, 1.0])
+    folded = 0
     for _ in range(50):
         p = np.array([rng.uniform(0.3, 0.6), rng.uniform(0.1, 0.5), rng.uniform(-0.3, 0.0)])
         r = np.array([p[0], p[1], 0.0]) / math.hypot(p[0], p[1])
         a = rng.uniform(-math.pi, math.pi)
-        B = math.cos(a) * r + math.sin(a) * np.array([0.0, 0.0, 1.0])
+        B = math.cos(a) * r + math.sin(a) * z
         rp.step(0.0, B, _derivs(p), p, np.zeros(3), B)
-        np.testing.assert_allclose(
-            rp.prior, modify_spool_vector(B, p, math.radians(12.0)), atol=1e-12
-        )
+        if abs(math.sin(a)) >= abs(math.cos(a)):
+            expected = modify_spool_vector(B, p, math.radians(12.0))
+        else:
+            folded += 1
+            B_fold = abs(math.sin(a)) * r - abs(math.cos(a)) * z
+            expected = modify_spool_vector(B_fold, p, math.radians(12.0))
+        np.testing.assert_allclose(rp.prior, expected, atol=1e-12)
+    assert 0 < folded < 50  # both branches probed
+
+
+def test_prior_is_continuous_in_the_frame_vector_and_axial_for_an_in_plane_one() -> None:
+    """The fold is continuous (the identity at 45°), and a frame vector in the loop plane (PT
+    after a loop about another axis) gives the spool antiparallel to the rod, whichever way it
+    points in the plane: no swing with the loop angle."""
+    rod = _upright()
+    rp = RopePlane([0.1, 0.5, -0.2], [rod], inclination_deg=0.0, dt=1e-3)
+    p = np.array([0.5, 0.3, -0.15])
+    r = np.array([p[0], p[1], 0.0]) / math.hypot(p[0], p[1])
+    k = np.cross([0.0, 0.0, 1.0], r)
+    priors = []
+    for a in np.radians(np.linspace(40.0, 50.0, 2001)):
+        B = math.cos(a) * r - math.sin(a) * np.array([0.0, 0.0, 1.0])
+        rp.step(0.0, B, _derivs(p), p, np.zeros(3), B)
+        priors.append(rp.prior.copy())
+    steps = np.linalg.norm(np.diff(np.array(priors), axis=0), axis=1)
+    assert steps.max() < 2.0 * np.median(steps) + 1e-12  # no jump at 45°
+    for phi in np.radians(np.arange(0.0, 360.0, 15.0)):
+        B = math.cos(phi) * r + math.sin(phi) * k
+        rp.step(0.0, B, _derivs(p), p, np.zeros(3), B)
+        np.testing.assert_allclose(rp.prior, [0.0, 0.0, -1.0], atol=1e-12)
 
 
 def test_prior_of_a_rod_pointing_at_the_robot_and_of_a_tilted_rod() -> None:

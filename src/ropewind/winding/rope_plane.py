@@ -18,7 +18,11 @@ supplies the missing constraint (derivation in ``docs/frames.md``, "Rope-plane o
    vanishes for a rod pointing at the robot. So the fallback is blended in:
    ``m_i = normalise(ρ (|B·r_i| r_i − |B·a| a) − (1 − ρ ‖B_p‖) a)``, ρ the length of the robot's
    radial direction normal to a: continuous in B and p, and −a for a rod pointing at the robot
-   (the thesis' "spool antiparallel to the rod", §4.5). Where the path hardly curves
+   (the thesis' "spool antiparallel to the rod", §4.5). A B more than 45° off the axis
+   (|B·r_i| > |B·a|) is first folded back about 45° (the components swap): it is the frame's
+   history, not this rod's winding (the PT vector after a loop about another axis, the FS
+   binormal after a straight piece), and taken as it was it swung the prior with the loop angle
+   (``docs/frames.md``). Where the path hardly curves
    (curvature κ < κ₀) the frame's B has no meaning (no osculating plane; the thesis keeps the
    previous frame there) and counts by κ/κ₀ only: ``m_i ← normalise((κ/κ₀) m_i − (1 − κ/κ₀) a)``.
    The rods are blended by their distance d_i from the path point,
@@ -225,8 +229,18 @@ def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compi
         br = bx * rx + by * ry + bz * rz
         ba = bx * ax + by * ay + bz * az
         nn = math.sqrt(br * br + ba * ba)
-        br = rho * abs(br)
-        ba = rho * abs(ba) + (1.0 - rho * nn)
+        abr, aba = abs(br), abs(ba)
+        if abr > aba:
+            # B nearer the loop plane than the rod's axis (more than 45° off it): folded back
+            # about 45° (tilt β -> 90° - β, i.e. the two components swap), so B normal to the
+            # axis gives -a. Such a B is the frame's history, not this rod's winding: the PT
+            # vector after a loop about another axis lies in this loop's plane, the FS binormal
+            # after a straight piece points anywhere; taken as it is, the prior swung with the
+            # loop angle by up to 80° (B_d at its rate bound, the wrist at 2.1 x its torque on
+            # the planned three-rod layout). Within 45° of the axis: the thesis' step.
+            abr, aba = aba, abr
+        br = rho * abr
+        ba = rho * aba + (1.0 - rho * nn)
         mx = br * rx - ba * ax
         my = br * ry - ba * ay
         mz = br * rz - ba * az
