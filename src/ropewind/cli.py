@@ -64,8 +64,9 @@ def _load_scenario(path: str | None, plant: str | None = None, frames=None):
         sc = sc.with_plant(plant)
     if sc.path.plan is not None:
         runs = frames or (sc.orientation.frame,)
-        print(f"planning the path from {len(sc.rods)} rods ({', '.join(runs).upper()}) ...",
-              flush=True)  # fmt: skip
+        n = len(sc.rods)
+        print(f"planning the path from {n} rod{'s' if n != 1 else ''} "
+              f"({', '.join(runs).upper()}) ...", flush=True)  # fmt: skip
         sc = resolve_plan(sc, runs)
     return sc
 

@@ -2,9 +2,12 @@
 
 ``tests/data/default_run_summaries.json`` was first the ``summary.json`` that ``ropewind run``
 wrote at commit dfbb3b9, before the architecture redesign (issue 14), which this test showed to
-change no behaviour. It was re-pinned once, on purpose, when the rope-plane prior began to fold
-back a frame vector more than 45° off a rod's axis (issue 15, ``docs/frames.md``): PT max d
-0.174 -> 0.180 mm, FS max |tau|/tau_max 0.2479 -> 0.2476, the same wraps, both runs PASS. A
+change no behaviour. It was re-pinned once, on purpose, when the rope-plane prior began to
+fold back a frame vector more than 20° off a rod's axis (issue 15, ``docs/frames.md``): PT max
+d 0.174 -> 0.180 mm, max |dq|/dq_max FS 0.458 -> 0.508 and PT 0.597 -> 0.519, max orientation
+error FS 1.69 -> 1.95 deg and PT 6.22 -> 6.07 deg, the same wraps, both runs PASS (pinned from
+a fresh copy of the tree with an empty numba cache: a stale cache of a changed kernel's callers
+gives other figures). A
 change of these figures must be deliberate: re-pin the file (the summaries of ``simulate`` for
 both frames) and say why in the commit. It is a regression pin, not a correctness reference:
 the figures in it are checked against independent physics by the other tests. Wall-clock

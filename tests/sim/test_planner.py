@@ -9,9 +9,9 @@ from ropewind.cli import main
 from ropewind.exceptions import InvalidInputError, ScenarioError
 from ropewind.sim.closed_loop import simulate
 from ropewind.sim.planner import PlanRefused, plan_rods, resolve_plan
-from ropewind.sim.preflight import check_plan
+from ropewind.sim.preflight import predict_winding, preflight
 from ropewind.sim.scenario import Scenario, default_scenario
-from ropewind.sim.setup import build_path, plan_reference, plan_traversal, robot_for
+from ropewind.sim.setup import PlannedApproach, build_path, build_setup, plan_approach
 
 TABLE_Z = -0.3105
 
@@ -139,11 +139,7 @@ def test_random_layouts_plan_or_refuse_never_crash():
             assert e.reason and ("rod" in e.reason or "path" in e.reason or "FS" in e.reason)
             outcomes.append("refused: " + e.reason[:90])
             continue
-        run = plan.scenario
-        robot = robot_for(run)
-        tr = plan_traversal(run, plan.curve)
-        assert check_plan(run, robot, plan.curve, plan_reference(run, robot, plan.curve, tr),
-                          tr).ok  # fmt: skip
+        assert preflight(build_setup(plan.scenario)).ok  # the run's own pre-flight, again
         outcomes.append("planned")
     assert len(outcomes) == 6  # every layout came out one way or the other
     print(outcomes)
@@ -209,3 +205,48 @@ def test_plan_command_writes_points_that_run_as_a_points_file(tmp_path, capsys):
     planned = resolve_plan(load_scenario(f))
     th = np.linspace(0, 1, 500)
     np.testing.assert_allclose(edited(th), build_path(planned)(th), atol=2e-6)  # 1 µm CSV
+
+
+def test_simulate_command_plans_a_rods_scenario(tmp_path, capsys):
+    """`ropewind simulate` takes a plan = "rods" scenario directly: it plans the path for the
+    frame it runs (cut short here: exit 3, the run is incomplete, and it says so)."""
+    f = tmp_path / "one.toml"
+    f.write_text(
+        'name = "one"\n[path]\nplan = "rods"\n[[rods]]\nname = "A"\nbase = [0.45, 0.3, -0.3105]\n'
+        "axis = [0.0, 0.0, 1.0]\nlength_m = 0.3\nradius_m = 0.015\n"
+        "[rope]\nanchor = [0.43, 0.5, -0.16]\n"
+    )
+    rc = main(["simulate", str(f), "--out", str(tmp_path / "s"), "--t-end", "1.0"])
+    out = capsys.readouterr().out
+    assert rc == 3
+    assert "planning the path from 1 rod (FS)" in out
+    assert (tmp_path / "s" / "summary.json").is_file()
+
+
+def test_the_approach_is_predicted_from_the_initial_configuration():
+    """The rope prediction starts where the run starts: the planned approach runs from the TCP
+    at q_init to the path start before t_traversal_s, and a rope that the approach winds the
+    wrong way round a rod costs the prediction that wrap."""
+    setup = build_setup(default_scenario())
+    ap = plan_approach(setup)
+    np.testing.assert_allclose(ap.position[0], setup.robot.fk(setup.q_init)[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(ap.position[-1], setup.curve(0.0), atol=2e-4)
+    assert np.all(np.diff(ap.t) > 0) and ap.t[-1] < setup.scenario.motion.t_traversal_s
+    np.testing.assert_allclose(np.linalg.norm(ap.spool_axis, axis=1), 1.0, atol=1e-12)
+    # a synthetic layout: the traversal winds rod A 2 turns counter-clockwise; an approach
+    # that first circles it once clockwise leaves ~one turn less on it
+    sc = _scenario([_rod("A", (0.45, 0.3, TABLE_Z))], anchor=(0.75, 0.3, -0.16))
+    t = np.linspace(0.0, 20.0, 4001)
+    ang = 2 * np.pi * 2.0 * t / 20.0
+    P = np.c_[0.45 + 0.08 * np.cos(ang), 0.3 + 0.08 * np.sin(ang), np.full_like(t, -0.16)]
+    B = np.tile([0.0, 0.0, -1.0], (t.size, 1))
+    spool = type("S", (), {"position": P, "spool_axis_desired": B})
+    traversal = type("T", (), {"t": t, "spool": spool})
+    t_ap = np.linspace(0.0, 4.9, 981)
+    back = -2 * np.pi * 1.1 * t_ap / 4.9
+    P_ap = np.c_[0.45 + 0.08 * np.cos(back), 0.3 + 0.08 * np.sin(back), np.full_like(t_ap, -0.16)]
+    approach = PlannedApproach(t_ap, P_ap, np.tile([0.0, 0.0, -1.0], (t_ap.size, 1)))
+    plain = predict_winding(sc, traversal).rods[0].final_wrap_deg
+    after = predict_winding(sc, traversal, approach).rods[0].final_wrap_deg
+    assert plain > 450.0
+    assert plain - after > 300.0

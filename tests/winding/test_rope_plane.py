@@ -10,7 +10,7 @@ import pytest
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.winding.rope import SimpleRod
-from ropewind.winding.rope_plane import DEFAULT_MAX_RATE_RAD_S, RopePlane
+from ropewind.winding.rope_plane import DEFAULT_MAX_RATE_RAD_S, FOLD_DEG, RopePlane
 from ropewind.winding.spool import modify_spool_vector
 
 ORTHO_TOL = 1e-12  # B_d . u and |B_d| - 1: exact up to rounding
@@ -127,10 +127,11 @@ def test_rate_with_a_moving_prior_is_first_order() -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_prior_of_an_upright_rod_is_the_thesis_law(seed: int) -> None:
-    """For a vertical rod and B in the r-z plane within 45° of the axis the restated §4.5.3 is
-    the thesis' own step (ropewind.winding.spool.modify_spool_vector, an independent
-    implementation); a B farther from the axis is folded back about 45° (its r- and
-    z-components swap) and then takes the thesis' step."""
+    """For a vertical rod and B in the r-z plane within FOLD_DEG of the axis the restated
+    §4.5.3 is the thesis' own step (ropewind.winding.spool.modify_spool_vector, an independent
+    implementation); a B farther from the axis, at tilt β, is folded back to the tilt
+    FOLD + s (β − FOLD), s = −FOLD/(90° − FOLD) (blended over FOLD ± 5°) and then takes the
+    thesis' step."""
     rng = np.random.default_rng(seed)
     rod = _upright()
     rp = RopePlane([0.1, 0.5, -0.2], [rod], inclination_deg=12.0, dt=1e-3)
@@ -142,18 +143,23 @@ def test_prior_of_an_upright_rod_is_the_thesis_law(seed: int) -> None:
         a = rng.uniform(-math.pi, math.pi)
         B = math.cos(a) * r + math.sin(a) * z
         rp.step(0.0, B, _derivs(p), p, np.zeros(3), B)
-        if abs(math.sin(a)) >= abs(math.cos(a)):
+        beta = math.degrees(math.atan2(abs(math.cos(a)), abs(math.sin(a))))  # tilt from z
+        slope = -FOLD_DEG / (90.0 - FOLD_DEG)
+        if beta <= FOLD_DEG - 5.0:
             expected = modify_spool_vector(B, p, math.radians(12.0))
+        elif beta < FOLD_DEG + 5.0:
+            continue  # the blend: continuity is the next test's
         else:
             folded += 1
-            B_fold = abs(math.sin(a)) * r - abs(math.cos(a)) * z
+            f = math.radians(FOLD_DEG + slope * (beta - FOLD_DEG))
+            B_fold = math.sin(f) * r - math.cos(f) * z
             expected = modify_spool_vector(B_fold, p, math.radians(12.0))
         np.testing.assert_allclose(rp.prior, expected, atol=1e-12)
     assert 0 < folded < 50  # both branches probed
 
 
 def test_prior_is_continuous_in_the_frame_vector_and_axial_for_an_in_plane_one() -> None:
-    """The fold is continuous (the identity at 45°), and a frame vector in the loop plane (PT
+    """The fold is continuous (the identity at FOLD_DEG), and a frame vector in the loop plane (PT
     after a loop about another axis) gives the spool antiparallel to the rod, whichever way it
     points in the plane: no swing with the loop angle."""
     rod = _upright()
@@ -162,12 +168,15 @@ def test_prior_is_continuous_in_the_frame_vector_and_axial_for_an_in_plane_one()
     r = np.array([p[0], p[1], 0.0]) / math.hypot(p[0], p[1])
     k = np.cross([0.0, 0.0, 1.0], r)
     priors = []
-    for a in np.radians(np.linspace(40.0, 50.0, 2001)):
+    fold = 90.0 - FOLD_DEG  # B's elevation above the loop plane at the fold
+    for a in np.radians(np.linspace(fold - 5.0, fold + 5.0, 2001)):
         B = math.cos(a) * r - math.sin(a) * np.array([0.0, 0.0, 1.0])
         rp.step(0.0, B, _derivs(p), p, np.zeros(3), B)
         priors.append(rp.prior.copy())
     steps = np.linalg.norm(np.diff(np.array(priors), axis=0), axis=1)
-    assert steps.max() < 2.0 * np.median(steps) + 1e-12  # no jump at 45°
+    # no jump at the fold: the prior never turns faster than B (|f'| <= 1 with the inclination
+    # clamp inactive), step 10°/2000
+    assert steps.max() <= math.radians(10.0 / 2000) * (1.0 + 1e-6)
     for phi in np.radians(np.arange(0.0, 360.0, 15.0)):
         B = math.cos(phi) * r + math.sin(phi) * k
         rp.step(0.0, B, _derivs(p), p, np.zeros(3), B)

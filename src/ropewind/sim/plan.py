@@ -23,11 +23,12 @@ from ropewind.exceptions import InvalidInputError, UnreachableError
 from ropewind.path import QuarticSpline
 from ropewind.path import teach as teach_mod
 from ropewind.sim.planner import RodsPlan, plan_rods
-from ropewind.sim.preflight import PreflightReport, check_plan
+from ropewind.sim.preflight import PreflightReport, preflight
 from ropewind.sim.scenario import Scenario
 from ropewind.sim.setup import (
     REFERENCE_SAMPLES,
     PlannedTraversal,
+    build_setup,
     plan_reference,
     plan_traversal,
     robot_for,
@@ -252,7 +253,8 @@ def plan_path(
         arm_angle_deg=float(np.degrees(ref.psi)),
         min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
         per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
-        preflight=check_plan(sc, robot, curve, ref, traversal),
+        # the run's own pre-flight: the rope predicted from the run's start (the approach)
+        preflight=preflight(build_setup(sc, curve=curve, traversal=traversal, reference=ref)),
     )
     return PathPlan(**common, reach=reach)
 

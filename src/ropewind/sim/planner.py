@@ -45,16 +45,10 @@ from ropewind.control.reference import JointReference
 from ropewind.exceptions import InvalidInputError, UnreachableError
 from ropewind.path import QuarticSpline
 from ropewind.sim.config import PathConfig
-from ropewind.sim.preflight import ELBOW_MARGIN_DEG, PreflightReport, check_plan, segment_distance
+from ropewind.sim.preflight import ELBOW_MARGIN_DEG, PreflightReport, preflight, segment_distance
 from ropewind.sim.rope_check import scenario_rope_options
 from ropewind.sim.scenario import Scenario
-from ropewind.sim.setup import (
-    PlannedTraversal,
-    plan_reference,
-    plan_traversal,
-    robot_for,
-    theta_of_arc_length,
-)
+from ropewind.sim.setup import PlannedTraversal, build_setup, robot_for, theta_of_arc_length
 from ropewind.winding.loops import Route, axis_basis, route_points
 from ropewind.winding.rope import check_rope
 
@@ -77,6 +71,7 @@ RADIUS_STEPS_M = (0.015, 0.0, 0.03)  # loop radii tried above the smallest one, 
 # first limit met, |tau|/tau_max 1.09 on the three-rod layout at the smallest radius)
 MAX_PROOFS = 8  # candidates taken through the whole pre-flight before the plan is refused
 MAX_WRAP_ROUNDS = 6  # rounds of adding or removing turns
+MAX_TURN_RETRIES = 2  # proofs of one candidate with the turns its proof found missing
 BASE_RADIUS_M = 0.1  # the robot's base and shoulder as a cylinder about z0 [m] (preflight's)
 
 
@@ -402,9 +397,14 @@ def _build(
     return route, QuarticSpline(route.points)
 
 
-def _fit_turns(sc: Scenario, senses, options, progress) -> tuple[Route, QuarticSpline, str | None]:
-    """Whole extra turns per loop until each rod's predicted wrap reaches its target."""
-    target = np.array([360.0 * r.turns + sc.path.wrap_margin_deg for r in sc.rods])
+def _fit_turns(
+    sc: Scenario, senses, options, progress, bonus: np.ndarray
+) -> tuple[Route, QuarticSpline, str | None, np.ndarray]:
+    """Whole extra turns per loop until each rod's predicted wrap (positions only, from the
+    path start) reaches its target plus ``bonus`` [deg] (what the proof found the approach to
+    the path start to cost); returns the route, its spline, a problem or None, and the wraps
+    [deg] this prediction gives."""
+    target = np.array([360.0 * r.turns + sc.path.wrap_margin_deg for r in sc.rods]) + bonus
     spans = [2.0 * math.pi * r.turns + math.radians(sc.path.wrap_margin_deg) for r in sc.rods]
     axes = -np.array([np.asarray(r.axis, float) for r in sc.rods])
     route, curve = _build(sc, senses, options, spans)
@@ -414,7 +414,7 @@ def _fit_turns(sc: Scenario, senses, options, progress) -> tuple[Route, QuarticS
         short = wraps < target
         spare = wraps > target + 360.0
         if not short.any() and not spare.any():
-            return route, curve, None
+            return route, curve, None, wraps
         for i in range(len(spans)):
             loop_span = route.loops[i].span_rad
             if short[i]:
@@ -428,8 +428,8 @@ def _fit_turns(sc: Scenario, senses, options, progress) -> tuple[Route, QuarticS
     if (wraps < target).any():
         i = int(np.argmin(wraps - target))
         return route, curve, (f"rod {sc.rods[i].name}: the rope reaches {wraps[i]:.0f} deg of "
-                              f"the {target[i]:.0f} deg asked for")  # fmt: skip
-    return route, curve, None
+                              f"the {target[i]:.0f} deg asked for"), wraps  # fmt: skip
+    return route, curve, None, wraps
 
 
 def _path_problem(sc: Scenario, curve: QuarticSpline, cell: _Cell) -> str | None:
@@ -453,35 +453,42 @@ def _planned(sc: Scenario, points: np.ndarray) -> Scenario:
     return dataclasses.replace(sc, path=path, rods=rods)
 
 
-def _prove(sc: Scenario, planned: Scenario, curve, frames, robot, target):
-    """The run's own pre-flight of the planned path for each frame, and the wrap margin:
-    (reports per frame, the first frame's traversal and reference, the least predicted wrap
-    per rod [deg], the problem or None)."""
+def _prove(sc: Scenario, planned: Scenario, frames, target):
+    """The run's own set-up and pre-flight (``build_setup``, ``preflight``: the approach, the
+    planned traversal, the joint reference, every check) of the planned path for each frame,
+    and the wrap margin: (reports per frame, the first frame's set-up, the least predicted wrap
+    per rod [deg], the problem or None, the shortfall per rod [deg] when a short wrap is the
+    only problem, else None)."""
     reports: dict[str, PreflightReport] = {}
     first = None
     wraps = np.full(len(sc.rods), np.inf)
     for fr in frames:
         run_sc = planned.with_frame(fr)
-        traversal = plan_traversal(run_sc, curve)
         try:
-            ref = plan_reference(run_sc, robot, curve, traversal)
+            setup = build_setup(run_sc)
         except UnreachableError as e:
-            return reports, first, wraps, f"{fr.upper()}: unreachable: {e.reason}"
-        first = first or (traversal, ref)
-        rep = check_plan(run_sc, robot, curve, ref, traversal)
+            return reports, first, wraps, f"{fr.upper()}: unreachable: {e.reason}", None
+        first = first or setup
+        rep = preflight(setup)
         reports[fr] = rep
+        pred = np.array([r["wrap_deg"] for r in rep.extras["winding"]["rods"]], dtype=float)
+        wraps = np.minimum(wraps, pred)
         failed = [c for c in rep.checks if c.blocking and not c.passed]
         if failed:
+            only_wraps = (
+                all(c.name.startswith("winding_") for c in failed)
+                and not (rep.extras["winding"]["snag_intervals"])
+            )
+            short = np.maximum(target - pred, 0.0) if only_wraps else None
             return reports, first, wraps, f"{fr.upper()}: pre-flight: " + "; ".join(
-                f"{c.name}: {c.detail}" for c in failed)  # fmt: skip
-        pred = [r["wrap_deg"] for r in rep.extras["winding"]["rods"]]
-        wraps = np.minimum(wraps, np.array(pred, dtype=float))
+                f"{c.name}: {c.detail}" for c in failed), short  # fmt: skip
     short = wraps < target
     if short.any():
         i = int(np.argmax(short))
         return reports, first, wraps, (f"rod {sc.rods[i].name}: predicted wrap {wraps[i]:.0f} "
-                                       f"deg of the {target[i]:.0f} deg asked for")  # fmt: skip
-    return reports, first, wraps, None
+                                       f"deg of the {target[i]:.0f} deg asked for"),  \
+            np.maximum(target - wraps, 0.0)  # fmt: skip
+    return reports, first, wraps, None, None
 
 
 def plan_rods(
@@ -531,17 +538,28 @@ def plan_rods(
         if proofs >= MAX_PROOFS:
             break
         chosen = [options[i][k] for i, k in enumerate(choice)]
-        route, curve, problem = _fit_turns(sc, senses, chosen, report)
-        problem = problem or _path_problem(sc, curve, cell)
-        if problem is not None:
-            reasons.append(problem)
-            continue
-        proofs += 1
-        report("pre-flight", proofs / MAX_PROOFS)
-        planned = _planned(sc, route.points)
-        reports, first, wraps, problem = _prove(sc, planned, curve, frames, robot, target)
-        if problem is not None:
-            reasons.append(problem)
+        bonus = np.zeros(len(sc.rods))
+        proved = False
+        for _ in range(MAX_TURN_RETRIES + 1):
+            route, curve, problem, fit_wraps = _fit_turns(sc, senses, chosen, report, bonus)
+            problem = problem or _path_problem(sc, curve, cell)
+            if problem is not None or proofs >= MAX_PROOFS:
+                break
+            proofs += 1
+            report("pre-flight", proofs / MAX_PROOFS)
+            planned = _planned(sc, route.points)
+            reports, first, wraps, problem, short = _prove(sc, planned, frames, target)
+            if problem is None:
+                proved = True
+                break
+            if short is None:
+                break
+            # the same candidate with the turns it lacked: the proof (from the run's start,
+            # the approach included) fell short of the fit's prediction (from the path start)
+            bonus = np.where(short > 0.0, fit_wraps + short + 1.0 - target, bonus)
+        if not proved:
+            if problem is not None:
+                reasons.append(problem)
             continue
         P = curve(np.linspace(0.0, 1.0, 4001))
         rods = tuple(
@@ -554,7 +572,7 @@ def plan_rods(
             )
             for rod, s, o, loop, w in zip(sc.rods, senses, chosen, route.loops, wraps, strict=True)
         )  # fmt: skip
-        return RodsPlan(planned, rods, route, curve, reports, first[0], first[1],
+        return RodsPlan(planned, rods, route, curve, reports, first.traversal, first.reference,
                         _below_table(P, cell) * 1e3, _base_gap(P, cell) * 1e3, proofs)  # fmt: skip
     raise PlanRefused(_refusal(reasons, proofs))
 

@@ -16,12 +16,16 @@ Over the whole path, sampled densely, with the planned joint reference (IK of th
   reference traversed as the setpoint filter will drive it, with the rope's pull towards where
   it leaves its last contact), against the limits,
 - the geometry of the cell: rods that intersect each other or the robot's base,
-- and the winding: the taut-rope tracker (``ropewind.winding.rope``) run along the planned
-  traversal with the spool orientation the controller will ask for (the rope-plane law steps
-  its own rope model along the same path): per rod the predicted wrap, its margin over what the
-  rod needs, and the snags. A rod predicted not to be wound fails the pre-flight (with the
-  thesis' law, ``rope_plane = false``, it is reported only: that law is kept to reproduce the
-  thesis' comparison, and the run's own rope check gives the verdict).
+- and the winding: the taut-rope tracker (``ropewind.winding.rope``) run from the start of
+  the run -- the planned approach from the initial configuration to the path start
+  (:func:`ropewind.sim.setup.plan_approach`), then the planned traversal with the spool
+  orientation the controller will ask for (the rope-plane law steps its own rope model along
+  the same path): per rod the predicted wrap, its margin over what the rod needs, and the
+  snags. (Predicted from the path start only, a horizontal rod's run came out one turn short
+  of its prediction: the approach had swept the rope round the rod the other way.) A rod
+  predicted not to be wound fails the pre-flight (with the thesis' law, ``rope_plane =
+  false``, it is reported only: that law is kept to reproduce the thesis' comparison, and the
+  run's own rope check gives the verdict).
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ import numpy as np
 from ropewind.control.reference import follow_poses
 from ropewind.exceptions import RopewindError, UnreachableError
 from ropewind.sim.rope_check import rod_failure_reasons, scenario_rope_options
-from ropewind.sim.setup import PlannedTraversal, plan_traversal
+from ropewind.sim.setup import PlannedApproach, PlannedTraversal, plan_approach, plan_traversal
 from ropewind.winding.rope import DEFAULT_TOLERANCE_DEG, RopeCheckResult, check_rope
 from ropewind.winding.spool import spool_rotation
 
@@ -134,20 +138,31 @@ def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 
 def preflight(setup) -> PreflightReport:
     """Run every check on a prepared ``WindingSetup`` (its joint reference is already planned:
-    an unreachable path fails earlier, in the planner, with the first bad sample)."""
-    return check_plan(setup.scenario, setup.robot, setup.curve, setup.reference, setup.traversal)
+    an unreachable path fails earlier, in the planner, with the first bad sample); the rope
+    is predicted from the start of the run (:func:`ropewind.sim.setup.plan_approach`)."""
+    return check_plan(setup.scenario, setup.robot, setup.curve, setup.reference,
+                      setup.traversal, plan_approach(setup))  # fmt: skip
 
 
-def predict_winding(sc, traversal: PlannedTraversal) -> RopeCheckResult:
+def predict_winding(
+    sc, traversal: PlannedTraversal, approach: PlannedApproach | None = None
+) -> RopeCheckResult:
     """The rope check of the planned traversal: the spool on the path with the planned spool
     axis B_d (the orientation tracked exactly), the scenario's rope and rods; snags count from
-    the start of the traversal (the rope is taut then)."""
+    the start of the traversal (the rope is taut then). With ``approach`` the rope starts at
+    the start of the run and follows the approach first (times then count from the run's
+    start); without, it starts straight from the anchor to the path start."""
     opts = scenario_rope_options(sc)
     opts["t_taut_s"] = None
     sp = traversal.spool
-    return check_rope(
-        traversal.t, sp.position, sp.spool_axis_desired, sc.rope.anchor, sc.rods, **opts
-    )
+    t, P, B = traversal.t, sp.position, sp.spool_axis_desired
+    if approach is not None:
+        t0 = sc.motion.t_traversal_s
+        t = np.concatenate([approach.t, t0 + traversal.t])
+        P = np.vstack([approach.position, P])
+        B = np.vstack([approach.spool_axis, B])
+        opts["t_taut_s"] = t0
+    return check_rope(t, P, B, sc.rope.anchor, sc.rods, **opts)
 
 
 def _winding_checks(sc, pred: RopeCheckResult) -> list[Check]:
@@ -172,9 +187,18 @@ def _winding_checks(sc, pred: RopeCheckResult) -> list[Check]:
     return out
 
 
-def check_plan(sc, robot, curve, ref, traversal: PlannedTraversal | None = None) -> PreflightReport:
-    """Every check for a scenario, its robot, its path, the planned joint reference and the
-    planned traversal (:func:`ropewind.sim.setup.plan_traversal`, computed if None)."""
+def check_plan(
+    sc,
+    robot,
+    curve,
+    ref,
+    traversal: PlannedTraversal | None = None,
+    approach: PlannedApproach | None = None,
+) -> PreflightReport:
+    """Every check for a scenario, its robot, its path, the planned joint reference, the
+    planned traversal (:func:`ropewind.sim.setup.plan_traversal`, computed if None) and the
+    planned approach (:func:`ropewind.sim.setup.plan_approach`; None: the rope is predicted
+    from the path start)."""
     if traversal is None:
         traversal = plan_traversal(sc, curve)
     checks: list[Check] = []
@@ -271,7 +295,7 @@ def check_plan(sc, robot, curve, ref, traversal: PlannedTraversal | None = None)
             )
 
     # The winding along the planned traversal.
-    pred = predict_winding(sc, traversal)
+    pred = predict_winding(sc, traversal, approach)
     checks.extend(_winding_checks(sc, pred))
 
     # Peak joint torques and velocities at the planned timing (inverse dynamics of the reference).
@@ -321,7 +345,7 @@ def _planned_dynamics(sc, robot, ref, traversal: PlannedTraversal, pred) -> tupl
     th = traversal.theta[::k]
     P = traversal.spool.position[::k]
     Bd = traversal.spool.spool_axis_desired[::k]
-    leave = pred.leave_point[::k]
+    leave = pred.leave_point[pred.leave_point.shape[0] - traversal.t.size :][::k]  # traversal
     Ts = np.tile(np.eye(4), (th.size, 1, 1))
     for i in range(th.size):
         Ts[i, :3, :3] = spool_rotation(Bd[i], P[i])

@@ -35,6 +35,9 @@ __all__ = [
     "plan_reference",
     "plan_traversal",
     "PlannedTraversal",
+    "PlannedApproach",
+    "plan_approach",
+    "JOINT_RATE_RAD_S",
     "theta_of_arc_length",
     "robot_for",
 ]
@@ -43,6 +46,8 @@ __all__ = [
 #: towards the middle of each joint's range, so that the computed-torque approach of the first
 #: 2 s has visible work to do without starting near a limit.
 INITIAL_JOINT_OFFSET_RAD = np.array([0.15, 0.10, 0.10, 0.15, 0.10, 0.10, 0.10])
+JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approach [rad/s]
+APPROACH_SAMPLE_S = 0.01  # sampling of the planned approach [s]
 REFERENCE_SAMPLES = 301  # samples of the planned null-space reference along ϑ
 
 
@@ -248,11 +253,86 @@ def robot_for(scenario: Scenario) -> RobotModel:
     return robot
 
 
-def build_setup(scenario: Scenario) -> WindingSetup:
-    """Prepare a run: robot, path, spool orientation, start and initial configurations."""
+@dataclass(frozen=True)
+class PlannedApproach:
+    """The motion before the traversal as planned: the TCP from the initial configuration to
+    the path start, with the spool axis, every ``APPROACH_SAMPLE_S``.
+
+    Attributes:
+        t: time from the start of the run [s], shape (K,), before ``motion.t_traversal_s``.
+        position: TCP position [m], shape (K, 3).
+        spool_axis: spool axis [-], shape (K, 3).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    spool_axis: np.ndarray
+
+
+def plan_approach(setup: WindingSetup) -> PlannedApproach:
+    """The approach of a run before its traversal, as the task drives it: the joint setpoint
+    filter (rate limit ``JOINT_RATE_RAD_S``) from q_init towards q_start until the path
+    following takes over at ``t_controller_on_s`` (the computed-torque controller, Eq. 4.30,
+    tracks it), then the path following pulls the TCP from there onto σ(0) and the spool axis
+    to B_d(0) until ``t_traversal_s`` (modelled as a straight line: the initial offset is 10 mm).
+
+    The rope is already there: the pre-flight's rope prediction starts from the anchor here,
+    not at the path start, so that a rope swept across a rod on the way to the start (a wrap
+    pushed the wrong way, measured: one turn short on a horizontal rod) is seen before the run.
+    """
+    sc, robot = setup.scenario, setup.robot
+    dt, mo = sc.sim.dt_s, sc.motion
+    f = SetpointFilter(robot.dof, dt, rate_limit=JOINT_RATE_RAD_S)
+    f.reset(np.asarray(setup.q_init, dtype=float))
+    every = max(1, round(APPROACH_SAMPLE_S / dt))
+    n_ct = round(mo.t_controller_on_s / dt)
+    q_samples, t = [], []
+    for k in range(n_ct):
+        q = f.step(setup.q_start)[0]
+        if k % every == 0:
+            q_samples.append(np.array(q))
+            t.append(k * dt)
+    poses = [robot.fk(q) for q in q_samples] or [robot.fk(setup.q_init)]
+    if not t:
+        t = [0.0]
+    P = np.array([T[:3, 3] for T in poses])
+    B = np.array([T[:3, 2] for T in poses])
+    t_hold = np.arange(mo.t_controller_on_s, mo.t_traversal_s, APPROACH_SAMPLE_S)
+    if t_hold.size:
+        s = ((t_hold - mo.t_controller_on_s) / max(mo.t_traversal_s - mo.t_controller_on_s,
+                                                   1e-9))[:, None]  # fmt: skip
+        P = np.vstack([P, (1.0 - s) * P[-1] + s * setup.curve(0.0)])
+        B0 = setup.traversal.spool.spool_axis_desired[0]
+        Bh = (1.0 - s) * B[-1] + s * B0
+        B = np.vstack([B, Bh / np.linalg.norm(Bh, axis=1, keepdims=True)])
+        t = np.concatenate([t, t_hold])
+    out = PlannedApproach(np.asarray(t, dtype=float), P, B)
+    for a in (out.t, out.position, out.spool_axis):
+        a.flags.writeable = False
+    return out
+
+
+def build_setup(
+    scenario: Scenario,
+    *,
+    curve: QuarticSpline | None = None,
+    traversal: PlannedTraversal | None = None,
+    reference: JointReference | None = None,
+) -> WindingSetup:
+    """Prepare a run: robot, path, spool orientation, start and initial configurations.
+
+    Args:
+        scenario: the scenario.
+        curve: the path, if already built (then the scenario's own path is not read).
+        traversal: the planned traversal of ``curve``, if already planned.
+        reference: the joint reference along ``curve``, if already planned.
+
+    Raises:
+        UnreachableError: the path (or its start pose) is out of the arm's reach.
+    """
     sc = scenario
     robot = robot_for(sc)
-    curve = build_path(sc)
+    curve = build_path(sc) if curve is None else curve
     spool = build_spool(sc, curve)
     pt = ParallelTransportFrame(curve)
     spool.reset(0.0)
@@ -263,8 +343,9 @@ def build_setup(scenario: Scenario) -> WindingSetup:
     T = np.eye(4)
     T[:3, :3] = spool_rotation(B_d0, sigma0)
     T[:3, 3] = p_start
-    traversal = plan_traversal(sc, curve)
-    reference = plan_reference(sc, robot, curve, traversal)
+    traversal = plan_traversal(sc, curve) if traversal is None else traversal
+    if reference is None:
+        reference = plan_reference(sc, robot, curve, traversal)
     psi = reference.psi
     q_start = np.array(robot.ik(T, psi, q_ref=reference(0.0)))
     q_start[6] = reference.q[0, 6]  # joint 7 turns about the spool axis: free (reference.py)

@@ -26,6 +26,7 @@ from ropewind.control.path_following import PathFollowingController
 from ropewind.control.setpoint_filter import SetpointFilter
 from ropewind.control.supervisor import SafeStop, SafetySupervisor, StopReason
 from ropewind.robot.interface import RobotState
+from ropewind.sim.setup import JOINT_RATE_RAD_S
 from ropewind.sim.states import Phase, RunStatus
 
 __all__ = [
@@ -71,7 +72,6 @@ SIGNALS: dict[str, int] = {
 _N_SCALARS = 13  # the leading width-1 signals above
 
 SETTLE_S = 1.5  # run this long after η₁ᵈ reached the path length [s]
-JOINT_RATE_RAD_S = 0.5  # rate limit of the joint setpoint filters of the approach [rad/s]
 TENSION_SETTLE_S = 0.05  # the tension check starts this long after the spool motor is on [s]
 TIME_MARGIN_S = 30.0  # a run that has not finished this long after its nominal end is stuck
 MAX_CATCH_UP_STEPS = 100  # at most this many missed robot periods are caught up at once

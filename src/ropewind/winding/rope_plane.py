@@ -18,13 +18,15 @@ supplies the missing constraint (derivation in ``docs/frames.md``, "Rope-plane o
    vanishes for a rod pointing at the robot. So the fallback is blended in:
    ``m_i = normalise(ρ (|B·r_i| r_i − |B·a| a) − (1 − ρ ‖B_p‖) a)``, ρ the length of the robot's
    radial direction normal to a: continuous in B and p, and −a for a rod pointing at the robot
-   (the thesis' "spool antiparallel to the rod", §4.5). A B more than 45° off the axis
-   (|B·r_i| > |B·a|) is first folded back about 45° (the components swap): it is the frame's
+   (the thesis' "spool antiparallel to the rod", §4.5). A B more than ``FOLD_DEG`` (20°) off
+   the axis is first folded back towards it (tilt β → FOLD + s(β − FOLD), s = −FOLD/(90° −
+   FOLD), blended C¹ over FOLD ± 5°, −a for B normal to the axis): it is the frame's
    history, not this rod's winding (the PT vector after a loop about another axis, the FS
-   binormal after a straight piece), and taken as it was it swung the prior with the loop angle
-   (``docs/frames.md``). Where the path hardly curves
-   (curvature κ < κ₀) the frame's B has no meaning (no osculating plane; the thesis keeps the
-   previous frame there) and counts by κ/κ₀ only: ``m_i ← normalise((κ/κ₀) m_i − (1 − κ/κ₀) a)``.
+   binormal after a straight piece), and taken as it was it swung the prior with the loop
+   angle (``docs/frames.md``). Where the path
+   hardly curves (curvature κ < κ₀) the frame's B has no meaning (no osculating plane; the
+   thesis keeps the previous frame there) and counts by κ/κ₀ only:
+   ``m_i ← normalise((κ/κ₀) m_i − (1 − κ/κ₀) a)``.
    The rods are blended by their distance d_i from the path point,
    ``w_i = exp(−(d_i − min d)/ℓ)``, ``B_t = normalise(Σ w_i m_i)``: B_t turns towards the
    next rod as the path approaches it (before the rope touches it; the thesis names a late turn
@@ -100,6 +102,18 @@ DEFAULT_BLEND_LENGTH_M = 0.05
 """ℓ of the rod blend [m]: a rod 3ℓ farther from the path point than the nearest weighs 5 %."""
 
 _TINY = 1e-9
+FOLD_DEG = 20.0
+"""A frame vector farther than this from a rod's axis is folded back (``prior_kernel``): its
+tilt β becomes f(β) = FOLD + s (β − FOLD), s = −FOLD/(90° − FOLD), so B normal to the axis
+gives −a, with a quadratic blend over FOLD ± 5° that keeps f C¹ (no jump of Ḃ_d) [deg]. A fold
+back about 45° still let the PT prior swing by up to 45° with the loop angle on a five-rod arc
+(B_d at 3 rad/s, the closed loop's self-motion drifted into joint 2's limit); at 20° every
+layout of ``benchmarks/planner_matrix.py`` passes with both frames, and the default run's
+figures move little (docs/frames.md)."""
+_FOLD_RAD = math.radians(FOLD_DEG)
+_FOLD_W = math.radians(5.0)  # half-width of the blend about FOLD_DEG
+_FOLD_TAN = math.tan(_FOLD_RAD - _FOLD_W)
+_FOLD_S = -_FOLD_RAD / (0.5 * math.pi - _FOLD_RAD)  # slope of the fold: f(90°) = 0
 
 
 ROPE_PLANE_HEAD = Layout(
@@ -230,15 +244,22 @@ def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compi
         ba = bx * ax + by * ay + bz * az
         nn = math.sqrt(br * br + ba * ba)
         abr, aba = abs(br), abs(ba)
-        if abr > aba:
-            # B nearer the loop plane than the rod's axis (more than 45° off it): folded back
-            # about 45° (tilt β -> 90° - β, i.e. the two components swap), so B normal to the
-            # axis gives -a. Such a B is the frame's history, not this rod's winding: the PT
-            # vector after a loop about another axis lies in this loop's plane, the FS binormal
-            # after a straight piece points anywhere; taken as it is, the prior swung with the
-            # loop angle by up to 80° (B_d at its rate bound, the wrist at 2.1 x its torque on
-            # the planned three-rod layout). Within 45° of the axis: the thesis' step.
-            abr, aba = aba, abr
+        if abr > _FOLD_TAN * aba:  # beyond FOLD - w
+            # B farther than FOLD_DEG from the rod's axis: folded back (tilt β -> FOLD + s (β -
+            # FOLD), C¹, -a for B normal to the axis; see FOLD_DEG). Such a B is the frame's
+            # history, not this rod's winding: the PT vector after a loop about another axis
+            # lies in or near this loop's plane, the FS binormal after a straight piece points
+            # anywhere. Taken as it was, the prior swung with the loop angle (planned three-rod
+            # layout, PT: B_d at its rate bound, wrist torque 2.1x its limit; folded about 45°
+            # still 3 rad/s on a five-rod arc and 17° of self-motion drift into joint 2's
+            # limit). Within FOLD_DEG of the axis: the thesis' step.
+            beta = math.atan2(abr, aba)
+            if beta >= _FOLD_RAD + _FOLD_W:
+                fold = _FOLD_RAD + _FOLD_S * (beta - _FOLD_RAD)
+            else:  # the quadratic blend of slope 1 into slope s over FOLD ± w: C¹
+                x = beta - _FOLD_RAD + _FOLD_W
+                fold = beta - (1.0 - _FOLD_S) * x * x / (4.0 * _FOLD_W)
+            abr, aba = nn * math.sin(fold), nn * math.cos(fold)
         br = rho * abr
         ba = rho * aba + (1.0 - rho * nn)
         mx = br * rx - ba * ax
