@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError, UnreachableError
+from ropewind.robot.ik_path import follow_branch, ik_params, path_bases, start_branches
 from ropewind.winding.spool import spool_rotation
 
 __all__ = ["JointReference", "plan_joint_reference", "follow_poses"]
@@ -96,31 +97,10 @@ def _poses(curve, thetas, B_d):
     return T
 
 
-def _rot_about_axis(T: np.ndarray, gamma: float) -> np.ndarray:
-    """T with its rotation turned by γ about its own z axis (the spool axis): q7 shifts by γ."""
-    c, s = math.cos(gamma), math.sin(gamma)
-    out = T.copy()
-    out[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return out
-
-
-def _follow(robot, Ts, psi, q0, gamma0, q7c):
-    """IK along the samples from q0, continuous in the branch, steering the rotation about the
-    spool axis so that q7 stays near q7c. Returns the (M, 7) plan or the failing sample index."""
-    M = Ts.shape[0]
-    qs = np.empty((M, 7))
-    qs[0] = q0
-    gamma = gamma0
-    for k in range(1, M):
-        gamma += q7c - qs[k - 1, 6]  # q7 shifts by exactly the added rotation about z7
-        try:
-            qs[k] = robot.ik(_rot_about_axis(Ts[k], gamma), psi, q_ref=qs[k - 1], search_psi=False)
-        except UnreachableError:
-            return k
-        # Branch continuity: a jump means the closest feasible branch changed.
-        if np.max(np.abs(qs[k, :6] - qs[k - 1, :6])) > BRANCH_JUMP_RAD:
-            return k
-    return qs
+def _kernel_inputs(robot, Ts: np.ndarray, psis: np.ndarray):
+    """The IK constants and the base solutions of every pose at every arm angle."""
+    prm = ik_params(robot.analytic_ik)
+    return (prm, *path_bases(Ts, psis, prm))
 
 
 def follow_poses(robot, Ts: np.ndarray, psi: float, q0: np.ndarray) -> np.ndarray:
@@ -128,17 +108,45 @@ def follow_poses(robot, Ts: np.ndarray, psi: float, q0: np.ndarray) -> np.ndarra
     continuous in the IK branch (the planner's tracking, with joint 7 steered to stay at
     q0[6]: the rotation about the spool axis is free).
 
+    At each sample the scalar IK's choice (``robot.ik(T_k Rz(γ_k), psi, q_ref=q[k-1],
+    search_psi=False)``), compiled (``ropewind.robot.ik_path``).
+
     Raises:
+        InvalidInputError: Ts not poses of shape (M, 4, 4), psi not finite, q0 not (7,).
         UnreachableError: a pose is unreachable at psi, or the branch would change (a joint
             jumps by more than ``BRANCH_JUMP_RAD``), with the sample index.
     """
-    out = _follow(robot, Ts, psi, np.asarray(q0, float), 0.0, float(q0[6]))
-    if isinstance(out, int):
-        p = Ts[out, :3, 3]
+    Ts = _checked_poses(Ts)
+    psi = float(psi)
+    q0 = np.asarray(q0, dtype=float)
+    if q0.shape != (7,) or not np.isfinite(q0).all() or not math.isfinite(psi):
+        raise InvalidInputError(f"q0 must be finite of shape (7,) and psi finite, got {q0.shape}")
+    prm, base, aux, code = _kernel_inputs(robot, Ts, np.array([psi]))
+    qs = np.empty((Ts.shape[0], 7))
+    k = follow_branch(Ts, base[0], aux[0], code[0], prm, q0, 0.0, q0[6], BRANCH_JUMP_RAD, qs)
+    if k < Ts.shape[0]:
         raise UnreachableError(
-            f"no continuous IK branch at the arm angle {psi:.3f} rad", position=p, point_index=out
+            f"no continuous IK branch at the arm angle {psi:.3f} rad",
+            position=Ts[k, :3, 3],
+            point_index=k,
         )
-    return out
+    return qs
+
+
+def _checked_poses(Ts: object) -> np.ndarray:
+    """Ts as a C-contiguous float64 (M, 4, 4) array of homogeneous transforms (the scalar IK's
+    checks: |R^T R - I| <= 1e-6, det R > 0, last row [0, 0, 0, 1])."""
+    T = np.ascontiguousarray(Ts, dtype=float)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or T.shape[0] < 1:
+        raise InvalidInputError(f"Ts must have shape (M, 4, 4), got {T.shape}")
+    R = T[:, :3, :3]
+    err = np.abs(np.matmul(np.swapaxes(R, 1, 2), R) - np.eye(3)).max(axis=(1, 2))
+    bad = ~np.isfinite(T).all(axis=(1, 2)) | (err > 1e-6) | (np.linalg.det(R) < 0.0)
+    bad |= np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(axis=1) > 1e-9
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InvalidInputError(f"pose {k} of Ts is not a homogeneous transform (4, 4)")
+    return T
 
 
 def plan_joint_reference(
@@ -199,33 +207,37 @@ def plan_joint_reference(
     span = robot.q_max - robot.q_min
     best: JointReference | None = None
     farthest = (-1, None)
-    for psi in psis:
+    prm, base, aux, code = _kernel_inputs(robot, Ts, np.asarray(psis, dtype=float))
+    qs = np.empty((M, 7))
+    for i, psi in enumerate(psis):
+        if code[i, 0] != 0:  # the start is out of reach or singular at every rotation
+            continue
         for gamma0 in (0.0, 0.5 * math.pi, math.pi, -0.5 * math.pi):
-            try:
-                starts = robot.ik_all(_rot_about_axis(Ts[0], gamma0), float(psi))
-            except UnreachableError:
-                continue
+            starts = start_branches(Ts[0], gamma0, base[i, 0], aux[i, 0], prm)
             if len(starts) == 0:
                 continue
-            for q0 in np.atleast_2d(starts):
-                qs = _follow(robot, Ts, float(psi), q0, gamma0, q7c)
-                if isinstance(qs, int):  # failed at that sample
-                    if qs > farthest[0]:
-                        farthest = (qs, Ts[qs])
+            for q0 in starts:
+                k = follow_branch(
+                    Ts, base[i], aux[i], code[i], prm, q0, gamma0, q7c, BRANCH_JUMP_RAD, qs
+                )
+                if k < M:  # failed at that sample
+                    if k > farthest[0]:
+                        farthest = (k, Ts[k])
                     continue
-                qs[:, 6] = q7c
-                margin = np.minimum(qs - robot.q_min, robot.q_max - qs)[:, :6]
+                q = qs.copy()
+                q[:, 6] = q7c
+                margin = np.minimum(q - robot.q_min, robot.q_max - q)[:, :6]
                 score = float(np.min(margin / span[:6]))
-                if np.min(np.abs(qs[:, 5])) < WRIST_SINGULAR_RAD:
+                if np.min(np.abs(q[:, 5])) < WRIST_SINGULAR_RAD:
                     score -= 1.0
-                if np.min(np.abs(qs[:, 3])) < ELBOW_SINGULAR_RAD:
+                if np.min(np.abs(q[:, 3])) < ELBOW_SINGULAR_RAD:
                     score -= 1.0
                 if speed_limit is not None and np.any(
-                    np.abs(np.diff(qs[:, :6], axis=0)) > speed_limit
+                    np.abs(np.diff(q[:, :6], axis=0)) > speed_limit
                 ):
                     score -= 1.0
                 if best is None or score > best.score:
-                    best = JointReference(thetas, qs, float(psi), float(np.min(margin)), score)
+                    best = JointReference(thetas, q, float(psi), float(np.min(margin)), score)
             break  # the first rotation about the axis with solutions: the others only move q7
     if best is None:
         k, T = farthest

@@ -450,6 +450,12 @@ class RobotModel:
         """
         return self._ik.ik_all(T_base_tcp, psi)
 
+    @property
+    def analytic_ik(self) -> AnalyticIK:
+        """The analytic IK of this arm (its lengths, limits, tool offset and base height), for
+        the compiled path kernels of ``ropewind.robot.ik_path``."""
+        return self._ik
+
     @functools.wraps(AnalyticIK.ik_batch)  # the same signature and docstring, stated once
     def ik_batch(self, *args, **kwargs) -> tuple[np.ndarray, np.ndarray]:
         return self._ik.ik_batch(*args, **kwargs)
