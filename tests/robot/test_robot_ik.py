@@ -215,3 +215,57 @@ def test_singular_configurations_reproduce_pose(q: list[float]) -> None:
     for s in [robot.ik(T, psi), *robot.ik_all(T, psi)]:
         assert_pose_close(robot.fk(s), T, TOL_POS, TOL_ROT)
         assert _within_limits(robot, s)
+
+
+# ---------------------------------------------------------------------------------------------
+# The compiled IK along a path (ropewind.robot.ik_path): the scalar IK's operations, in order.
+
+
+def test_ik_path_constants_are_the_scalar_ik_constants():
+    from ropewind.robot import ik as ik_mod
+    from ropewind.robot import ik_path
+
+    assert ik_path.EPS_SIN == ik_mod._EPS_SIN
+    assert ik_path.EPS_AXIS == ik_mod._EPS_AXIS
+    assert ik_path.TOL_REACH == ik_mod._TOL_REACH
+    assert ik_path.TOL_LIMIT == ik_mod._TOL_LIMIT
+
+
+def test_ik_path_hypot_is_pythons():
+    """The port of CPython's math.hypot: bit for bit on 3.10 / 3.11 (whose algorithm it is),
+    within one ulp elsewhere (libm's hypot differs in the last bit in ~0.5 % of the cases)."""
+    import sys
+
+    from ropewind.robot.ik_path import _hypot
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=20000) * 10.0 ** rng.uniform(-12, 2, 20000)
+    y = rng.normal(size=20000)
+    got = np.array([_hypot(a, b) for a, b in zip(x, y)])
+    want = np.array([math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist())])
+    if sys.version_info[:2] in ((3, 10), (3, 11)):
+        np.testing.assert_array_equal(got, want)
+    else:  # pragma: no cover - other interpreters
+        np.testing.assert_array_max_ulp(got, want, maxulp=1)
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_ik_path_base_solutions_equal_the_scalar_ik(name):
+    """path_bases against AnalyticIK._base: the same failures, the same angles (bit for bit on
+    this platform; 1e-12 rad asserted)."""
+    from ropewind.robot.ik_path import ik_params, path_bases
+
+    robot = ROBOTS[name]
+    ik = robot.analytic_ik
+    rng = np.random.default_rng(11)
+    qs = rng.uniform(robot.q_min, robot.q_max, size=(300, 7))
+    Ts = np.array([robot.fk(q) for q in qs])
+    Ts[::37, :3, 3] *= 3.0  # some beyond reach
+    psis = rng.uniform(-math.pi, math.pi, 5)
+    base, aux, code = path_bases(Ts, psis, ik_params(ik))
+    for i, psi in enumerate(psis):
+        for k, T in enumerate(Ts):
+            q, _ = ik._base(*ik._wrist(T), float(psi))
+            assert (q is None) == (code[i, k] != 0)
+            if q is not None:
+                np.testing.assert_allclose(base[i, k], q, rtol=0.0, atol=1e-12)
