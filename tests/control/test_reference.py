@@ -381,3 +381,28 @@ def test_same_plan_on_the_default_path_with_other_spool_axes(default_path_inputs
     from ropewind.robot import robot_model
 
     _assert_same_plan(robot_model("iiwa14"), curve, B_d, sample_times=times)
+
+
+@pytest.mark.parametrize(
+    ("dt", "v_max", "pole", "target"),
+    [(1e-3, 0.07, -5.0, 0.9), (1e-3, 0.2, -20.0, 0.05), (2e-3, float("inf"), -3.0, 0.4)],
+)
+def test_setpoint_approach_is_the_filter_stepped(dt, v_max, pole, target):
+    """control.setpoint_run.approach (the planned traversal's η₁ᵈ(t), sim.setup.plan_traversal)
+    against SetpointFilter.reset(0) and step_scalar(target) until within 1 µm: bit for bit."""
+    from ropewind.control.setpoint_filter import SetpointFilter
+    from ropewind.control.setpoint_run import approach
+
+    f = SetpointFilter(1, dt, rate_limit=v_max, pole=pole)
+    n_max = 200000
+    f.reset(np.array([0.0]))
+    want = [0.0]
+    for _ in range(n_max):
+        y = f.step_scalar(target)[0]
+        want.append(min(y, target))
+        if target - y < 1e-6:
+            break
+    got = approach(SetpointFilter(1, dt, rate_limit=v_max, pole=pole), target, n_max, 1e-6)
+    np.testing.assert_array_equal(got, np.array(want))
+    short = approach(f, target, 10, 1e-6)  # capped at n_max steps
+    np.testing.assert_array_equal(short, np.array(want[:11]))

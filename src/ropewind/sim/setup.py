@@ -16,6 +16,7 @@ import numpy as np
 
 from ropewind.control.reference import JointReference, plan_joint_reference
 from ropewind.control.setpoint_filter import SetpointFilter
+from ropewind.control.setpoint_run import approach
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames import ParallelTransportFrame
 from ropewind.path import QuarticSpline
@@ -146,16 +147,10 @@ def plan_traversal(scenario: Scenario, curve: QuarticSpline) -> PlannedTraversal
     f = SetpointFilter(
         1, dt, rate_limit=sc.motion.v_max_m_s, pole=sc.controller.setpoint_filter_pole
     )
-    f.reset(np.array([0.0]))
     L = curve.length
-    eta = [0.0]
     n_max = math.ceil((sc.motion.traversal_time_s(L) + 60.0) / dt)
-    for _ in range(n_max):
-        y = f.step_scalar(L)[0]
-        eta.append(min(y, L))
-        if L - y < 1e-6:
-            break
-    eta1 = np.array(eta)
+    # f.reset(0), then f.step_scalar(L) until within 1 µm, in one compiled call
+    eta1 = approach(f, L, n_max, 1e-6)
     theta = np.maximum.accumulate(theta_of_arc_length(curve, eta1))
     theta[-1] = 1.0
     spool = build_spool(sc, curve).run(theta)
