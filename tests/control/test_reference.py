@@ -406,3 +406,21 @@ def test_setpoint_approach_is_the_filter_stepped(dt, v_max, pole, target):
     np.testing.assert_array_equal(got, np.array(want))
     short = approach(f, target, 10, 1e-6)  # capped at n_max steps
     np.testing.assert_array_equal(short, np.array(want[:11]))
+
+
+def test_poses_are_spool_rotation_of_each_sample():
+    """The planner's poses (compiled) against winding.spool.spool_rotation sample by sample,
+    bit for bit, B_d along κ (the fallback to r) included; spool_rotation's own error."""
+    from ropewind.control.reference import _poses
+    from ropewind.exceptions import InvalidInputError
+
+    curve = QuarticSpline(np.array([[0.5, -0.2, 0.1], [0.6, 0.1, 0.0], [0.4, 0.3, -0.1]]))
+    th = np.linspace(0.0, 1.0, 201)
+    rng = np.random.default_rng(4)
+    B = rng.normal(size=(th.size, 3)) * rng.uniform(0.1, 3.0, (th.size, 1))
+    P = curve(th)
+    B[::7] = 2.0 * np.c_[-P[::7, 1], P[::7, 0], np.zeros(P[::7].shape[0])]  # along κ
+    np.testing.assert_array_equal(_poses(curve, th, B), _old_poses(curve, th, B))
+    B[50] = 0.0
+    with pytest.raises(InvalidInputError, match="B_d must be a nonzero direction"):
+        _poses(curve, th, B)

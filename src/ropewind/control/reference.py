@@ -24,10 +24,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError, UnreachableError
 from ropewind.robot.ik_path import follow_branch, ik_params, path_bases, start_branches
-from ropewind.winding.spool import spool_rotation
+from ropewind.winding.spool import P_AXIS_TOL, spool_rotation
+from ropewind.winding.spool_kernels import radial_kernel
 
 __all__ = ["JointReference", "plan_joint_reference", "follow_poses"]
 
@@ -87,13 +89,54 @@ class JointReference:
         return q
 
 
+@njit(cache=True, nogil=True)
+def _spool_rotations_kernel(B_d, P, T):  # pragma: no cover - compiled
+    """T[k] = [spool_rotation(B_d[k], P[k]), P[k]; 0 0 0 1] (winding.spool, Eq. 4.19
+    generalised), its operations in its order; returns the first sample it refuses (B_d zero
+    or not finite, P not finite or on the z axis), or -1."""
+    for k in range(B_d.shape[0]):
+        bx, by, bz = B_d[k, 0], B_d[k, 1], B_d[k, 2]
+        px, py, pz = P[k, 0], P[k, 1], P[k, 2]
+        if not (np.isfinite(bx) and np.isfinite(by) and np.isfinite(bz)):
+            return k
+        if not (np.isfinite(px) and np.isfinite(py) and np.isfinite(pz)):
+            return k
+        n = math.sqrt(bx * bx + by * by + bz * bz)
+        if n < 1e-12:
+            return k
+        d0, d1, d2 = bx / n, by / n, bz / n
+        rho, rx, ry = radial_kernel(px, py)
+        if not rho >= P_AXIS_TOL:
+            return k
+        x0, x1, x2 = -ry, rx, 0.0  # Eq. (4.15)
+        c = x0 * d0 + x1 * d1 + x2 * d2
+        x0, x1, x2 = x0 - c * d0, x1 - c * d1, x2 - c * d2
+        n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        if n < 1e-6:
+            x0, x1, x2 = rx, ry, 0.0
+            c = x0 * d0 + x1 * d1 + x2 * d2
+            x0, x1, x2 = x0 - c * d0, x1 - c * d1, x2 - c * d2
+            n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        x0, x1, x2 = x0 / n, x1 / n, x2 / n
+        T[k, 0, 0], T[k, 1, 0], T[k, 2, 0] = x0, x1, x2
+        T[k, 0, 1] = d1 * x2 - d2 * x1  # B_d x x
+        T[k, 1, 1] = d2 * x0 - d0 * x2
+        T[k, 2, 1] = d0 * x1 - d1 * x0
+        T[k, 0, 2], T[k, 1, 2], T[k, 2, 2] = d0, d1, d2
+        T[k, 0, 3], T[k, 1, 3], T[k, 2, 3] = px, py, pz
+        T[k, 3, 0], T[k, 3, 1], T[k, 3, 2], T[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
+    return -1
+
+
 def _poses(curve, thetas, B_d):
-    P = curve(thetas)
+    """The desired poses [R_d(ϑ_k), σ(ϑ_k)] (Eq. 4.19 generalised: ``spool_rotation``)."""
+    P = np.ascontiguousarray(curve(thetas), dtype=float)
+    B = np.ascontiguousarray(B_d, dtype=float)
     T = np.zeros((thetas.size, 4, 4))
-    for k in range(thetas.size):
-        T[k, :3, :3] = spool_rotation(B_d[k], P[k])  # Eq. (4.19)
-        T[k, :3, 3] = P[k]
-    T[:, 3, 3] = 1.0
+    k = _spool_rotations_kernel(B, P, T)
+    if k >= 0:  # spool_rotation's own error for that sample
+        spool_rotation(B[k], P[k])
+        raise InvalidInputError(f"no spool rotation for sample {k}")  # pragma: no cover
     return T
 
 
