@@ -25,13 +25,13 @@ from ropewind.control.reference import (
     BRANCH_JUMP_RAD,
     ELBOW_SINGULAR_RAD,
     WRIST_SINGULAR_RAD,
-    _poses,
     plan_joint_reference,
 )
 from ropewind.exceptions import UnreachableError
 from ropewind.robot import lwr4
 from ropewind.sim.scenario import default_scenario
 from ropewind.sim.setup import REFERENCE_SAMPLES, build_path, plan_traversal, robot_for
+from ropewind.winding.spool import spool_rotation
 
 
 def reference_us() -> float:
@@ -52,6 +52,16 @@ def _rot(T, gamma):
     out = T.copy()
     out[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return out
+
+
+def _poses(curve, thetas, B_d):
+    P = curve(thetas)
+    T = np.zeros((thetas.size, 4, 4))
+    for k in range(thetas.size):
+        T[k, :3, :3] = spool_rotation(B_d[k], P[k])
+        T[k, :3, 3] = P[k]
+    T[:, 3, 3] = 1.0
+    return T
 
 
 def scalar_plan(robot, curve, B_d, sample_times, ratio):
