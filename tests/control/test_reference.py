@@ -424,3 +424,7 @@ def test_poses_are_spool_rotation_of_each_sample():
     B[50] = 0.0
     with pytest.raises(InvalidInputError, match="B_d must be a nonzero direction"):
         _poses(curve, th, B)
+    from ropewind.control.reference import desired_poses
+
+    with pytest.raises(InvalidInputError, match="shape"):
+        desired_poses(P, B[:5])

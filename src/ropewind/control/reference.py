@@ -16,6 +16,14 @@ Joint 7 rotates about z7, which is the spool axis, and the TCP lies on it: q7 ch
 the TCP position nor the spool axis. It is the free rotation about the spool axis of the thesis'
 argument after (4.19), so the reference holds it constant (at ``q7``, by default the middle of
 its range) instead of following the arbitrary first column κ of R_d.
+
+Speed: each (ψ, branch) is followed with the compiled kernels of ``ropewind.robot.ik_path``
+(the scalar ``robot.ik`` of every sample, its operations in its order; the base solution of
+each sample solved once per ψ, since the steered rotation about the spool axis moves only q7)
+and the poses are made by one compiled call (:func:`desired_poses`): on the default path
+(301 samples, 36 arm angles) ~15 ms instead of ~1.9 s, the same plan bit for bit
+(benchmarks/bench_reference.py; tests/control/test_reference.py keeps the scalar algorithm and
+compares them).
 """
 
 from __future__ import annotations
@@ -31,7 +39,7 @@ from ropewind.robot.ik_path import follow_branch, ik_params, path_bases, start_b
 from ropewind.winding.spool import P_AXIS_TOL, spool_rotation
 from ropewind.winding.spool_kernels import radial_kernel
 
-__all__ = ["JointReference", "plan_joint_reference", "follow_poses"]
+__all__ = ["JointReference", "plan_joint_reference", "follow_poses", "desired_poses"]
 
 WRIST_SINGULAR_RAD = math.radians(10.0)  # |q6| below this counts as near the wrist singularity
 ELBOW_SINGULAR_RAD = math.radians(10.0)  # |q4| below this: arm nearly stretched
@@ -128,16 +136,38 @@ def _spool_rotations_kernel(B_d, P, T):  # pragma: no cover - compiled
     return -1
 
 
-def _poses(curve, thetas, B_d):
-    """The desired poses [R_d(ϑ_k), σ(ϑ_k)] (Eq. 4.19 generalised: ``spool_rotation``)."""
-    P = np.ascontiguousarray(curve(thetas), dtype=float)
-    B = np.ascontiguousarray(B_d, dtype=float)
-    T = np.zeros((thetas.size, 4, 4))
+def desired_poses(positions: np.ndarray, spool_axes: np.ndarray) -> np.ndarray:
+    """The poses [R, p] with R = ``winding.spool.spool_rotation(B_d, p)`` (Eq. 4.19
+    generalised) for every sample, compiled: bit for bit the same as calling it per sample.
+
+    Args:
+        positions: TCP positions p [m], shape (M, 3), not on the base z axis.
+        spool_axes: spool axes B_d, shape (M, 3), nonzero (normalised here).
+
+    Returns:
+        T_base_tcp, shape (M, 4, 4).
+
+    Raises:
+        InvalidInputError: the shapes differ from (M, 3); for a sample ``spool_rotation``
+            refuses, its own error.
+    """
+    P = np.ascontiguousarray(positions, dtype=float)
+    B = np.ascontiguousarray(spool_axes, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or B.shape != P.shape:
+        raise InvalidInputError(
+            f"positions and spool_axes must both have shape (M, 3), got {P.shape}, {B.shape}"
+        )
+    T = np.zeros((P.shape[0], 4, 4))
     k = _spool_rotations_kernel(B, P, T)
     if k >= 0:  # spool_rotation's own error for that sample
         spool_rotation(B[k], P[k])
         raise InvalidInputError(f"no spool rotation for sample {k}")  # pragma: no cover
     return T
+
+
+def _poses(curve, thetas, B_d):
+    """The desired poses [R_d(ϑ_k), σ(ϑ_k)] of the samples (Eq. 4.19)."""
+    return desired_poses(curve(thetas), B_d)
 
 
 def _kernel_inputs(robot, Ts: np.ndarray, psis: np.ndarray):
