@@ -241,8 +241,8 @@ def test_ik_path_hypot_is_pythons():
     rng = np.random.default_rng(5)
     x = rng.normal(size=20000) * 10.0 ** rng.uniform(-12, 2, 20000)
     y = rng.normal(size=20000)
-    got = np.array([_hypot(a, b) for a, b in zip(x, y)])
-    want = np.array([math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist())])
+    got = np.array([_hypot(a, b) for a, b in zip(x, y, strict=True)])
+    want = np.array([math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist(), strict=True)])
     if sys.version_info[:2] in ((3, 10), (3, 11)):
         np.testing.assert_array_equal(got, want)
     else:  # pragma: no cover - other interpreters
