@@ -16,6 +16,14 @@ Joint 7 rotates about z7, which is the spool axis, and the TCP lies on it: q7 ch
 the TCP position nor the spool axis. It is the free rotation about the spool axis of the thesis'
 argument after (4.19), so the reference holds it constant (at ``q7``, by default the middle of
 its range) instead of following the arbitrary first column κ of R_d.
+
+Speed: each (ψ, branch) is followed with the compiled kernels of ``ropewind.robot.ik_path``
+(the scalar ``robot.ik`` of every sample, its operations in its order; the base solution of
+each sample solved once per ψ, since the steered rotation about the spool axis moves only q7)
+and the poses are made by one compiled call (:func:`desired_poses`): on the default path
+(301 samples, 36 arm angles) ~15 ms instead of ~1.9 s, the same plan bit for bit
+(benchmarks/bench_reference.py; tests/control/test_reference.py keeps the scalar algorithm and
+compares them).
 """
 
 from __future__ import annotations
@@ -24,11 +32,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError, UnreachableError
-from ropewind.winding.spool import spool_rotation
+from ropewind.robot.ik_path import follow_branch, ik_params, path_bases, start_branches
+from ropewind.winding.spool import P_AXIS_TOL, spool_rotation
+from ropewind.winding.spool_kernels import radial_kernel
 
-__all__ = ["JointReference", "plan_joint_reference", "follow_poses"]
+__all__ = ["JointReference", "plan_joint_reference", "follow_poses", "desired_poses"]
 
 WRIST_SINGULAR_RAD = math.radians(10.0)  # |q6| below this counts as near the wrist singularity
 ELBOW_SINGULAR_RAD = math.radians(10.0)  # |q4| below this: arm nearly stretched
@@ -86,41 +97,83 @@ class JointReference:
         return q
 
 
-def _poses(curve, thetas, B_d):
-    P = curve(thetas)
-    T = np.zeros((thetas.size, 4, 4))
-    for k in range(thetas.size):
-        T[k, :3, :3] = spool_rotation(B_d[k], P[k])  # Eq. (4.19)
-        T[k, :3, 3] = P[k]
-    T[:, 3, 3] = 1.0
+@njit(cache=True, nogil=True)
+def _spool_rotations_kernel(B_d, P, T):  # pragma: no cover - compiled
+    """T[k] = [spool_rotation(B_d[k], P[k]), P[k]; 0 0 0 1] (winding.spool, Eq. 4.19
+    generalised), its operations in its order; returns the first sample it refuses (B_d zero
+    or not finite, P not finite or on the z axis), or -1."""
+    for k in range(B_d.shape[0]):
+        bx, by, bz = B_d[k, 0], B_d[k, 1], B_d[k, 2]
+        px, py, pz = P[k, 0], P[k, 1], P[k, 2]
+        if not (np.isfinite(bx) and np.isfinite(by) and np.isfinite(bz)):
+            return k
+        if not (np.isfinite(px) and np.isfinite(py) and np.isfinite(pz)):
+            return k
+        n = math.sqrt(bx * bx + by * by + bz * bz)
+        if n < 1e-12:
+            return k
+        d0, d1, d2 = bx / n, by / n, bz / n
+        rho, rx, ry = radial_kernel(px, py)
+        if not rho >= P_AXIS_TOL:
+            return k
+        x0, x1, x2 = -ry, rx, 0.0  # Eq. (4.15)
+        c = x0 * d0 + x1 * d1 + x2 * d2
+        x0, x1, x2 = x0 - c * d0, x1 - c * d1, x2 - c * d2
+        n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        if n < 1e-6:
+            x0, x1, x2 = rx, ry, 0.0
+            c = x0 * d0 + x1 * d1 + x2 * d2
+            x0, x1, x2 = x0 - c * d0, x1 - c * d1, x2 - c * d2
+            n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        x0, x1, x2 = x0 / n, x1 / n, x2 / n
+        T[k, 0, 0], T[k, 1, 0], T[k, 2, 0] = x0, x1, x2
+        T[k, 0, 1] = d1 * x2 - d2 * x1  # B_d x x
+        T[k, 1, 1] = d2 * x0 - d0 * x2
+        T[k, 2, 1] = d0 * x1 - d1 * x0
+        T[k, 0, 2], T[k, 1, 2], T[k, 2, 2] = d0, d1, d2
+        T[k, 0, 3], T[k, 1, 3], T[k, 2, 3] = px, py, pz
+        T[k, 3, 0], T[k, 3, 1], T[k, 3, 2], T[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
+    return -1
+
+
+def desired_poses(positions: np.ndarray, spool_axes: np.ndarray) -> np.ndarray:
+    """The poses [R, p] with R = ``winding.spool.spool_rotation(B_d, p)`` (Eq. 4.19
+    generalised) for every sample, compiled: bit for bit the same as calling it per sample.
+
+    Args:
+        positions: TCP positions p [m], shape (M, 3), not on the base z axis.
+        spool_axes: spool axes B_d, shape (M, 3), nonzero (normalised here).
+
+    Returns:
+        T_base_tcp, shape (M, 4, 4).
+
+    Raises:
+        InvalidInputError: the shapes differ from (M, 3); for a sample ``spool_rotation``
+            refuses, its own error.
+    """
+    P = np.ascontiguousarray(positions, dtype=float)
+    B = np.ascontiguousarray(spool_axes, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or B.shape != P.shape:
+        raise InvalidInputError(
+            f"positions and spool_axes must both have shape (M, 3), got {P.shape}, {B.shape}"
+        )
+    T = np.zeros((P.shape[0], 4, 4))
+    k = _spool_rotations_kernel(B, P, T)
+    if k >= 0:  # spool_rotation's own error for that sample
+        spool_rotation(B[k], P[k])
+        raise InvalidInputError(f"no spool rotation for sample {k}")  # pragma: no cover
     return T
 
 
-def _rot_about_axis(T: np.ndarray, gamma: float) -> np.ndarray:
-    """T with its rotation turned by γ about its own z axis (the spool axis): q7 shifts by γ."""
-    c, s = math.cos(gamma), math.sin(gamma)
-    out = T.copy()
-    out[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return out
+def _poses(curve, thetas, B_d):
+    """The desired poses [R_d(ϑ_k), σ(ϑ_k)] of the samples (Eq. 4.19)."""
+    return desired_poses(curve(thetas), B_d)
 
 
-def _follow(robot, Ts, psi, q0, gamma0, q7c):
-    """IK along the samples from q0, continuous in the branch, steering the rotation about the
-    spool axis so that q7 stays near q7c. Returns the (M, 7) plan or the failing sample index."""
-    M = Ts.shape[0]
-    qs = np.empty((M, 7))
-    qs[0] = q0
-    gamma = gamma0
-    for k in range(1, M):
-        gamma += q7c - qs[k - 1, 6]  # q7 shifts by exactly the added rotation about z7
-        try:
-            qs[k] = robot.ik(_rot_about_axis(Ts[k], gamma), psi, q_ref=qs[k - 1], search_psi=False)
-        except UnreachableError:
-            return k
-        # Branch continuity: a jump means the closest feasible branch changed.
-        if np.max(np.abs(qs[k, :6] - qs[k - 1, :6])) > BRANCH_JUMP_RAD:
-            return k
-    return qs
+def _kernel_inputs(robot, Ts: np.ndarray, psis: np.ndarray):
+    """The IK constants and the base solutions of every pose at every arm angle."""
+    prm = ik_params(robot.analytic_ik)
+    return (prm, *path_bases(Ts, psis, prm))
 
 
 def follow_poses(robot, Ts: np.ndarray, psi: float, q0: np.ndarray) -> np.ndarray:
@@ -128,17 +181,45 @@ def follow_poses(robot, Ts: np.ndarray, psi: float, q0: np.ndarray) -> np.ndarra
     continuous in the IK branch (the planner's tracking, with joint 7 steered to stay at
     q0[6]: the rotation about the spool axis is free).
 
+    At each sample the scalar IK's choice (``robot.ik(T_k Rz(γ_k), psi, q_ref=q[k-1],
+    search_psi=False)``), compiled (``ropewind.robot.ik_path``).
+
     Raises:
+        InvalidInputError: Ts not poses of shape (M, 4, 4), psi not finite, q0 not (7,).
         UnreachableError: a pose is unreachable at psi, or the branch would change (a joint
             jumps by more than ``BRANCH_JUMP_RAD``), with the sample index.
     """
-    out = _follow(robot, Ts, psi, np.asarray(q0, float), 0.0, float(q0[6]))
-    if isinstance(out, int):
-        p = Ts[out, :3, 3]
+    Ts = _checked_poses(Ts)
+    psi = float(psi)
+    q0 = np.asarray(q0, dtype=float)
+    if q0.shape != (7,) or not np.isfinite(q0).all() or not math.isfinite(psi):
+        raise InvalidInputError(f"q0 must be finite of shape (7,) and psi finite, got {q0.shape}")
+    prm, base, aux, code = _kernel_inputs(robot, Ts, np.array([psi]))
+    qs = np.empty((Ts.shape[0], 7))
+    k = follow_branch(Ts, base[0], aux[0], code[0], prm, q0, 0.0, q0[6], BRANCH_JUMP_RAD, qs)
+    if k < Ts.shape[0]:
         raise UnreachableError(
-            f"no continuous IK branch at the arm angle {psi:.3f} rad", position=p, point_index=out
+            f"no continuous IK branch at the arm angle {psi:.3f} rad",
+            position=Ts[k, :3, 3],
+            point_index=k,
         )
-    return out
+    return qs
+
+
+def _checked_poses(Ts: object) -> np.ndarray:
+    """Ts as a C-contiguous float64 (M, 4, 4) array of homogeneous transforms (the scalar IK's
+    checks: |R^T R - I| <= 1e-6, det R > 0, last row [0, 0, 0, 1])."""
+    T = np.ascontiguousarray(Ts, dtype=float)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or T.shape[0] < 1:
+        raise InvalidInputError(f"Ts must have shape (M, 4, 4), got {T.shape}")
+    R = T[:, :3, :3]
+    err = np.abs(np.matmul(np.swapaxes(R, 1, 2), R) - np.eye(3)).max(axis=(1, 2))
+    bad = ~np.isfinite(T).all(axis=(1, 2)) | (err > 1e-6) | (np.linalg.det(R) < 0.0)
+    bad |= np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(axis=1) > 1e-9
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InvalidInputError(f"pose {k} of Ts is not a homogeneous transform (4, 4)")
+    return T
 
 
 def plan_joint_reference(
@@ -199,33 +280,37 @@ def plan_joint_reference(
     span = robot.q_max - robot.q_min
     best: JointReference | None = None
     farthest = (-1, None)
-    for psi in psis:
+    prm, base, aux, code = _kernel_inputs(robot, Ts, np.asarray(psis, dtype=float))
+    qs = np.empty((M, 7))
+    for i, psi in enumerate(psis):
+        if code[i, 0] != 0:  # the start is out of reach or singular at every rotation
+            continue
         for gamma0 in (0.0, 0.5 * math.pi, math.pi, -0.5 * math.pi):
-            try:
-                starts = robot.ik_all(_rot_about_axis(Ts[0], gamma0), float(psi))
-            except UnreachableError:
-                continue
+            starts = start_branches(Ts[0], gamma0, base[i, 0], aux[i, 0], prm)
             if len(starts) == 0:
                 continue
-            for q0 in np.atleast_2d(starts):
-                qs = _follow(robot, Ts, float(psi), q0, gamma0, q7c)
-                if isinstance(qs, int):  # failed at that sample
-                    if qs > farthest[0]:
-                        farthest = (qs, Ts[qs])
+            for q0 in starts:
+                k = follow_branch(
+                    Ts, base[i], aux[i], code[i], prm, q0, gamma0, q7c, BRANCH_JUMP_RAD, qs
+                )
+                if k < M:  # failed at that sample
+                    if k > farthest[0]:
+                        farthest = (k, Ts[k])
                     continue
-                qs[:, 6] = q7c
-                margin = np.minimum(qs - robot.q_min, robot.q_max - qs)[:, :6]
+                q = qs.copy()
+                q[:, 6] = q7c
+                margin = np.minimum(q - robot.q_min, robot.q_max - q)[:, :6]
                 score = float(np.min(margin / span[:6]))
-                if np.min(np.abs(qs[:, 5])) < WRIST_SINGULAR_RAD:
+                if np.min(np.abs(q[:, 5])) < WRIST_SINGULAR_RAD:
                     score -= 1.0
-                if np.min(np.abs(qs[:, 3])) < ELBOW_SINGULAR_RAD:
+                if np.min(np.abs(q[:, 3])) < ELBOW_SINGULAR_RAD:
                     score -= 1.0
                 if speed_limit is not None and np.any(
-                    np.abs(np.diff(qs[:, :6], axis=0)) > speed_limit
+                    np.abs(np.diff(q[:, :6], axis=0)) > speed_limit
                 ):
                     score -= 1.0
                 if best is None or score > best.score:
-                    best = JointReference(thetas, qs, float(psi), float(np.min(margin)), score)
+                    best = JointReference(thetas, q, float(psi), float(np.min(margin)), score)
             break  # the first rotation about the axis with solutions: the others only move q7
     if best is None:
         k, T = farthest
