@@ -14,11 +14,9 @@ import argparse
 import statistics
 import time
 
-import numpy as np
-import pinocchio as pin
+from machine_reference import compute_all_terms_us
 
 import ropewind.sim.planner as planner
-from ropewind.robot import lwr4
 from ropewind.sim.scenario import Scenario, default_scenario
 
 
@@ -26,19 +24,6 @@ def three_rods_planned() -> Scenario:
     d = default_scenario(check_files=False).to_dict()
     d["path"] = {"plan": "rods"}
     return Scenario.from_dict(d)
-
-
-def reference_us() -> float:
-    r = lwr4()
-    m, data = r.pin_model, r.pin_model.createData()
-    q, v = np.full(7, 0.3), np.full(7, 0.1)
-    best = np.inf
-    for _ in range(20):
-        t0 = time.perf_counter()
-        for _ in range(200):
-            pin.computeAllTerms(m, data, q, v)
-        best = min(best, (time.perf_counter() - t0) / 200)
-    return best * 1e6
 
 
 def main() -> None:
@@ -65,7 +50,7 @@ def main() -> None:
         plan = planner.plan_rods(sc, frames=frames)
         times.append(time.perf_counter() - t0)
         proofs.append((plan.candidates, stages.get("proofs", 0.0)))
-    ref = reference_us()
+    ref = compute_all_terms_us()
     med = statistics.median(times)
     print(f"plan 3 rods ({'/'.join(frames).upper()}): median {med:.2f} s over {args.runs} runs "
           f"(min {min(times):.2f}, max {max(times):.2f}); goal <= 2 s")  # fmt: skip

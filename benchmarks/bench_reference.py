@@ -19,7 +19,7 @@ import statistics
 import time
 
 import numpy as np
-import pinocchio as pin
+from machine_reference import compute_all_terms_us
 
 from ropewind.control.reference import (
     BRANCH_JUMP_RAD,
@@ -28,23 +28,9 @@ from ropewind.control.reference import (
     plan_joint_reference,
 )
 from ropewind.exceptions import UnreachableError
-from ropewind.robot import lwr4
 from ropewind.sim.scenario import default_scenario
 from ropewind.sim.setup import REFERENCE_SAMPLES, build_path, plan_traversal, robot_for
 from ropewind.winding.spool import spool_rotation
-
-
-def reference_us() -> float:
-    r = lwr4()
-    m, data = r.pin_model, r.pin_model.createData()
-    q, v = np.full(7, 0.3), np.full(7, 0.1)
-    best = np.inf
-    for _ in range(20):
-        t0 = time.perf_counter()
-        for _ in range(200):
-            pin.computeAllTerms(m, data, q, v)
-        best = min(best, (time.perf_counter() - t0) / 200)
-    return best * 1e6
 
 
 def _rot(T, gamma):
@@ -136,7 +122,7 @@ def main() -> None:
         t0 = time.perf_counter()
         old = scalar_plan(robot, curve, B_d, times, ratio)
         t_old.append(time.perf_counter() - t0)
-    ref = reference_us()
+    ref = compute_all_terms_us()
     mn, mo, mt = (statistics.median(t) for t in (t_new, t_old, t_tr))
     print(f"plan_joint_reference, default path ({REFERENCE_SAMPLES} samples, 36 arm angles), "
           f"median of {args.runs}:")  # fmt: skip

@@ -55,6 +55,15 @@ LAYOUTS: dict[str, dict] = {
         ],
         "anchor": (0.43, 0.46, -0.21),
     },
+    "four-rods": {
+        "rods": [
+            rod("A", (0.45, 0.30, Z)),
+            rod("B", (0.80, 0.0, -0.10), (-1.0, 0.0, 0.0), 0.22, direction="cw"),
+            rod("C", (0.45, -0.30, Z), turns=2),
+            rod("D", (0.15, -0.55, Z), tilted(30.0, (0.0, -1.0))),
+        ],
+        "anchor": (0.43, 0.44, -0.16),
+    },
     "five-rods": {"rods": [rod(f"R{k}", (0.55 * math.cos(math.radians(a)),
                                          0.55 * math.sin(math.radians(a)), Z))
                            for k, a in enumerate((60, 30, 0, -30, -60))],

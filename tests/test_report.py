@@ -176,7 +176,9 @@ def test_report_is_self_contained(quick_report):
     assert "ropewind 0" in text and "wall time" in text
     assert "Truncated run" in text and "the rope was not checked" in text
     # the banner: incomplete, never PASS for a run whose rope was not checked
-    assert 'data-verdict="INCOMPLETE"' in text and "PASS" not in text
+    # (in the page's words: an embedded image's base64 may spell anything, "PASS" included)
+    words = re.sub(r"data:image/[a-z]+;base64,[A-Za-z0-9+/=]+", "", text)
+    assert 'data-verdict="INCOMPLETE"' in text and "PASS" not in words
     for rod in ("A", "B", "C"):
         assert f"rope wound on rod {rod}" in text
 

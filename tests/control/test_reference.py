@@ -65,9 +65,8 @@ def _mean_speed_ratio(robot, ref, times):
 
 @pytest.fixture(scope="module")
 def iiwa14_pt_plan():
-    """The shipped three-rod path with the PT frame on the LBR iiwa 14: the plan that clears
-    the wrist singularity by the least (q6 ~ 10.7 deg) is among the best-margin ones, and its
-    wrist joint would exceed the iiwa 14's 130 deg/s."""
+    """The shipped three-rod path with the PT frame on the LBR iiwa 14: several arm angles tie
+    on the joint-limit margin, and the first of them runs the wrist fastest."""
     import dataclasses
 
     from ropewind.sim.scenario import default_scenario
@@ -87,9 +86,13 @@ def iiwa14_pt_plan():
 def test_planner_keeps_the_joint_speeds_within_the_velocity_limits(iiwa14_pt_plan):
     robot, curve, B_d, times = iiwa14_pt_plan
     blind = plan_joint_reference(robot, curve, B_d)
-    assert _mean_speed_ratio(robot, blind, times) > 0.98  # the case this guards against
-    ref = plan_joint_reference(robot, curve, B_d, sample_times=times, max_velocity_ratio=0.98)
-    assert _mean_speed_ratio(robot, ref, times) <= 0.98
+    # a speed limit that the plan chosen without the timing breaks (the case this guards
+    # against: with the rope-plane prior before its 20° fold the blind plan ran this path's
+    # wrist at 1.14 x the iiwa 14's 130 deg/s; with it, 0.875 x)
+    limit = _mean_speed_ratio(robot, blind, times) - 0.05
+    ref = plan_joint_reference(robot, curve, B_d, sample_times=times, max_velocity_ratio=limit)
+    assert _mean_speed_ratio(robot, ref, times) <= limit
+    assert ref.psi != blind.psi
     # the margin to the joint limits is not given up for it
     assert ref.min_margin_rad == pytest.approx(blind.min_margin_rad, abs=1e-9)
 

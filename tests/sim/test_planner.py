@@ -250,3 +250,20 @@ def test_the_approach_is_predicted_from_the_initial_configuration():
     after = predict_winding(sc, traversal, approach).rods[0].final_wrap_deg
     assert plain > 450.0
     assert plain - after > 300.0
+
+
+def test_the_planner_knows_the_arm_it_plans_for():
+    """The same figure eight planned for the iiwa 14, proved with its own limits; and its reach
+    is its own (upper arm 0.42 m, forearm 0.40 m: 0.82 m with the elbow 10° from stretched,
+    the LWR's 0.79 m)."""
+    rods = [_rod("A", (0.45, 0.25, TABLE_Z), direction="ccw"),
+            _rod("B", (0.45, -0.25, TABLE_Z), direction="cw")]  # fmt: skip
+    d = {"name": "iiwa", "robot": {"model": "iiwa14"}, "path": {"plan": "rods"}, "rods": rods,
+         "rope": {"anchor": [0.43, 0.44, -0.16]}}  # fmt: skip
+    plan = plan_rods(Scenario.from_dict(d))
+    assert plan.preflight["fs"].ok and plan.scenario.robot.model == "iiwa14"
+    far = [_rod("FAR", (1.3, 0.0, TABLE_Z))]
+    with pytest.raises(PlanRefused, match="rod FAR.*the arm reaches 0.79 m"):
+        plan_rods(_scenario(far))
+    with pytest.raises(PlanRefused, match="rod FAR.*the arm reaches 0.82 m"):
+        plan_rods(Scenario.from_dict({**d, "rods": far}))

@@ -35,12 +35,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ropewind.control.reference import follow_poses
+from ropewind.control.reference import desired_poses, follow_poses
 from ropewind.exceptions import RopewindError, UnreachableError
 from ropewind.sim.rope_check import rod_failure_reasons, scenario_rope_options
 from ropewind.sim.setup import PlannedApproach, PlannedTraversal, plan_approach, plan_traversal
 from ropewind.winding.rope import DEFAULT_TOLERANCE_DEG, RopeCheckResult, check_rope
-from ropewind.winding.spool import spool_rotation
 
 __all__ = [
     "Check",
@@ -346,10 +345,7 @@ def _planned_dynamics(sc, robot, ref, traversal: PlannedTraversal, pred) -> tupl
     P = traversal.spool.position[::k]
     Bd = traversal.spool.spool_axis_desired[::k]
     leave = pred.leave_point[pred.leave_point.shape[0] - traversal.t.size :][::k]  # traversal
-    Ts = np.tile(np.eye(4), (th.size, 1, 1))
-    for i in range(th.size):
-        Ts[i, :3, :3] = spool_rotation(Bd[i], P[i])
-        Ts[i, :3, 3] = P[i]
+    Ts = desired_poses(P, Bd)  # [R_d(t), σ(ϑ(t))], Eq. (4.19)
     try:
         q = follow_poses(robot, Ts, ref.psi, ref(th[0]))
     except UnreachableError:
