@@ -54,11 +54,10 @@ def main() -> None:
     med = statistics.median(times)
     print(f"plan 3 rods ({'/'.join(frames).upper()}): median {med:.2f} s over {args.runs} runs "
           f"(min {min(times):.2f}, max {max(times):.2f}); goal <= 2 s")  # fmt: skip
-    n, t_proofs = proofs[len(proofs) // 2]
-    print(
-        f"  candidates proved: {n}; proofs {t_proofs:.2f} s ({t_proofs / n:.2f} s each), "
-        f"geometry and wrap fitting {times[len(times) // 2] - t_proofs:.2f} s"
-    )
+    k = sorted(range(len(times)), key=times.__getitem__)[len(times) // 2]  # the median run
+    n, t_proofs = proofs[k]
+    print(f"  candidates proved: {n}; proofs {t_proofs:.2f} s ({t_proofs / n:.2f} s each), "
+          f"geometry and wrap fitting {times[k] - t_proofs:.2f} s")  # fmt: skip
     for r in plan.rods:
         print(f"  {r.name}: {r.direction} loop R {r.loop_radius_m:.3f} m, {r.loop_turns:.2f} "
               f"turns, predicted wrap {r.predicted_wrap_deg:.0f} deg")  # fmt: skip
