@@ -393,3 +393,41 @@ def test_compiled_controller_sequence_equals_public_api_on_the_whole_path(
     np.testing.assert_allclose(np.array(Bd_hot), s.spool_axis_desired, atol=TOL, rtol=0)
     err_ref = np.array([spool_axis_error(B, bd) for bd in s.spool_axis_desired[1:]])
     np.testing.assert_allclose(np.array(er_hot), err_ref, atol=TOL, rtol=0)
+
+
+@pytest.mark.parametrize("frame", ["fs", "pt"])
+@pytest.mark.parametrize("rope_plane", [True, False])
+def test_run_on_a_spline_is_the_stepped_loop_bit_for_bit(frame, rope_plane):
+    """``SpoolOrientation.run`` on a tabulated curve (one compiled call) gives exactly the
+    samples of the Python loop it replaces (the same curve behind a plain wrapper)."""
+    import dataclasses
+
+    from ropewind.sim.scenario import default_scenario
+    from ropewind.sim.setup import build_path, build_spool, plan_traversal
+
+    sc = default_scenario().with_frame(frame)
+    sc = sc.replace(orientation=dataclasses.replace(sc.orientation, rope_plane=rope_plane))
+    curve = build_path(sc)
+    theta = plan_traversal(sc, curve).theta[:20000]
+
+    class Plain:  # the same curve, not a TabulatedCurve: the stepped loop runs
+        def __init__(self, c):
+            self.c = c
+
+        def __call__(self, *a, **k):
+            return self.c(*a, **k)
+
+        def derivatives(self, th):
+            return self.c.derivatives(th)
+
+        def __getattr__(self, name):
+            return getattr(self.c, name)
+
+    fast = build_spool(sc, curve)
+    slow = build_spool(sc, curve)
+    slow.curve = Plain(curve)
+    a, b = fast.run(theta), slow.run(theta)
+    for name in ("position", "spool_axis", "spool_axis_desired"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    for x, y in zip(fast.kernel_state, slow.kernel_state, strict=True):  # and the state after
+        np.testing.assert_array_equal(x, y)

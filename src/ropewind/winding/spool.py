@@ -48,6 +48,7 @@ from ropewind.exceptions import InvalidInputError
 from ropewind.frames import FrenetSerretGenerator, FrenetSerretParams, ParallelTransportFrame
 from ropewind.frames.common import as_derivs, check_theta, check_thetas
 from ropewind.frames.parallel_transport import DEFAULT_N_SAMPLES
+from ropewind.path.spline_table import TabulatedCurve
 from ropewind.winding.rope_plane import RopePlane, disabled_rope_plane_state
 from ropewind.winding.spool_kernels import (
     ANTIPARALLEL_TOL,
@@ -73,6 +74,7 @@ from ropewind.winding.spool_kernels import (
     spool_frame_kernel,
     spool_outputs,
     spool_rope_finish_kernel,
+    spool_run_kernel,
     spool_step_kernel,
 )
 
@@ -591,7 +593,14 @@ class SpoolOrientation:
         Bd[0] = self.reset(float(th[0]))
         sp = self._sp
         B[0], P[0] = sp[SP_B : SP_B + 3], sp[SP_P : SP_P + 3]
-        if self.rope_plane is None:
+        if isinstance(self.curve, TabulatedCurve):
+            # the loop below in one compiled call, bit for bit (spool_run_kernel)
+            inv_dt = 1.0 / self.rope_plane.dt if self.rope_plane is not None else 1.0
+            k = spool_run_kernel(*self.kernel_state, self.curve.kernel_table, th, inv_dt, P, B,
+                                 Bd)  # fmt: skip
+            if k >= 0:
+                raise point_on_axis_error(*(float(x) for x in self.curve(float(th[k]))[:2]))
+        elif self.rope_plane is None:
             for k in range(1, m):
                 Bd[k] = self.step_tuple(float(th[k]))
                 B[k], P[k] = sp[SP_B : SP_B + 3], sp[SP_P : SP_P + 3]

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.frames.frenet_serret import FS_FRAME, fs_step
 from ropewind.frames.parallel_transport import pt_frame_kernel
 from ropewind.layout import Layout
+from ropewind.path.spline_table import spline_eval
 from ropewind.winding.rope_plane import (
     rope_plane_on,
     rope_plane_outputs,
@@ -37,6 +39,7 @@ __all__ = [
     "spool_frame_kernel",
     "spool_rope_finish_kernel",
     "spool_step_kernel",
+    "spool_run_kernel",
     "spool_outputs",
     "spool_axis_error_kernel",
     "point_on_axis_error",
@@ -238,6 +241,44 @@ def spool_step_kernel(fs_state, pt_tab, sp, rp, arena, theta, d, t, p, pdot, b):
         spool_rope_finish_kernel(sp, rp, arena, bx, by, bz, d, t, p, pdot, b)
         return True
     return spool_finish_kernel(sp, bx, by, bz, d[0, 0], d[0, 1], d[0, 2], True)
+
+
+@njit(cache=True, nogil=True)
+def spool_run_kernel(
+    fs_state, pt_tab, sp, rp, arena, table, th, inv_dt, P, B, Bd
+):  # pragma: no cover
+    """Batch form of the steps after a reset (``SpoolOrientation.run`` on a tabulated curve, in
+    one compiled call): for k = 1 .. M-1 the curve's derivatives at th[k] (:func:`spline_eval`
+    of ``table``) and :func:`spool_step_kernel`, with exactly the arguments the Python loop
+    passes (rope plane: the spool on the path, σ(ϑ), moving at σ′ (ϑ_k − ϑ_{k−1})·inv_dt, its
+    axis the previous B_d, at time k / inv_dt; thesis law: at rest, t = 0), so the samples are
+    bit for bit the loop's. Fills rows 1.. of P, B, Bd (M, 3); returns -1, or the index of the
+    first sample whose path point lies on the base z axis (thesis law; the caller raises)."""
+    d = np.empty((4, 3))
+    pdot = np.zeros(3)
+    b = np.empty(3)
+    rope = rope_plane_on(rp)
+    for k in range(1, th.size):
+        spline_eval(table, th[k], d)
+        if rope:
+            s = (th[k] - th[k - 1]) * inv_dt
+            for i in range(3):
+                pdot[i] = d[1, i] * s
+                b[i] = Bd[k - 1, i]
+            spool_step_kernel(fs_state, pt_tab, sp, rp, arena, th[k], d, float(k) / inv_dt,
+                              d[0], pdot, b)  # fmt: skip
+        else:
+            for i in range(3):
+                pdot[i] = 0.0
+                b[i] = sp[SP_BD + i]
+            if not spool_step_kernel(fs_state, pt_tab, sp, rp, arena, th[k], d, 0.0, d[0],
+                                     pdot, b):  # fmt: skip
+                return k
+        for i in range(3):
+            Bd[k, i] = sp[SP_BD_OUT + i]
+            B[k, i] = sp[SP_B + i]
+            P[k, i] = sp[SP_P + i]
+    return -1
 
 
 @njit(cache=True, nogil=True)
