@@ -45,7 +45,14 @@ from ropewind.control.reference import JointReference
 from ropewind.exceptions import InvalidInputError, UnreachableError
 from ropewind.path import QuarticSpline
 from ropewind.sim.config import PathConfig
-from ropewind.sim.preflight import ELBOW_MARGIN_DEG, PreflightReport, preflight, segment_distance
+from ropewind.sim.preflight import (
+    BASE_RADIUS_M,
+    ELBOW_MARGIN_DEG,
+    PreflightReport,
+    point_segment_distance,
+    preflight,
+    segment_distance,
+)
 from ropewind.sim.rope_check import scenario_rope_options
 from ropewind.sim.scenario import Scenario
 from ropewind.sim.setup import PlannedTraversal, build_setup, robot_for, theta_of_arc_length
@@ -72,7 +79,6 @@ RADIUS_STEPS_M = (0.015, 0.0, 0.03)  # loop radii tried above the smallest one, 
 MAX_PROOFS = 8  # candidates taken through the whole pre-flight before the plan is refused
 MAX_WRAP_ROUNDS = 6  # rounds of adding or removing turns
 MAX_TURN_RETRIES = 2  # proofs of one candidate with the turns its proof found missing
-BASE_RADIUS_M = 0.1  # the robot's base and shoulder as a cylinder about z0 [m] (preflight's)
 
 
 class PlanRefused(InvalidInputError):
@@ -167,16 +173,10 @@ class RodsPlan:
 
 
 # --------------------------------------------------------------------------- geometry helpers
-def _point_segment(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    s = np.clip(((P - a) @ ab) / (ab @ ab), 0.0, 1.0)
-    return np.linalg.norm(P - (a + s[:, None] * ab), axis=1)
-
-
 def _rod_gap(P: np.ndarray, rod) -> np.ndarray:
     """Distance of points P (M, 3) to a rod's surface (finite cylinder) [m], shape (M,)."""
     a = np.asarray(rod.base, dtype=float)
-    return _point_segment(P, a, a + rod.length_m * np.asarray(rod.axis)) - rod.radius_m
+    return point_segment_distance(P, a, a + rod.length_m * np.asarray(rod.axis)) - rod.radius_m
 
 
 @dataclass(frozen=True)
@@ -233,7 +233,7 @@ def _base_gap(P: np.ndarray, cell: _Cell) -> float:
     the table to the shoulder) [m]."""
     a = np.array([0.0, 0.0, cell.z_table])
     b = np.array([0.0, 0.0, cell.base_top])
-    return float(_point_segment(P, a, b).min() - BASE_RADIUS_M - cell.r_spool)
+    return float(point_segment_distance(P, a, b).min() - BASE_RADIUS_M - cell.r_spool)
 
 
 # --------------------------------------------------------------------------- per-rod options

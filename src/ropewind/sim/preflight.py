@@ -48,6 +48,7 @@ __all__ = [
     "preflight",
     "check_plan",
     "segment_distance",
+    "point_segment_distance",
     "predict_winding",
 ]
 
@@ -128,7 +129,7 @@ def segment_distance(p0, p1, q0, q1) -> float:
     return float(np.linalg.norm(p0 + s * u - (q0 + t * w)))
 
 
-def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distances of points P (M, 3) to the segment [a, b] [m], shape (M,)."""
     ab = b - a
     s = np.clip(((P - a) @ ab) / (ab @ ab), 0.0, 1.0)
@@ -235,7 +236,7 @@ def check_plan(
     for rod in sc.rods:
         a = np.asarray(rod.base)
         b = a + rod.length_m * np.asarray(rod.axis)
-        gap = float(np.min(_point_segment_distance(P, a, b))) - rod.radius_m - r_spool
+        gap = float(np.min(point_segment_distance(P, a, b))) - rod.radius_m - r_spool
         checks.append(
             Check(
                 f"spool_clearance_{rod.name}",
