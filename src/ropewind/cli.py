@@ -438,6 +438,36 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
     return _exit_for([verdict])
 
 
+# --------------------------------------------------------------------------- sweep
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    """Every sample x frame of a sweep file on the local cores (:mod:`ropewind.sweep`)."""
+    from tqdm import tqdm
+
+    from ropewind.sweep import load_sweep, run_sweep
+
+    spec = load_sweep(args.sweep)
+    print(f"sweep {args.sweep}: {spec.samples} samples x {len(spec.frames)} frames "
+          f"({', '.join(spec.frames)}) of {spec.scenario.name}, varying {', '.join(spec.keys)}; "
+          f"into {args.out}", flush=True)  # fmt: skip
+    off = True if args.no_progress else None  # None: a bar only on a terminal
+    bar = tqdm(total=0, desc="ropewind sweep", unit="run", disable=off)
+
+    def show(done: int, total: int, text: str) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+        bar.set_postfix_str(text)
+
+    try:
+        res = run_sweep(spec, args.out, workers=args.workers, progress=show)
+    finally:
+        bar.close()
+    print(f"ran {res.ran} runs, skipped {res.skipped} already in {res.results_path}")
+    print("success rate (completed, every rod wound), 95 % Wilson interval:")
+    for rate in res.rates:
+        print(f"  {rate.describe()}")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- real time
 def _cmd_execute(args: argparse.Namespace) -> int:
     from ropewind.report import execute_report
@@ -538,6 +568,7 @@ _COMMANDS = {
     "plan": _cmd_plan,
     "execute": _cmd_execute,
     "sim-server": _cmd_sim_server,
+    "sweep": _cmd_sweep,
     "check-rope": _cmd_check_rope,
     "view": _cmd_view,
     "demo": _cmd_demo,

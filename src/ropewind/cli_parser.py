@@ -28,6 +28,7 @@ commands:
   execute   run a winding against a robot at 1 kHz (udp://HOST:PORT or sim): log, figures,
             summary.json with timing statistics, report.html
   sim-server  the simulated robot as a separate process, over UDP (docs/protocol.md)
+  sweep     run many seeded variations of a scenario on the local cores: results.csv
   check-rope  did the rope wind? rod by rod, from a log
   view      interactive 3D view of a log in the browser
   demo      FK, IK and dynamics of a sample configuration
@@ -359,6 +360,41 @@ def build_parser() -> argparse.ArgumentParser:
         help="number of spool vectors drawn along the path (default: 24)",
     )
     _add_out(pl, "ropewind-plan", "output folder")
+
+    sw = _command(
+        sub,
+        "sweep",
+        "run many seeded variations of a scenario on the local cores",
+        "Run every sample x frame of a sweep file (format: docs/sweep.md: a scenario, the "
+        "frames, a seed and the scenario keys to vary with uniform, normal, choice, grid or "
+        "jitter_m) as 'simulate' would, pre-flight included, in worker processes, and write:\n"
+        "  DIR/results.csv   one row per run: sample, frame, the varied keys, status, "
+        "abort_reason,\n                    verdict, wound_all, max_path_distance_mm, ..., "
+        "error (written as runs finish)\n"
+        "  DIR/runs/S_F/     each run's summary.json (error.txt for a run that raised)\n"
+        "  DIR/sweep.json    the sweep file's hash: rerun with the same --out to resume "
+        "(finished runs are skipped; a changed sweep file is refused)\n"
+        "A run that raises is recorded with its error and the sweep goes on; at the end the "
+        "success rate (completed, every rod wound) of each frame with its 95 % Wilson interval. "
+        "Exit code 0 when every run was attempted, 2 for bad input.",
+    )
+    sw.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (docs/sweep.md)")
+    sw.add_argument(
+        "--out", required=True, metavar="DIR", help="the sweep folder (created; resumed if it "
+        "holds a sweep of the same file)",
+    )  # fmt: skip
+    sw.add_argument(
+        "--workers",
+        type=_jobs,
+        default=None,
+        metavar="N",
+        help="worker processes, 1 = sequential in this process (default: all CPU cores)",
+    )
+    sw.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (default: a progress bar with an ETA when stderr is a terminal)",
+    )
 
     v = _command(
         sub,
