@@ -44,6 +44,7 @@ def test_every_option_documents_its_default_and_unit():
         "demo",
         "execute",
         "sim-server",
+        "sweep",
     }
     for name, sp in subs.items():
         for a in sp._actions:
@@ -55,7 +56,8 @@ def test_every_option_documents_its_default_and_unit():
                 "_port",
                 "_jobs",
             ):
-                assert "[" in a.help or a.dest in ("port", "jobs", "arrows", "animation_frames"), (
+                counts = ("port", "jobs", "workers", "arrows", "animation_frames")
+                assert "[" in a.help or a.dest in counts, (
                     f"{name} {a.option_strings}: no unit"
                 )
     text = parser.format_help()

@@ -372,16 +372,16 @@ def build_parser() -> argparse.ArgumentParser:
         "abort_reason,\n                    verdict, wound_all, max_path_distance_mm, ..., "
         "error (written as runs finish)\n"
         "  DIR/runs/S_F/     each run's summary.json (error.txt for a run that raised)\n"
-        "  DIR/sweep.json    the sweep file's hash: rerun with the same --out to resume "
-        "(finished runs are skipped; a changed sweep file is refused)\n"
+        "  DIR/sweep.json    the sweep file's hash: rerun with the same --out to resume\n"
+        "                    (finished runs are skipped; a changed sweep file is refused)\n"
         "A run that raises is recorded with its error and the sweep goes on; at the end the "
         "success rate (completed, every rod wound) of each frame with its 95 % Wilson interval. "
         "Exit code 0 when every run was attempted, 2 for bad input.",
     )
     sw.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (docs/sweep.md)")
     sw.add_argument(
-        "--out", required=True, metavar="DIR", help="the sweep folder (created; resumed if it "
-        "holds a sweep of the same file)",
+        "--out", required=True, metavar="DIR", help="the sweep folder, created; resumed if it "
+        "holds a sweep of the same file (required: no default)",
     )  # fmt: skip
     sw.add_argument(
         "--workers",
