@@ -32,20 +32,12 @@ from ropewind.report.html import write_html
 from ropewind.report.results import FrameRun, Report
 from ropewind.sim.planner import resolve_plan
 from ropewind.sim.verdict import check_summary, jsonable
+from ropewind.workers import one_thread_per_worker
 
 __all__ = ["FrameRunError", "Progress", "execute_report", "run_report"]
 
 Progress = Callable[[str, float], None]
 """``progress(text, fraction)``: what every frame is doing and the fraction of the run done."""
-
-_THREAD_VARS = (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "NUMBA_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-)
-"""Thread pools limited to one thread in the workers (which already use the cores)."""
 
 
 class FrameRunError(RopewindError, RuntimeError):
@@ -270,11 +262,7 @@ def _run_parallel(scenario, frames, out, t_end_s, n_jobs, tracker: _Tracker, ani
     with ProcessPoolExecutor(
         max_workers=n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,)
     ) as pool:
-        # One thread per worker (BLAS, OpenMP, numba): the workers already use the cores, and
-        # oversubscribed threads slow both down. Spawned children inherit this environment.
-        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-        os.environ.update(dict.fromkeys(_THREAD_VARS, "1"))
-        try:
+        with one_thread_per_worker():  # spawned children inherit this environment
             futures = {
                 fr: pool.submit(
                     _simulate_frame_in_worker,
@@ -287,12 +275,6 @@ def _run_parallel(scenario, frames, out, t_end_s, n_jobs, tracker: _Tracker, ani
                 )
                 for fr in frames
             }
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
         while not all(f.done() for f in futures.values()):
             _drain(q, tracker, 0.25)
         _drain(q, tracker, 0.0)

@@ -42,6 +42,7 @@ from ropewind.sim.preflight import PreflightError
 from ropewind.sim.scenario import Scenario
 from ropewind.sweep.spec import SweepSpec, format_value
 from ropewind.sweep.stats import FrameRate, success_rates
+from ropewind.workers import one_thread_per_worker
 
 __all__ = [
     "RESULT_COLUMNS",
@@ -73,10 +74,6 @@ RESULT_COLUMNS = ("sample", "frame", *RESULT_FIELDS)
 STATUS_PREFLIGHT, STATUS_ERROR = "preflight_failed", "error"
 #: The format of ``sweep.json``.
 FORMAT = 1
-
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                "NUMBA_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")  # fmt: skip
-"""One thread each in the workers, which already use the cores."""
 
 Progress = Callable[[int, int, str], None]
 """``progress(done, total, text)``: runs done of those this call runs, the last one's line."""
@@ -278,6 +275,8 @@ def run_sweep(
                 spec.t_end_s, out / "runs" / f"{i}_{fr}")
         for i in range(spec.samples) for fr in spec.frames if (i, fr) not in done
     ]  # fmt: skip
+    if progress is not None:
+        progress(0, len(tasks), f"{len(done)} of {spec.runs} runs done before" if done else "")
     results = out / "results.csv"
     new_file = not results.is_file() or results.stat().st_size == 0
     with results.open("a", newline="") as fh:
@@ -313,17 +312,8 @@ def _run_pool(tasks: Sequence[RunTask], n_workers: int, run_fn, record) -> None:
     """``tasks`` on ``n_workers`` spawned processes; each result recorded as it arrives."""
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-        # spawned children inherit the environment: one thread each (BLAS, OpenMP, numba)
-        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-        os.environ.update(dict.fromkeys(_THREAD_VARS, "1"))
-        try:
+        with one_thread_per_worker():  # spawned children inherit this environment
             futures = {pool.submit(run_fn, t): t for t in tasks}
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
         try:
             for n, f in enumerate(as_completed(futures), 1):
                 task = futures[f]
