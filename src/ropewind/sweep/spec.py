@@ -68,6 +68,8 @@ _KEY = re.compile(
     r"(?:\[(?P<element>\d+)\])?$"
 )
 _ALL_DOTTED = [f"{t}.{k}" for t, ks in SCHEMA.items() for k in ks]
+KeyPath = tuple[str, int | None, str, int | None]
+"""(table, rod index or None, key name, vector element or None)."""
 _KEY_FORMS = (
     "write table.key (rope.tension_N), rods[i].key (rods[0].base) or table.key[j] for one "
     "element of a vector (faults.friction_coulomb_Nm[1])"
@@ -90,7 +92,7 @@ class Variation:
     key: str
     distribution: str
     params: tuple[Any, ...]
-    path: tuple[str, int | None, str, int | None]
+    path: KeyPath
 
     def describe(self) -> str:
         """The distribution as written in the file (``uniform = [4.0, 7.0]``)."""
@@ -360,19 +362,16 @@ class _SweepParser:
         v = Variation(str(key), dist, params, path)
         # the values a distribution can give (the ends of a uniform, every listed value) must
         # make a valid scenario; a normal's draws are checked one by one
-        if dist == "uniform":
-            probes = list(params)
-        elif dist in ("choice", "grid"):
-            probes = list(params)
-        else:
-            probes = []
+        probes = params if dist in ("uniform", "choice", "grid") else ()
         for x in probes:
             d = copy.deepcopy(base_dict)
             _set(d, path, x)
             self.build(base, d, f"{v.describe()}: the value {format_value(x)}", where)
         return v
 
-    def key_path(self, key: Any, base: Scenario, base_dict: dict):
+    def key_path(self, key: Any, base: Scenario, base_dict: dict) -> KeyPath:
+        """Where a varied key lives in ``base_dict`` (:attr:`Variation.path`), checked against
+        the scenario format and the base scenario (its rods, the length of its vectors)."""
         where = f'vary."{key}"'
         m = _KEY.match(key) if isinstance(key, str) else None
         if m is None:
@@ -412,7 +411,8 @@ class _SweepParser:
                                         f"elements {allowed}")  # fmt: skip
         return (table, index, name, element)
 
-    def jitter(self, where: str, path, radius: Any) -> float:
+    def jitter(self, where: str, path: KeyPath, radius: Any) -> float:
+        """The radius of a ``jitter_m`` [m]; the key must be a position vector in m."""
         table, _, name, element = path
         spec = {f.name: f.metadata.get("key") for f in dataclasses.fields(TABLES[table])}[name]
         if element is not None or spec is None or spec.kind != VEC3 or spec.unit != "m":
@@ -475,20 +475,20 @@ def _canonical(data: Any) -> str:
     return json.dumps(jsonable(data), sort_keys=True, separators=(",", ":"))
 
 
-def _scenario_key(path) -> str:
+def _scenario_key(path: KeyPath) -> str:
     """The scenario's own dotted key of a variation's path (without a vector element)."""
     table, index, name, _ = path
     return f"{table}.{name}" if index is None else f"{table}[{index}].{name}"
 
 
-def _get(d: dict, path) -> Any:
+def _get(d: dict, path: KeyPath) -> Any:
     table, index, name, element = path
     t = d[table][index] if index is not None else d.get(table, {})
     value = t.get(name)
     return value if element is None else value[element]
 
 
-def _set(d: dict, path, value: Any) -> None:
+def _set(d: dict, path: KeyPath, value: Any) -> None:
     table, index, name, element = path
     t = d[table][index] if index is not None else d.setdefault(table, {})
     if element is None:
