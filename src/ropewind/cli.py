@@ -450,17 +450,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
           f"({', '.join(spec.frames)}) of {spec.scenario.name}, varying {', '.join(spec.keys)}; "
           f"into {args.out}", flush=True)  # fmt: skip
     off = True if args.no_progress else None  # None: a bar only on a terminal
-    bar = tqdm(total=0, desc="ropewind sweep", unit="run", disable=off)
+    bars: list[Any] = []  # the bar, made at the first call, which knows the runs to do
 
     def show(done: int, total: int, text: str) -> None:
-        bar.total = total
-        bar.update(done - bar.n)
-        bar.set_postfix_str(text)
+        if not bars:
+            bars.append(tqdm(total=total, desc="ropewind sweep", unit="run", disable=off))
+        bars[0].set_postfix_str(text, refresh=False)
+        bars[0].update(done - bars[0].n)
 
     try:
         res = run_sweep(spec, args.out, workers=args.workers, progress=show)
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
     print(f"ran {res.ran} runs, skipped {res.skipped} already in {res.results_path}")
     print("success rate (completed, every rod wound), 95 % Wilson interval:")
     for rate in res.rates:
