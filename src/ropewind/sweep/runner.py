@@ -132,9 +132,10 @@ def result_columns(spec: SweepSpec) -> list[str]:
 
 # --------------------------------------------------------------------------- one run
 def _text(x: Any) -> str:
+    """A figure of a summary as a ``results.csv`` cell: empty for None, text on one line."""
     if x is None:
         return ""
-    return format_value(x)
+    return " ".join(format_value(x).split())
 
 
 def run_one(task: RunTask) -> dict[str, str]:
@@ -146,6 +147,8 @@ def run_one(task: RunTask) -> dict[str, str]:
     """
     d = task.run_dir
     d.mkdir(parents=True, exist_ok=True)
+    for stale in ("summary.json", "error.txt"):  # of an attempt a killed sweep did not record
+        (d / stale).unlink(missing_ok=True)
     (d / "sample.json").write_text(json.dumps(
         {"sample": task.sample, "frame": task.frame, "values": task.values}, indent=2))  # fmt: skip
     log = d / "log.rwlog"
