@@ -128,8 +128,8 @@ def test_progress_bar_of_a_run():
 
 
 LOWER_LAYERS = ("sim", "rt", "control", "winding", "path", "frames", "robot")
-TOP_LAYER = ("ropewind.report", "ropewind.cli", "ropewind.cli_parser", "ropewind.viewer",
-             "ropewind.plotting")  # fmt: skip
+TOP_LAYER = ("ropewind.report", "ropewind.sweep", "ropewind.cli", "ropewind.cli_parser",
+             "ropewind.viewer", "ropewind.plotting")  # fmt: skip
 
 
 def test_lower_layers_do_not_import_the_report_cli_viewer_or_plotting():

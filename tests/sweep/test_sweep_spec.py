@@ -196,3 +196,21 @@ def test_the_command_exits_2_with_one_paragraph_naming_the_key(tmp_path, capsys)
     assert code == EXIT_BAD_INPUT
     assert "rope.tension_N" in err and "allowed" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()  # nothing written for bad input
+
+
+def test_the_sweep_layer_imports_sim_and_below_only():
+    """ropewind.sweep sits above sim: never the report, the command line, the viewer, plots."""
+    import ast
+    from pathlib import Path
+
+    import ropewind.sweep
+
+    above = ("ropewind.report", "ropewind.cli", "ropewind.viewer", "ropewind.plotting")
+    found = []
+    for path in Path(ropewind.sweep.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom | ast.Import):
+                names = [node.module] if isinstance(node, ast.ImportFrom) else []
+                names += [a.name for a in node.names]
+                found += [f"{path.name}: {n}" for n in names if n and n.startswith(above)]
+    assert not found, found
