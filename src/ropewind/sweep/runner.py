@@ -181,7 +181,7 @@ def read_results(out_dir: str | os.PathLike[str]) -> list[dict[str, str]]:
 
 def _prepare(spec: SweepSpec, out: Path, columns: list[str]) -> set[tuple[int, str]]:
     """Create or check the folder; the (sample, frame) pairs already done."""
-    meta = {
+    meta: dict[str, Any] = {
         "format": FORMAT,
         "sweep_file": None if spec.source_file is None else str(spec.source_file),
         "sweep_sha256": spec.sha256,
@@ -214,7 +214,7 @@ def _prepare(spec: SweepSpec, out: Path, columns: list[str]) -> set[tuple[int, s
         if old.get(key) != meta[key]:
             raise InvalidInputError(
                 f"{out} holds a sweep whose {what} had other content (SHA-256 "
-                f"{str(old.get(key))[:12]}..., now {meta[key][:12]}...): the {what} changed "
+                f"{str(old.get(key))[:12]}..., now {str(meta[key])[:12]}...): the {what} changed "
                 f"since. To resume, restore the {what} as it was ({out / 'sweep.toml'} is the "
                 "sweep file's copy); for a new sweep give another --out"
             )
