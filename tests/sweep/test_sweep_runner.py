@@ -163,3 +163,21 @@ def test_the_command_prints_the_success_rate_per_frame(tmp_path, fake_simulate, 
     assert code == EXIT_OK
     assert "fs: 2/3 = 66.7 % (95 % CI 20.8-93.9 %), 1 error" in out
     assert "ran 6 runs, skipped 0" in out
+
+
+def test_a_changed_scenario_is_refused(tmp_path, fake_simulate):
+    cell = (
+        "[path]\npoints = [[0.5, 0.2, -0.1], [0.55, 0.2, -0.1], [0.6, 0.22, -0.1], "
+        "[0.65, 0.25, -0.1]]\n[[rods]]\nbase = [0.6, 0.3, -0.3]\naxis = [0, 0, 1]\n"
+        "length_m = 0.3\nradius_m = 0.015\n[rope]\nspool_radius_m = 0.03\n"
+    )
+    (tmp_path / "cell.toml").write_text(cell)
+    (tmp_path / "sweep.toml").write_text(
+        'scenario = "cell.toml"\nsamples = 2\nseed = 1\nframes = ["fs"]\n[vary]\n'
+        '"rope.tension_N" = { uniform = [4.0, 6.0] }\n'
+    )
+    spec = fake_simulate.spec = load_sweep(tmp_path / "sweep.toml")
+    assert run_sweep(spec, tmp_path / "out", workers=1).ran == 2
+    (tmp_path / "cell.toml").write_text(cell.replace("0.03", "0.035"))
+    with pytest.raises(InvalidInputError, match="scenario changed since"):
+        run_sweep(load_sweep(tmp_path / "sweep.toml"), tmp_path / "out", workers=1)
