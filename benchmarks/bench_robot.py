@@ -43,6 +43,11 @@ def line(name: str, med: float, p99: float, extra: str = "") -> None:
     print(f"{name:<52s} median {med:7.2f} us   p99 {p99:7.2f} us{extra}")
 
 
+def ratio(us: float, ref_us: float) -> str:
+    """The ratio to the reference call (issue 18: single-pose IK <= 6x computeAllTerms)."""
+    return f"   = {us / ref_us:.1f}x computeAllTerms (goal <= 6x)"
+
+
 def pair(name: str, raw: Callable[[], object], wrapped: Callable[[], object], target: str) -> None:
     """Raw Pinocchio vs ropewind wrapper of one call."""
     mr, pr = bench(raw)
@@ -64,6 +69,14 @@ def main() -> None:
     fid = robot.tcp_frame_id
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     print(f"{robot.params.name}: pinocchio {pin.__version__}, numpy {np.__version__}")
+    # Single-pose IK first, in the fresh process (before any other kernel ran), then the
+    # reference call of issue 18 in the same run: one pin.computeAllTerms.
+    T0, psi0 = robot.fk(q), robot.arm_angle(q)
+    ik_fresh = bench(lambda: robot.ik(T0, psi0), 300, 10)
+    cat = bench(lambda: pin.computeAllTerms(m, d, q, dq))
+    print("-- single-pose IK in a fresh process, against one pin.computeAllTerms (same run)")
+    line("robot.ik (fresh process, first call timed)", *ik_fresh, ratio(ik_fresh[0], cat[0]))
+    line("pin.computeAllTerms (reference)", *cat)
     print("-- kinematics and dynamics: raw pinocchio vs validated wrapper")
 
     def fk_raw() -> np.ndarray:
@@ -140,7 +153,15 @@ def main() -> None:
     print("-- inverse kinematics")
     T = robot.fk(q)
     psi = robot.arm_angle(q)
-    line("robot.ik (single pose)", *bench(lambda: robot.ik(T, psi), 300, 10), "   target <= 30 us")
+    ik_warm = bench(lambda: robot.ik(T, psi), 300, 10)
+    cat = bench(lambda: pin.computeAllTerms(m, d, q, dq))
+    line("robot.ik (single pose, warm)", *ik_warm, ratio(ik_warm[0], cat[0]))
+    q_ref = q + 0.01
+    ik_ref = bench(lambda: robot.ik(T, psi, q_ref=q_ref), 300, 10)
+    line("robot.ik (q_ref given, warm)", *ik_ref, ratio(ik_ref[0], cat[0]))
+    ik_all = bench(lambda: robot.ik_all(T, psi), 300, 10)
+    line("robot.ik_all (warm)", *ik_all, ratio(ik_all[0], cat[0]))
+    line("pin.computeAllTerms (reference, same run)", *cat)
     line("robot.arm_angle", *bench(lambda: robot.arm_angle(q), 300, 10))
     n = 10_000
     qs = rng.uniform(robot.q_min, robot.q_max, size=(n, 7))

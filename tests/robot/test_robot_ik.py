@@ -247,25 +247,3 @@ def test_ik_path_hypot_is_pythons():
         np.testing.assert_array_equal(got, want)
     else:  # pragma: no cover - other interpreters
         np.testing.assert_array_max_ulp(got, want, maxulp=1)
-
-
-@pytest.mark.parametrize("name", sorted(ROBOTS))
-def test_ik_path_base_solutions_equal_the_scalar_ik(name):
-    """path_bases against AnalyticIK._base: the same failures, the same angles (bit for bit on
-    this platform; 1e-12 rad asserted)."""
-    from ropewind.robot.ik_path import ik_params, path_bases
-
-    robot = ROBOTS[name]
-    ik = robot.analytic_ik
-    rng = np.random.default_rng(11)
-    qs = rng.uniform(robot.q_min, robot.q_max, size=(300, 7))
-    Ts = np.array([robot.fk(q) for q in qs])
-    Ts[::37, :3, 3] *= 3.0  # some beyond reach
-    psis = rng.uniform(-math.pi, math.pi, 5)
-    base, aux, code = path_bases(Ts, psis, ik_params(ik))
-    for i, psi in enumerate(psis):
-        for k, T in enumerate(Ts):
-            q, _ = ik._base(*ik._wrist(T), float(psi))
-            assert (q is None) == (code[i, k] != 0)
-            if q is not None:
-                np.testing.assert_allclose(base[i, k], q, rtol=0.0, atol=1e-12)

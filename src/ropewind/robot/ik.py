@@ -35,13 +35,20 @@ from typing import Literal
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError, UnreachableError
+from ropewind.robot.ik_path import (
+    BRANCH_ORDER,
+    CHECK_POSE,
+    NEAR_TIE,
+    NO_BRANCH,
+    ik_params,
+    pose_branches,
+    pose_ik,
+)
 
 __all__ = ["AnalyticIK", "BRANCH_ORDER"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
-#: Fallback branch order; bit 1 = flip of q2, bit 2 = flip of q4, bit 4 = flip of q6.
-BRANCH_ORDER = (0, 1, 2, 4, 3, 5, 6, 7)
 _EPS_SIN = 1e-10  # |sin q2|, |sin q6| below: coupled axes, q1+q3 (q5+q7) split equally
 # (below ~1e-10 the individual angles come from rounding noise of O(1e-16/|sin|) rad and may be
 # split out of range; a hypothesis run once found a failure at |sin q6| = 1e-12 with 1e-13);
@@ -67,16 +74,6 @@ def _rotation_error(t: list[float]) -> float:
         abs(a * c + d * f + g * i),
         abs(b * c + e * f + h * i),
     )
-
-
-def _wrap(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    if -_PI < a <= _PI:
-        return a
-    a = math.fmod(a + _PI, _TWO_PI)
-    if a <= 0.0:
-        a += _TWO_PI
-    return a - _PI
 
 
 def _wrap_np(a: np.ndarray) -> np.ndarray:
@@ -117,37 +114,6 @@ def _spherical_angles_np(
     return qa, qb, qc, coupled
 
 
-def _flip(q: list[float], bits: int) -> list[float]:
-    """Apply the sign-branch flips of Eq. (2.29) to a base solution (list of 7 floats).
-
-    At a coupled-axis singularity (q2 = 0 or q6 = 0 exactly in the base solution) only the sum
-    q1 + q3 (q5 + q7) matters; it is re-split equally after the flips so that both angles stay
-    within +-90 deg, whatever pi the flips added to the sum.
-    """
-    coupled_sh = q[1] == 0.0 and math.copysign(1.0, q[1]) > 0  # exact 0 from the split branch
-    coupled_wr = q[5] == 0.0 and math.copysign(1.0, q[5]) > 0
-    q = list(q)
-    if bits & 1:
-        q[0] += _PI
-        q[1] = -q[1]
-        q[2] += _PI
-    if bits & 2:
-        q[2] += _PI
-        q[3] = -q[3]
-        q[4] += _PI
-    if bits & 4:
-        q[4] += _PI
-        q[5] = -q[5]
-        q[6] += _PI
-    for i in (0, 2, 4, 6):
-        q[i] = _wrap(q[i])
-    if coupled_sh:
-        q[0] = q[2] = 0.5 * _wrap(q[0] + q[2])
-    if coupled_wr:
-        q[4] = q[6] = 0.5 * _wrap(q[4] + q[6])
-    return q
-
-
 class AnalyticIK:
     """Closed-form IK of thesis §2.2 with tool offset, limits, branches and batch form.
 
@@ -179,6 +145,7 @@ class AnalyticIK:
         self._qmax = [float(v) for v in self.q_max]
         self.tool_offset = float(tool_offset)
         self.shoulder_height = float(shoulder_height)
+        self._prm = ik_params(self)
 
     # ------------------------------------------------------------------ validation
     @staticmethod
@@ -223,170 +190,42 @@ class AnalyticIK:
             raise InvalidInputError(f"psi must be finite [rad], got {p}")
         return p
 
-    # ------------------------------------------------------------------ scalar core
-    def _wrist(self, T: np.ndarray) -> tuple[list[float], float, float, float]:
-        """Rotation (row-major list) and wrist-centre position in the shoulder frame."""
+    # ------------------------------------------------------------------ failures
+    def _reason(self, code: int, T: np.ndarray) -> str:
+        """Why the base solution of T failed (code 1-3 of ``ik_path.pose_ik``), in words."""
         r = T[:3, :3].ravel().tolist()
-        t = self.tool_offset
+        t, d3, d5 = self.tool_offset, self.d3, self.d5
         x = float(T[0, 3]) - t * r[2]  # wrist centre = TCP - tool_offset * z7
         y = float(T[1, 3]) - t * r[5]
         z = float(T[2, 3]) - t * r[8] - self.shoulder_height
-        return r, x, y, z
-
-    def _base(
-        self, r: list[float], x: float, y: float, z: float, psi: float
-    ) -> tuple[list[float] | None, str]:
-        """Base solution (q2, q4, q6 >= 0) of Eq. (2.17)-(2.28), or (None, reason)."""
-        d3, d5 = self.d3, self.d5
         L2 = x * x + y * y + z * z
-        c4 = (L2 - d3 * d3 - d5 * d5) / (2.0 * d3 * d5)  # Eq. (2.17)
-        if c4 > 1.0 + _TOL_REACH:
-            return None, (
+        if code == 1:
+            return (
                 f"wrist centre at distance {math.sqrt(L2):.4f} m from the shoulder is beyond the "
                 f"reach d3 + d5 = {d3 + d5:.4f} m"
             )
-        if c4 < -1.0 - _TOL_REACH:
-            return None, (
+        if code == 2:
+            return (
                 f"wrist centre at distance {math.sqrt(L2):.4f} m from the shoulder is closer than "
                 f"|d3 - d5| = {abs(d3 - d5):.4f} m"
             )
-        c4 = min(1.0, max(-1.0, c4))
-        q4 = math.acos(c4)
-        rxy = math.hypot(x, y)
-        if rxy < _EPS_AXIS:
-            return None, (
-                f"singular: wrist centre on the shoulder axis z0 (distance {rxy:.2e} m), the "
-                "reference plane of the arm angle is undefined"
-            )
-        # Reference plane, Eq. (2.18) with q3 = 0, solved in closed form:
-        # x_sw = [c1 (A c2 - B s2), s1 (A c2 - B s2), A s2 + B c2], A = d5 s4, B = d3 + d5 c4.
-        s4 = math.sin(q4)
-        q1o = math.atan2(y, x)
-        q2o = math.atan2(-rxy, z) + math.atan2(d5 * s4, d3 + d5 * c4)
-        c1, s1 = math.cos(q1o), math.sin(q1o)
-        c2, s2 = math.cos(q2o), math.sin(q2o)
-        # R_0^{3,o} = R_0^3(q1o, q2o, 0), columns x3 = (c1c2, s1c2, s2), y3 = (c1s2, s1s2, -c2),
-        # z3 = (-s1, c1, 0), cf. Eq. (2.21).
-        o = (c1 * c2, c1 * s2, -s1, s1 * c2, s1 * s2, c1, s2, -c2, 0.0)
-        L = math.sqrt(L2)
-        ex, ey, ez = x / L, y / L, z / L
-        # R_0^w(psi) = I + sin(psi) S(e) + (1 - cos(psi)) S(e)^2, Eq. (2.11)
-        sp, cp = math.sin(psi), math.cos(psi)
-        v = 1.0 - cp
-        w = (
-            cp + v * ex * ex,
-            v * ex * ey - sp * ez,
-            v * ex * ez + sp * ey,
-            v * ex * ey + sp * ez,
-            cp + v * ey * ey,
-            v * ey * ez - sp * ex,
-            v * ex * ez - sp * ey,
-            v * ey * ez + sp * ex,
-            cp + v * ez * ez,
+        return (
+            f"singular: wrist centre on the shoulder axis z0 (distance {math.hypot(x, y):.2e} "
+            "m), the reference plane of the arm angle is undefined"
         )
-        # R_0^3(psi) = R_0^w R_0^{3,o}, Eq. (2.15) (= A_s sin + B_s cos + C_s, Eq. (2.19))
-        a = [
-            w[3 * i] * o[j] + w[3 * i + 1] * o[3 + j] + w[3 * i + 2] * o[6 + j]
-            for i in range(3)
-            for j in range(3)
-        ]
-        # Eq. (2.23a) as atan2: sin(q2) = |(R_0^3)_{12,22}| is exact near q2 = 0, acos is not.
-        s2 = math.hypot(a[1], a[4])
-        q2 = math.atan2(s2, -a[7])
-        if s2 > _EPS_SIN:
-            q1 = math.atan2(a[4], a[1])  # Eq. (2.22), atan2 with sin(q2) > 0
-        else:  # q2 = 0: R_0^3 = Rz(q1 + q3) Rx(-pi/2), split q1 + q3 equally
-            q1 = 0.5 * math.atan2(a[3], a[0])
-            q2 = 0.0  # exact zero marks the coupled case for _flip
-        # q3 from R_0^2(q1, q2)^T R_0^3 = Rz(q3) Rx(-pi/2): equals Eq. (2.23b) in exact
-        # arithmetic, and stays consistent with q1 near q2 = 0 where (2.23b) is 0/0.
-        c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
-        q3 = math.atan2(-s1 * a[0] + c1 * a[3], c1 * c2 * a[0] + s1 * c2 * a[3] + s2 * a[6])
-        # R_0^4 = R_0^3 R_3^4, R_3^4 = Rz(q4) Rx(pi/2) = [[c4,0,s4],[s4,0,-c4],[0,1,0]]
-        b = (
-            a[0] * c4 + a[1] * s4,
-            a[2],
-            a[0] * s4 - a[1] * c4,
-            a[3] * c4 + a[4] * s4,
-            a[5],
-            a[3] * s4 - a[4] * c4,
-            a[6] * c4 + a[7] * s4,
-            a[8],
-            a[6] * s4 - a[7] * c4,
-        )
-        # R_4^7 = (R_0^4)^T R_0^7, Eq. (2.24)
-        m = [
-            b[i] * r[j] + b[3 + i] * r[3 + j] + b[6 + i] * r[6 + j]
-            for i in range(3)
-            for j in range(3)
-        ]
-        s6 = math.hypot(m[2], m[5])
-        q6 = math.atan2(s6, m[8])  # Eq. (2.28b) as atan2
-        if s6 > _EPS_SIN:
-            q5 = math.atan2(-m[5], -m[2])  # Eq. (2.28a)
-        else:  # q6 = 0: R_4^7 = Rz(q5 + q7), split equally
-            q5 = 0.5 * math.atan2(m[3], m[0])
-            q6 = 0.0  # exact zero marks the coupled case for _flip
-        # q7 from R_4^6(q5, q6)^T R_4^7 = Rz(q7): equals Eq. (2.28c), consistent near q6 = 0
-        c5, s5, c6, s6 = math.cos(q5), math.sin(q5), math.cos(q6), math.sin(q6)
-        q7 = math.atan2(-s5 * m[0] + c5 * m[3], c5 * c6 * m[0] + s5 * c6 * m[3] + s6 * m[6])
-        return [q1, q2, q3, q4, q5, q6, q7], ""
-
-    def _within(self, q: list[float]) -> bool:
-        lo, hi = self._qmin, self._qmax
-        for i in range(7):
-            if q[i] < lo[i] - _TOL_LIMIT or q[i] > hi[i] + _TOL_LIMIT:
-                return False
-        return True
 
     def _clip(self, q: list[float]) -> np.ndarray:
         return np.minimum(np.maximum(np.array(q), self.q_min), self.q_max)
 
-    def _thesis_bits(self, q: list[float]) -> int:
-        """Flip bits chosen by the repair sequence of Eq. (2.29)-(2.30) for q1, q3, q5, q7."""
-        lo, hi = self._qmin, self._qmax
-        bits = 0
-        q = list(q)
-        for i, bit in ((0, 1), (2, 2), (4, 4), (6, 4)):
-            if q[i] < lo[i] or q[i] > hi[i]:
-                bits ^= bit
-                q = _flip(q, bit)
-        return bits
-
-    def _select(self, base: list[float], q_ref: np.ndarray | None) -> list[float] | None:
-        if q_ref is not None:
-            best, best_d = None, math.inf
-            for bits in BRANCH_ORDER:
-                qb = _flip(base, bits)
-                if self._within(qb):
-                    dist = sum((qb[i] - q_ref[i]) ** 2 for i in range(7))
-                    if dist < best_d:
-                        best, best_d = qb, dist
-            return best
-        qb = _flip(base, self._thesis_bits(base))
-        if self._within(qb):
-            return qb
-        for bits in BRANCH_ORDER:
-            qb = _flip(base, bits)
-            if self._within(qb):
-                return qb
-        return None
-
-    def _checked_base(
-        self, T_base_tcp: object, psi: object
-    ) -> tuple[np.ndarray, float, tuple[list[float], float, float, float], list[float]]:
-        """Validated pose and arm angle, the wrist centre (:meth:`_wrist`) and the base branch.
-
-        Raises:
-            UnreachableError: out of reach or singular (no base branch).
-        """
-        T = self._check_pose(T_base_tcp)
-        psi = self._check_psi(psi)
-        wrist = self._wrist(T)
-        base, reason = self._base(*wrist, psi)
-        if base is None:
-            raise UnreachableError(reason, position=T[:3, 3], pose=T)
-        return T, psi, wrist, base
+    def _nearest(self, Tc: np.ndarray, psi: float, q_ref: object) -> np.ndarray:
+        """The feasible branch closest to q_ref by the scalar sum of squares (the kernel found
+        two branches as close as rounding can tell: ``ik_path.NEAR_TIE``), clipped."""
+        best, best_d = None, math.inf
+        for qb in pose_branches(Tc, psi, self._prm, False)[1].tolist():
+            dist = sum((qb[i] - q_ref[i]) ** 2 for i in range(7))  # type: ignore[index]
+            if dist < best_d:
+                best, best_d = qb, dist
+        return self._clip(best)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ public API
     def ik(
@@ -399,6 +238,10 @@ class AnalyticIK:
         return_psi: bool = False,
     ) -> np.ndarray | tuple[np.ndarray, float]:
         """Joint angles for a TCP pose and an arm angle; see the module docstring.
+
+        The work is ``ik_path.pose_ik`` (compiled, the same operations in the same order as
+        the scalar formulas of this module's history, bit for bit); a pose that is not a
+        clear rotation gets the full check and its message.
 
         Args:
             T_base_tcp: TCP pose in the base frame, shape (4, 4).
@@ -413,26 +256,56 @@ class AnalyticIK:
         Raises:
             UnreachableError: out of reach, only limit-violating solutions, singular.
         """
-        T, psi, (r, x, y, z), base = self._checked_base(T_base_tcp, psi)
-        q = self._select(base, q_ref)
-        if q is not None:
-            qa = self._clip(q)
-            return (qa, psi) if return_psi else qa
-        if base[3] > self._qmax[3] + _TOL_LIMIT:
+        T = T_base_tcp
+        try:
+            p = float(psi)  # type: ignore[arg-type]
+        except (TypeError, ValueError, OverflowError):
+            p = math.nan
+        if not math.isfinite(p):
+            self._check_pose(T)  # a malformed pose is reported first
+            p = self._check_psi(psi)  # raises
+        qr = q_ref
+        if qr is not None and not (
+            type(qr) is np.ndarray
+            and qr.dtype is _F64
+            and qr.shape == (7,)
+            and qr.flags.c_contiguous
+        ):
+            qr = np.ascontiguousarray(q_ref, dtype=float)
+            if qr.shape != (7,):
+                raise InvalidInputError(f"q_ref must have shape (7,), got shape {qr.shape}")
+        if type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and T.flags.c_contiguous:
+            Tc = T
+            code, q = pose_ik(T, p, self._prm, qr, True)
+            if code == CHECK_POSE:
+                T = Tc = self._check_pose_full(T)  # raises, or the same array
+                code, q = pose_ik(Tc, p, self._prm, qr, False)
+        else:
+            T = self._check_pose_full(T)
+            Tc = np.ascontiguousarray(T)
+            code, q = pose_ik(Tc, p, self._prm, qr, False)
+        if code == 0:
+            return (q, p) if return_psi else q
+        if code == NEAR_TIE:
+            q = self._nearest(Tc, p, q_ref)
+            return (q, p) if return_psi else q
+        if code != NO_BRANCH:
+            raise UnreachableError(self._reason(code, T), position=T[:3, 3], pose=T)
+        if q[3] > self._qmax[3] + _TOL_LIMIT:
             raise UnreachableError(
-                f"elbow angle |q4| = {base[3]:.4f} rad exceeds its limit {self._qmax[3]:.4f} rad "
+                f"elbow angle |q4| = {q[3]:.4f} rad exceeds its limit {self._qmax[3]:.4f} rad "
                 "for every arm angle (wrist centre too close to the shoulder)",
                 position=T[:3, 3],
                 pose=T,
             )
         if not search_psi:
             raise UnreachableError(
-                f"no IK branch within the joint limits at arm angle psi = {psi:.4f} rad "
-                f"(base branch q = {np.array2string(np.array(base), precision=3)})",
+                f"no IK branch within the joint limits at arm angle psi = {p:.4f} rad "
+                f"(base branch q = {np.array2string(q, precision=3)})",
                 position=T[:3, 3],
                 pose=T,
             )
-        psi2 = self._search_psi(T, psi)
+        psi2 = self._search_psi(T, p)
         if psi2 is None:
             raise UnreachableError(
                 "no arm angle gives a solution within the joint limits "
@@ -440,12 +313,12 @@ class AnalyticIK:
                 position=T[:3, 3],
                 pose=T,
             )
-        base, _ = self._base(r, x, y, z, psi2)
-        q = self._select(base, q_ref) if base is not None else None
-        if q is None:  # pragma: no cover - the grid said it is feasible
+        code, q = pose_ik(Tc, psi2, self._prm, qr, False)
+        if code == NEAR_TIE:
+            q = self._nearest(Tc, psi2, q_ref)
+        elif code != 0:  # pragma: no cover - the grid said it is feasible
             raise UnreachableError("arm-angle search inconsistent", position=T[:3, 3], pose=T)
-        qa = self._clip(q)
-        return (qa, psi2) if return_psi else qa
+        return (q, psi2) if return_psi else q
 
     def _search_psi(self, T: np.ndarray, psi: float) -> float | None:
         """Nearest arm angle to psi (on a grid) that has a feasible branch."""
@@ -467,9 +340,12 @@ class AnalyticIK:
         Raises:
             UnreachableError: out of reach or singular.
         """
-        _, _, _, base = self._checked_base(T_base_tcp, psi)
-        sols = [self._clip(qb) for bits in BRANCH_ORDER if self._within(qb := _flip(base, bits))]
-        return np.array(sols).reshape(-1, 7)
+        T = self._check_pose(T_base_tcp)
+        p = self._check_psi(psi)
+        code, branches = pose_branches(np.ascontiguousarray(T), p, self._prm, False)
+        if code != 0:
+            raise UnreachableError(self._reason(code, T), position=T[:3, 3], pose=T)
+        return np.minimum(np.maximum(branches, self.q_min), self.q_max)
 
     def arm_angle(self, q: np.ndarray) -> float:
         """Arm angle psi of a configuration [rad] in (-pi, pi] (module docstring).

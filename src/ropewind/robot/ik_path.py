@@ -20,13 +20,24 @@ solution of every sample is solved once per arm angle (:func:`path_bases`) and t
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 from numba import njit
 
-from ropewind.robot.ik import BRANCH_ORDER, AnalyticIK
+__all__ = [
+    "BRANCH_ORDER",
+    "ik_params",
+    "path_bases",
+    "start_branches",
+    "follow_branch",
+    "pose_ik",
+    "pose_branches",
+    "N_AUX",
+]
 
-__all__ = ["ik_params", "path_bases", "start_branches", "follow_branch", "N_AUX"]
+#: Fallback branch order; bit 1 = flip of q2, bit 2 = flip of q4, bit 4 = flip of q6.
+BRANCH_ORDER = (0, 1, 2, 4, 3, 5, 6, 7)
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -43,7 +54,16 @@ _T27 = 134217729.0  # 2**27 + 1, Dekker's split
 N_AUX = 14
 
 
-def ik_params(ik: AnalyticIK) -> np.ndarray:
+class _IKConstants(Protocol):
+    d3: float
+    d5: float
+    tool_offset: float
+    shoulder_height: float
+    q_min: np.ndarray
+    q_max: np.ndarray
+
+
+def ik_params(ik: _IKConstants) -> np.ndarray:
     """The IK's constants as the kernels take them: d3, d5, tool offset, shoulder height,
     q_min (7), q_max (7) [m, rad], shape (18,)."""
     return np.concatenate(
@@ -388,3 +408,141 @@ def follow_branch(
         if step > jump:
             return k
     return M
+
+
+# ---------------------------------------------------------------- one pose (AnalyticIK.ik)
+TOL_ROT_FAST = 0.5e-6  # the scalar pose check's fast path: half of its tolerance on R^T R - I
+#: Codes of :func:`pose_ik` beside 1-3 of :func:`_base`.
+NO_BRANCH = 4  # no branch within the limits at psi; q holds the base solution
+NEAR_TIE = 5  # two branches as close to q_ref as rounding can tell; q holds the base solution
+CHECK_POSE = 6  # not a clear rotation: the caller's full pose check decides
+
+
+@njit(cache=True, nogil=True)
+def _plain_pose(T: np.ndarray) -> bool:
+    """A finite T with last row exactly (0, 0, 0, 1) and a rotation clearly within the pose
+    check's tolerance (det > 0, max |R^T R - I| <= TOL_ROT_FAST), else False (not an error)."""
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(T[i, j]):
+                return False
+    if T[3, 0] != 0.0 or T[3, 1] != 0.0 or T[3, 2] != 0.0 or T[3, 3] != 1.0:
+        return False
+    a, b, c = T[0, 0], T[0, 1], T[0, 2]
+    d, e, f = T[1, 0], T[1, 1], T[1, 2]
+    g, h, i = T[2, 0], T[2, 1], T[2, 2]
+    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) <= 0.0:
+        return False
+    err = max(
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )
+    return err <= TOL_ROT_FAST
+
+
+@njit(cache=True, nogil=True)
+def _thesis_bits(q: np.ndarray, prm: np.ndarray) -> int:
+    """AnalyticIK's repair sequence of Eq. (2.29)-(2.30) for q1, q3, q5, q7 (each flip applied
+    to the previous one's result, the limits without tolerance): the flip bits."""
+    cur = q.copy()
+    nxt = np.empty(7)
+    bits = 0
+    for n in range(4):
+        i = 2 * n
+        bit = 4 if n == 3 else 1 << n
+        if cur[i] < prm[4 + i] or cur[i] > prm[11 + i]:
+            bits ^= bit
+            _flip(cur, bit, nxt)
+            for j in range(7):
+                cur[j] = nxt[j]
+    return bits
+
+
+@njit(cache=True, nogil=True)
+def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
+    """``AnalyticIK.ik(T, psi, q_ref=q_ref, search_psi=False)`` of one pose, compiled.
+
+    Args:
+        T: pose T_base_tcp, shape (4, 4), C order.
+        psi: arm angle [rad], finite.
+        prm: :func:`ik_params`.
+        q_ref: reference configuration [rad], shape (7,), or None.
+        check: test T first (:func:`_plain_pose`); False for a pose already checked.
+
+    Returns:
+        (code, q): code 0 with q (7,) the chosen branch, clipped; 1-3 the failures of the base
+        solution; NO_BRANCH or NEAR_TIE with q the base solution; CHECK_POSE.
+        The branch closest to q_ref is the scalar IK's whenever its squared distance is
+        smaller than every other feasible branch's by more than rounding (1e-12 relative);
+        closer than that the caller decides with the scalar formula (NEAR_TIE).
+    """
+    q = np.empty(7)
+    if check and not _plain_pose(T):
+        return CHECK_POSE, q
+    aux = np.empty(N_AUX)
+    code = _base(T, psi, prm, q, aux)
+    if code != 0:
+        return code, q
+    qb = np.empty(7)
+    out = np.empty(7)
+    if q_ref is None:
+        _flip(q, _thesis_bits(q, prm), qb)
+        if _within(qb, prm):
+            _clip(qb, prm, out)
+            return 0, out
+        for i in range(8):
+            _flip(q, _ORDER[i], qb)
+            if _within(qb, prm):
+                _clip(qb, prm, out)
+                return 0, out
+        return NO_BRANCH, q
+    best = np.empty(7)
+    best_d = math.inf
+    second_d = math.inf
+    for i in range(8):
+        _flip(q, _ORDER[i], qb)
+        if _within(qb, prm):
+            d = 0.0
+            for j in range(7):
+                e = qb[j] - q_ref[j]
+                d += e * e
+            if d < best_d:
+                second_d = best_d
+                best_d = d
+                for j in range(7):
+                    best[j] = qb[j]
+            elif d < second_d:
+                second_d = d
+    if best_d == math.inf:
+        return NO_BRANCH, q
+    if second_d < math.inf and second_d - best_d <= 1e-12 * second_d:
+        return NEAR_TIE, q
+    _clip(best, prm, out)
+    return 0, out
+
+
+@njit(cache=True, nogil=True)
+def pose_branches(T: np.ndarray, psi: float, prm: np.ndarray, check: bool):
+    """The branches of one pose within the joint limits, in BRANCH_ORDER, not clipped.
+
+    Returns:
+        (code, branches): code as :func:`pose_ik` (0, 1-3 or CHECK_POSE), branches (K, 7).
+    """
+    out = np.empty((8, 7))
+    if check and not _plain_pose(T):
+        return CHECK_POSE, out[:0].copy()
+    q = np.empty(7)
+    aux = np.empty(N_AUX)
+    code = _base(T, psi, prm, q, aux)
+    if code != 0:
+        return code, out[:0].copy()
+    n = 0
+    for i in range(8):
+        _flip(q, _ORDER[i], out[n])
+        if _within(out[n], prm):
+            n += 1
+    return 0, out[:n].copy()
