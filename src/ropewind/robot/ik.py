@@ -221,7 +221,7 @@ class AnalyticIK:
         """The feasible branch closest to q_ref by the scalar sum of squares (the kernel found
         two branches as close as rounding can tell: ``ik_path.NEAR_TIE``), clipped."""
         best, best_d = None, math.inf
-        for qb in pose_branches(Tc, psi, self._prm, False)[1].tolist():
+        for qb in pose_branches(Tc, psi, self._prm, False, False)[1].tolist():
             dist = sum((qb[i] - q_ref[i]) ** 2 for i in range(7))  # type: ignore[index]
             if dist < best_d:
                 best, best_d = qb, dist
@@ -340,12 +340,24 @@ class AnalyticIK:
         Raises:
             UnreachableError: out of reach or singular.
         """
-        T = self._check_pose(T_base_tcp)
-        p = self._check_psi(psi)
-        code, branches = pose_branches(np.ascontiguousarray(T), p, self._prm, False)
+        T = T_base_tcp
+        try:
+            p = float(psi)  # type: ignore[arg-type]
+        except (TypeError, ValueError, OverflowError):
+            p = math.nan
+        if not math.isfinite(p):
+            self._check_pose(T)  # a malformed pose is reported first
+            p = self._check_psi(psi)  # raises
+        if type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and T.flags.c_contiguous:
+            code, branches = pose_branches(T, p, self._prm, True, True)
+        else:
+            code = CHECK_POSE
+        if code == CHECK_POSE:
+            T = self._check_pose_full(T)
+            code, branches = pose_branches(np.ascontiguousarray(T), p, self._prm, False, True)
         if code != 0:
             raise UnreachableError(self._reason(code, T), position=T[:3, 3], pose=T)
-        return np.minimum(np.maximum(branches, self.q_min), self.q_max)
+        return branches
 
     def arm_angle(self, q: np.ndarray) -> float:
         """Arm angle psi of a configuration [rad] in (-pi, pi] (module docstring).

@@ -445,11 +445,12 @@ def _plain_pose(T: np.ndarray) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def _thesis_bits(q: np.ndarray, prm: np.ndarray) -> int:
+def _thesis_bits(q: np.ndarray, prm: np.ndarray, cur: np.ndarray, nxt: np.ndarray) -> int:
     """AnalyticIK's repair sequence of Eq. (2.29)-(2.30) for q1, q3, q5, q7 (each flip applied
-    to the previous one's result, the limits without tolerance): the flip bits."""
-    cur = q.copy()
-    nxt = np.empty(7)
+    to the previous one's result, the limits without tolerance): the flip bits. ``cur`` and
+    ``nxt`` (7,) are scratch."""
+    for j in range(7):
+        cur[j] = q[j]
     bits = 0
     for n in range(4):
         i = 2 * n
@@ -480,17 +481,16 @@ def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
         smaller than every other feasible branch's by more than rounding (1e-12 relative);
         closer than that the caller decides with the scalar formula (NEAR_TIE).
     """
-    q = np.empty(7)
-    if check and not _plain_pose(T):
-        return CHECK_POSE, q
-    aux = np.empty(N_AUX)
-    code = _base(T, psi, prm, q, aux)
-    if code != 0:
-        return code, q
-    qb = np.empty(7)
     out = np.empty(7)
+    if check and not _plain_pose(T):
+        return CHECK_POSE, out
+    w = np.empty(35 + N_AUX)  # scratch: base, branch, best, and the repair sequence's two
+    q, qb, best = w[0:7], w[7:14], w[14:21]
+    code = _base(T, psi, prm, q, w[35:])
+    if code != 0:
+        return code, out
     if q_ref is None:
-        _flip(q, _thesis_bits(q, prm), qb)
+        _flip(q, _thesis_bits(q, prm, w[21:28], w[28:35]), qb)
         if _within(qb, prm):
             _clip(qb, prm, out)
             return 0, out
@@ -499,8 +499,7 @@ def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
             if _within(qb, prm):
                 _clip(qb, prm, out)
                 return 0, out
-        return NO_BRANCH, q
-    best = np.empty(7)
+        return NO_BRANCH, q.copy()
     best_d = math.inf
     second_d = math.inf
     for i in range(8):
@@ -518,16 +517,16 @@ def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
             elif d < second_d:
                 second_d = d
     if best_d == math.inf:
-        return NO_BRANCH, q
+        return NO_BRANCH, q.copy()
     if second_d < math.inf and second_d - best_d <= 1e-12 * second_d:
-        return NEAR_TIE, q
+        return NEAR_TIE, q.copy()
     _clip(best, prm, out)
     return 0, out
 
 
 @njit(cache=True, nogil=True)
-def pose_branches(T: np.ndarray, psi: float, prm: np.ndarray, check: bool):
-    """The branches of one pose within the joint limits, in BRANCH_ORDER, not clipped.
+def pose_branches(T: np.ndarray, psi: float, prm: np.ndarray, check: bool, clip: bool):
+    """The branches of one pose within the joint limits, in BRANCH_ORDER, clipped or not.
 
     Returns:
         (code, branches): code as :func:`pose_ik` (0, 1-3 or CHECK_POSE), branches (K, 7).
@@ -535,14 +534,16 @@ def pose_branches(T: np.ndarray, psi: float, prm: np.ndarray, check: bool):
     out = np.empty((8, 7))
     if check and not _plain_pose(T):
         return CHECK_POSE, out[:0].copy()
-    q = np.empty(7)
-    aux = np.empty(N_AUX)
-    code = _base(T, psi, prm, q, aux)
+    w = np.empty(7 + N_AUX)
+    q = w[0:7]
+    code = _base(T, psi, prm, q, w[7:])
     if code != 0:
         return code, out[:0].copy()
     n = 0
     for i in range(8):
         _flip(q, _ORDER[i], out[n])
         if _within(out[n], prm):
+            if clip:
+                _clip(out[n], prm, out[n])
             n += 1
     return 0, out[:n].copy()
