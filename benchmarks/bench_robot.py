@@ -3,10 +3,11 @@
 Prints median and p99 [us per call] (timed in blocks of ``INNER`` calls, so the clock overhead
 is amortised) for every call twice: the raw Pinocchio call(s) it is built from ("pin") and the
 validated ropewind wrapper ("ropewind"), with the wrapper overhead (difference of the medians).
-Then the hot-path workspace against its raw Pinocchio floor, single-pose IK and batch IK (poses
-per second). The issue's targets (2 cores): fk/jacobian/dynamics terms <= 2 us, single-pose
-IK <= 30 us, batch IK >= 100,000 poses/s. On a shared machine run it a few times and keep the
-quietest run.
+Then the hot-path workspace against its raw Pinocchio floor, single-pose IK (first in the
+fresh process, then warm; each with its ratio to one pin.computeAllTerms of the same run) and
+batch IK (poses per second). The issues' targets (2 cores): fk/jacobian/dynamics terms <= 2 us,
+single-pose IK <= 6x one pin.computeAllTerms (issue 18), batch IK >= 100,000 poses/s. On a
+shared machine run it a few times and keep the quietest run.
 """
 
 from __future__ import annotations

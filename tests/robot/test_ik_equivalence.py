@@ -343,11 +343,15 @@ def test_compiled_ik_equals_the_scalar_ik(name):
         assert any(key.startswith(start) for key in counts), (start, counts)
 
 
-def test_near_ties_and_psi_search_equal_the_scalar_ik():
+def test_near_ties_and_psi_search_equal_the_scalar_ik(monkeypatch):
     """q_ref exactly half-way between two branches (the kernel leaves the choice to the scalar
     sum of squares) and arm angles that need the grid search, with q_ref."""
     robot = ROBOTS["lwr4_tool"]
-    ref = _ScalarIK(robot.analytic_ik)
+    ik = robot.analytic_ik
+    ref = _ScalarIK(ik)
+    handed_back = []
+    nearest = ik._nearest
+    monkeypatch.setattr(ik, "_nearest", lambda *a: handed_back.append(1) or nearest(*a))
     rng = np.random.default_rng(3)
     n_tie = n_search = 0
     for _ in range(400):
@@ -365,6 +369,7 @@ def test_near_ties_and_psi_search_equal_the_scalar_ik():
             args = {"q_ref": q_ref, "return_psi": True}
             assert _outcome(robot.ik, T, psi, **args) == _outcome(ref.ik, T, psi, **args)
     assert n_tie > 100 and n_search > 10
+    assert len(handed_back) > n_tie // 2  # the ties went to the scalar sum of squares
 
 
 def test_inputs_and_errors_equal_the_scalar_ik():
