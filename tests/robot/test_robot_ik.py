@@ -41,10 +41,17 @@ q_strategy = st.tuples(
 
 
 def _well_conditioned(robot, q: np.ndarray) -> bool:
-    """Away from the arm-angle singularity (wrist near the shoulder axis z0) and from the
-    stretched arm (q4 = 0), where psi and q4 are ill-conditioned functions of the pose."""
+    """Away from the arm-angle singularity (wrist near the shoulder axis z0), from the
+    stretched arm (q4 = 0), where psi and q4 are ill-conditioned functions of the pose, and
+    from the nearly coupled shoulder (0 < |sin q2| < 1e-6, not the exact q2 = 0 of the split
+    branch), where q1 and q3 are each known only to ~1e-16 / |sin q2| rad (hypothesis found
+    q2 = 1e-10 with q3 at its limit: the computed q3 lies 2e-5 rad beyond it; the scalar IK
+    before the compiled one gave the same)."""
     p_w = robot.link_poses(q)[7][:3, 3] - robot.T_base_shoulder[:3, 3]
-    return bool(np.hypot(p_w[0], p_w[1]) > 1e-3 and abs(math.sin(q[3])) > 1e-3)
+    s2 = abs(math.sin(q[1]))
+    return bool(
+        np.hypot(p_w[0], p_w[1]) > 1e-3 and abs(math.sin(q[3])) > 1e-3 and (s2 == 0.0 or s2 > 1e-6)
+    )
 
 
 @settings(max_examples=1500, deadline=None)
