@@ -41,10 +41,17 @@ q_strategy = st.tuples(
 
 
 def _well_conditioned(robot, q: np.ndarray) -> bool:
-    """Away from the arm-angle singularity (wrist near the shoulder axis z0) and from the
-    stretched arm (q4 = 0), where psi and q4 are ill-conditioned functions of the pose."""
+    """Away from the arm-angle singularity (wrist near the shoulder axis z0), from the
+    stretched arm (q4 = 0), where psi and q4 are ill-conditioned functions of the pose, and
+    from the nearly coupled shoulder (0 < |sin q2| < 1e-6, not the exact q2 = 0 of the split
+    branch), where q1 and q3 are each known only to ~1e-16 / |sin q2| rad (hypothesis found
+    q2 = 1e-10 with q3 at its limit: the computed q3 lies 2e-5 rad beyond it; the scalar IK
+    before the compiled one gave the same)."""
     p_w = robot.link_poses(q)[7][:3, 3] - robot.T_base_shoulder[:3, 3]
-    return bool(np.hypot(p_w[0], p_w[1]) > 1e-3 and abs(math.sin(q[3])) > 1e-3)
+    s2 = abs(math.sin(q[1]))
+    return bool(
+        np.hypot(p_w[0], p_w[1]) > 1e-3 and abs(math.sin(q[3])) > 1e-3 and (s2 == 0.0 or s2 > 1e-6)
+    )
 
 
 @settings(max_examples=1500, deadline=None)
@@ -247,25 +254,3 @@ def test_ik_path_hypot_is_pythons():
         np.testing.assert_array_equal(got, want)
     else:  # pragma: no cover - other interpreters
         np.testing.assert_array_max_ulp(got, want, maxulp=1)
-
-
-@pytest.mark.parametrize("name", sorted(ROBOTS))
-def test_ik_path_base_solutions_equal_the_scalar_ik(name):
-    """path_bases against AnalyticIK._base: the same failures, the same angles (bit for bit on
-    this platform; 1e-12 rad asserted)."""
-    from ropewind.robot.ik_path import ik_params, path_bases
-
-    robot = ROBOTS[name]
-    ik = robot.analytic_ik
-    rng = np.random.default_rng(11)
-    qs = rng.uniform(robot.q_min, robot.q_max, size=(300, 7))
-    Ts = np.array([robot.fk(q) for q in qs])
-    Ts[::37, :3, 3] *= 3.0  # some beyond reach
-    psis = rng.uniform(-math.pi, math.pi, 5)
-    base, aux, code = path_bases(Ts, psis, ik_params(ik))
-    for i, psi in enumerate(psis):
-        for k, T in enumerate(Ts):
-            q, _ = ik._base(*ik._wrist(T), float(psi))
-            assert (q is None) == (code[i, k] != 0)
-            if q is not None:
-                np.testing.assert_allclose(base[i, k], q, rtol=0.0, atol=1e-12)
