@@ -117,20 +117,21 @@ def test_random_layouts_plan_or_refuse_never_crash():
     with a reason; nothing else is raised."""
     rng = np.random.default_rng(7)
     outcomes = []
-    for _ in range(6):
+    for _ in range(8):
         n = int(rng.integers(1, 3))
         rods = []
         for k in range(n):
             ang = rng.uniform(-math.pi, math.pi)
             dist = rng.uniform(0.35, 0.75)
-            tilt = rng.choice([0.0, 30.0, 45.0, 90.0])
+            tilt = rng.choice([0.0, 30.0, 45.0, 90.0, 135.0, 180.0])  # 180: hanging from above
             az = rng.uniform(-math.pi, math.pi)
             axis = [
                 math.sin(math.radians(tilt)) * math.cos(az),
                 math.sin(math.radians(tilt)) * math.sin(az),
                 math.cos(math.radians(tilt)),
             ]
-            rods.append(_rod(f"R{k}", (dist * math.cos(ang), dist * math.sin(ang), TABLE_Z + 0.05),
+            z0 = TABLE_Z + 0.05 if tilt <= 90.0 else 0.25  # a rod pointing down hangs
+            rods.append(_rod(f"R{k}", (dist * math.cos(ang), dist * math.sin(ang), z0),
                              axis, length=float(rng.uniform(0.15, 0.35))))  # fmt: skip
         sc = _scenario(rods, anchor=(0.4, 0.0, -0.15))
         try:
@@ -141,7 +142,7 @@ def test_random_layouts_plan_or_refuse_never_crash():
             continue
         assert preflight(build_setup(plan.scenario)).ok  # the run's own pre-flight, again
         outcomes.append("planned")
-    assert len(outcomes) == 6  # every layout came out one way or the other
+    assert len(outcomes) == 8  # every layout came out one way or the other
     print(outcomes)
 
 
@@ -263,7 +264,18 @@ def test_the_planner_knows_the_arm_it_plans_for():
     plan = plan_rods(Scenario.from_dict(d))
     assert plan.preflight["fs"].ok and plan.scenario.robot.model == "iiwa14"
     far = [_rod("FAR", (1.3, 0.0, TABLE_Z))]
-    with pytest.raises(PlanRefused, match="rod FAR.*the arm reaches 0.79 m"):
+    with pytest.raises(PlanRefused, match="rod FAR.*the arm reaches 0.787 m"):
         plan_rods(_scenario(far))
-    with pytest.raises(PlanRefused, match="rod FAR.*the arm reaches 0.82 m"):
+    with pytest.raises(PlanRefused, match="rod FAR.*the arm reaches 0.817 m"):
         plan_rods(Scenario.from_dict({**d, "rods": far}))
+
+
+def test_a_hanging_rod_is_refused_with_a_reason_not_a_crash():
+    """A rod hanging from above (its free end down): the rope-plane prior points the spool up,
+    which the inclination clamp cannot keep; planned, it is refused with the pre-flight's
+    reasons (once a division by zero in the prior)."""
+    sc = _scenario([_rod("UP", (0.5, 0.0, 0.25), (0.0, 0.0, -1.0), length=0.35)],
+                   anchor=(0.4, 0.2, 0.05))  # fmt: skip
+    with pytest.raises(PlanRefused) as e:
+        plan_rods(sc)
+    assert "pre-flight" in e.value.reason or "unreachable" in e.value.reason

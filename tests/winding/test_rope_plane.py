@@ -274,3 +274,17 @@ def test_no_jump_when_a_wrap_is_released() -> None:
     # ... and is back in the rope's plane soon after (here within 50 ms)
     U = rp.leaving_direction
     assert abs(float(Bd[-1] @ U)) < 1e-9
+
+
+def test_prior_under_a_hanging_rod_is_finite_and_below_the_horizontal() -> None:
+    """A rod whose free end points down: -a is +z, which the inclination clamp (4.17, B at
+    least alpha below the horizontal) leaves without a horizontal part; the prior is then the
+    robot's radial line alpha below the horizontal (it once divided by zero)."""
+    rod = SimpleRod("H", base=(0.5, 0.0, 0.25), axis=(0, 0, -1), length_m=0.35, radius_m=0.015)
+    rp = RopePlane([0.4, 0.2, 0.05], [rod], inclination_deg=10.0, dt=1e-3)
+    p = np.array([0.58, 0.0, 0.05])
+    for B in ([0.0, 0.0, 1.0], [0.0, 0.0, -1.0]):
+        rp.step(0.0, np.array(B), _derivs(p), p, np.zeros(3), np.array(B))
+        t = math.tan(math.radians(10.0))
+        expected = np.array([1.0, 0.0, -t]) / math.hypot(1.0, t)
+        np.testing.assert_allclose(rp.prior, expected, atol=1e-12)

@@ -215,11 +215,11 @@ def _wrist(P: np.ndarray, axis: np.ndarray, cell: _Cell) -> np.ndarray:
 def _reach_problem(P: np.ndarray, axis: np.ndarray, cell: _Cell) -> str | None:
     r = np.linalg.norm(_wrist(P, axis, cell) - cell.shoulder, axis=1)
     if r.max() > cell.reach_max:
-        return (f"its loop is {r.max():.2f} m from the shoulder; the arm reaches "
-                f"{cell.reach_max:.2f} m")  # fmt: skip
+        return (f"its loop is {r.max():.3f} m from the shoulder; the arm reaches "
+                f"{cell.reach_max:.3f} m")  # fmt: skip
     if r.min() < cell.reach_min:
-        return (f"its loop comes within {r.min():.2f} m of the shoulder; the arm folds to "
-                f"{cell.reach_min:.2f} m at the least")  # fmt: skip
+        return (f"its loop comes within {r.min():.3f} m of the shoulder; the arm folds to "
+                f"{cell.reach_min:.3f} m at the least")  # fmt: skip
     return None
 
 
@@ -329,7 +329,9 @@ def _rod_options(sc: Scenario, i: int, toward: np.ndarray, cell: _Cell) -> list[
             else:
                 problems.append(problem)
     if not options:
-        raise PlanRefused(f"rod {rod.name}: {problems[0]}", rod.name)
+        first = problems[0]
+        raise PlanRefused(first if first.startswith("rods ") else f"rod {rod.name}: {first}",
+                          rod.name)  # fmt: skip
     return options
 
 
@@ -453,6 +455,16 @@ def _planned(sc: Scenario, points: np.ndarray) -> Scenario:
     return dataclasses.replace(sc, path=path, rods=rods)
 
 
+def _nearest_rod_phrase(sc: Scenario, position) -> str:
+    """ " at rod X" for the rod nearest to ``position`` [m] (where the arm failed), or ""."""
+    if position is None:
+        return ""
+    P = np.asarray(position, dtype=float).reshape(1, 3)
+    gaps = [float(_rod_gap(P, rod)[0]) for rod in sc.rods]
+    k = int(np.argmin(gaps))
+    return f" at rod {sc.rods[k].name} ({gaps[k] * 1e3:.0f} mm from it)"
+
+
 def _prove(sc: Scenario, planned: Scenario, frames, target):
     """The run's own set-up and pre-flight (``build_setup``, ``preflight``: the approach, the
     planned traversal, the joint reference, every check) of the planned path for each frame,
@@ -466,8 +478,11 @@ def _prove(sc: Scenario, planned: Scenario, frames, target):
         run_sc = planned.with_frame(fr)
         try:
             setup = build_setup(run_sc)
+        except InvalidInputError as e:  # e.g. a path point on the base z axis
+            return reports, first, wraps, f"{fr.upper()}: {e}", None
         except UnreachableError as e:
-            return reports, first, wraps, f"{fr.upper()}: unreachable: {e.reason}", None
+            where = _nearest_rod_phrase(sc, e.position)
+            return reports, first, wraps, f"{fr.upper()}: unreachable{where}: {e.reason}", None
         first = first or setup
         rep = preflight(setup)
         reports[fr] = rep

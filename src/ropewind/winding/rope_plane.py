@@ -288,6 +288,15 @@ def prior_kernel(rp, bx, by, bz, px, py, pz, kappa):  # pragma: no cover - compi
     if sz > lim:
         sz = lim
     nn = math.sqrt(sx * sx + sy * sy + sz * sz)
+    if nn < _TINY:
+        # B_t straight up (a rod hanging from above, its -a is +z) has no horizontal part for
+        # the clamp to keep: the thesis' fallback direction instead, the robot's radial line,
+        # alpha below the horizontal (any nearby B would be clamped close to it); a spool
+        # pointing up under such a rod is mostly out of the arm's reach, which the planner
+        # and the pre-flight then say, instead of dividing by zero.
+        sx, sy = (gx, gy) if gx * gx + gy * gy > _TINY else (1.0, 0.0)
+        sz = -rp[_RP_TAN_A]
+        nn = math.sqrt(sx * sx + sy * sy + sz * sz)
     rp[_RP_BT] = sx / nn
     rp[_RP_BT + 1] = sy / nn
     rp[_RP_BT + 2] = sz / nn
