@@ -228,6 +228,18 @@ class AnalyticIK:
         return self._clip(best)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ public API
+    def _psi_or_raise(self, T: object, psi: object) -> float:
+        """psi as a float; a non-finite or non-numeric one raises, after a malformed pose
+        (which is reported first)."""
+        try:
+            p = float(psi)  # type: ignore[arg-type]
+        except (TypeError, ValueError, OverflowError):
+            p = math.nan
+        if not math.isfinite(p):
+            self._check_pose(T)  # a malformed pose is reported first
+            p = self._check_psi(psi)  # raises
+        return p
+
     def ik(
         self,
         T_base_tcp: np.ndarray,
@@ -257,13 +269,7 @@ class AnalyticIK:
             UnreachableError: out of reach, only limit-violating solutions, singular.
         """
         T = T_base_tcp
-        try:
-            p = float(psi)  # type: ignore[arg-type]
-        except (TypeError, ValueError, OverflowError):
-            p = math.nan
-        if not math.isfinite(p):
-            self._check_pose(T)  # a malformed pose is reported first
-            p = self._check_psi(psi)  # raises
+        p = self._psi_or_raise(T, psi)
         qr = q_ref
         if qr is not None and not (
             type(qr) is np.ndarray
@@ -341,13 +347,7 @@ class AnalyticIK:
             UnreachableError: out of reach or singular.
         """
         T = T_base_tcp
-        try:
-            p = float(psi)  # type: ignore[arg-type]
-        except (TypeError, ValueError, OverflowError):
-            p = math.nan
-        if not math.isfinite(p):
-            self._check_pose(T)  # a malformed pose is reported first
-            p = self._check_psi(psi)  # raises
+        p = self._psi_or_raise(T, psi)
         if type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and T.flags.c_contiguous:
             code, branches = pose_branches(T, p, self._prm, True, True)
         else:

@@ -101,6 +101,17 @@ class Reachable:
     per_joint_min_margin_deg: np.ndarray
     preflight: PreflightReport
 
+    @classmethod
+    def of(cls, robot, ref, preflight: PreflightReport) -> Reachable:
+        """The figures of a planned joint reference ``ref`` of ``robot`` and its pre-flight."""
+        margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
+        return cls(
+            arm_angle_deg=float(np.degrees(ref.psi)),
+            min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
+            per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
+            preflight=preflight,
+        )
+
 
 @dataclass(frozen=True)
 class PathPlan:
@@ -248,14 +259,9 @@ def plan_path(
         if pos is None and theta is not None:
             pos = curve(theta)
         return PathPlan(**common, reach=Unreachable(k, REFERENCE_SAMPLES, theta, pos, e.reason))
-    margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
-    reach = Reachable(
-        arm_angle_deg=float(np.degrees(ref.psi)),
-        min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
-        per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
-        # the run's own pre-flight: the rope predicted from the run's start (the approach)
-        preflight=preflight(build_setup(sc, curve=curve, traversal=traversal, reference=ref)),
-    )
+    # the run's own pre-flight: the rope predicted from the run's start (the approach)
+    pre = preflight(build_setup(sc, curve=curve, traversal=traversal, reference=ref))
+    reach = Reachable.of(robot, ref, pre)
     return PathPlan(**common, reach=reach)
 
 
@@ -273,13 +279,7 @@ def plan_rods_path(
     sc = rp.scenario.with_frame(fr)
     robot = robot_for(sc)
     ref, traversal = rp.reference, rp.traversal
-    margin = np.minimum(ref.q - robot.q_min, robot.q_max - ref.q)
-    reach = Reachable(
-        arm_angle_deg=float(np.degrees(ref.psi)),
-        min_joint_limit_margin_deg=float(np.degrees(ref.min_margin_rad)),
-        per_joint_min_margin_deg=np.degrees(margin.min(axis=0)),
-        preflight=rp.preflight[fr],
-    )
+    reach = Reachable.of(robot, ref, rp.preflight[fr])
     src = scenario.source_file if scenario.source_file is not None else Path(scenario.name)
     turns = ", ".join(f"{r.name} {r.direction} {r.loop_turns:.2f} turns" for r in rp.rods)
     how = (f"planned from {len(rp.rods)} rods ({turns}); {len(rp.points)} points, proved with "

@@ -378,13 +378,14 @@ def _sample_traversal(curve: QuarticSpline, v: float, dt: float = 0.01):
     return np.arange(s.size) * dt, curve(th)
 
 
-def _predicted_wraps(sc: Scenario, curve: QuarticSpline, axes: np.ndarray) -> np.ndarray:
-    """Final wrap per rod [deg] of the spline at v_max (positions only; the spool axis ≈ the
-    loop's −axis, so snags are left to the proof)."""
+def _predicted_wraps(sc: Scenario, curve: QuarticSpline) -> np.ndarray:
+    """Final wrap per rod [deg] of the spline at v_max (positions only: the spool axis is held
+    at the first rod's −axis and snags are not counted; the proof checks both)."""
     t, P = _sample_traversal(curve, sc.motion.v_max_m_s)
     opts = scenario_rope_options(sc)
     opts.update(t_taut_s=None, snag_angle_deg=90.0)
-    res = check_rope(t, P, axes[0], sc.rope.anchor, sc.rods, **opts)
+    axis = -np.asarray(sc.rods[0].axis, dtype=float)
+    res = check_rope(t, P, axis, sc.rope.anchor, sc.rods, **opts)
     return np.array([r.final_wrap_deg for r in res.rods])
 
 
@@ -408,11 +409,10 @@ def _fit_turns(
     [deg] this prediction gives."""
     target = np.array([360.0 * r.turns + sc.path.wrap_margin_deg for r in sc.rods]) + bonus
     spans = [2.0 * math.pi * r.turns + math.radians(sc.path.wrap_margin_deg) for r in sc.rods]
-    axes = -np.array([np.asarray(r.axis, float) for r in sc.rods])
     route, curve = _build(sc, senses, options, spans)
     for _ in range(MAX_WRAP_ROUNDS):
         progress("wrap", 0.0)
-        wraps = _predicted_wraps(sc, curve, axes)
+        wraps = _predicted_wraps(sc, curve)
         short = wraps < target
         spare = wraps > target + 360.0
         if not short.any() and not spare.any():
@@ -426,7 +426,7 @@ def _fit_turns(
             else:
                 spans[i] = loop_span
         route, curve = _build(sc, senses, options, spans)
-    wraps = _predicted_wraps(sc, curve, axes)
+    wraps = _predicted_wraps(sc, curve)
     if (wraps < target).any():
         i = int(np.argmin(wraps - target))
         return route, curve, (f"rod {sc.rods[i].name}: the rope reaches {wraps[i]:.0f} deg of "
@@ -465,7 +465,7 @@ def _nearest_rod_phrase(sc: Scenario, position) -> str:
     return f" at rod {sc.rods[k].name} ({gaps[k] * 1e3:.0f} mm from it)"
 
 
-def _prove(sc: Scenario, planned: Scenario, frames, target):
+def _prove(sc: Scenario, planned: Scenario, curve: QuarticSpline, frames, target):
     """The run's own set-up and pre-flight (``build_setup``, ``preflight``: the approach, the
     planned traversal, the joint reference, every check) of the planned path for each frame,
     and the wrap margin: (reports per frame, the first frame's set-up, the least predicted wrap
@@ -477,7 +477,7 @@ def _prove(sc: Scenario, planned: Scenario, frames, target):
     for fr in frames:
         run_sc = planned.with_frame(fr)
         try:
-            setup = build_setup(run_sc)
+            setup = build_setup(run_sc, curve=curve)  # the spline of the planned points
         except InvalidInputError as e:  # e.g. a path point on the base z axis
             return reports, first, wraps, f"{fr.upper()}: {e}", None
         except UnreachableError as e:
@@ -538,8 +538,7 @@ def plan_rods(
     for i, rod in enumerate(sc.rods):
         opts = _rod_options(sc, i, toward, cell)
         options.append(opts)
-        e1, e2, a = axis_basis(rod.axis)
-        toward = np.asarray(rod.base, float) + opts[0].height * a
+        toward = np.asarray(rod.base, float) + opts[0].height * axis_basis(rod.axis)[2]
     target = np.array([360.0 * r.turns + sc.path.wrap_margin_deg for r in sc.rods])
     # Candidates: winding senses × (the first option of every rod, then one rod at a time on
     # its next option), at most MAX_PROOFS through the whole pre-flight.
@@ -563,7 +562,7 @@ def plan_rods(
             proofs += 1
             report("pre-flight", proofs / MAX_PROOFS)
             planned = _planned(sc, route.points)
-            reports, first, wraps, problem, short = _prove(sc, planned, frames, target)
+            reports, first, wraps, problem, short = _prove(sc, planned, curve, frames, target)
             if problem is None:
                 proved = True
                 break
@@ -589,10 +588,10 @@ def plan_rods(
         )  # fmt: skip
         return RodsPlan(planned, rods, route, curve, reports, first.traversal, first.reference,
                         _below_table(P, cell) * 1e3, _base_gap(P, cell) * 1e3, proofs)  # fmt: skip
-    raise PlanRefused(_refusal(reasons, proofs))
+    raise PlanRefused(_refusal(reasons))
 
 
-def _refusal(reasons: list[str], proofs: int) -> str:
+def _refusal(reasons: list[str]) -> str:
     if not reasons:
         return "no candidate plan was left to try"
     first = reasons[0]
