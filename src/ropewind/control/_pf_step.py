@@ -100,7 +100,6 @@ def pf_step(
     frame_dtheta = field_view(path_frame, _F.frame_dtheta, ())
     e_r_out = field_view(path_frame, _F.e_r, ())
     omega_d = field_view(path_frame, _F.omega_d, ())
-    o_B = field_offset(_P.B, dims)  # offsets, not views: a view costs a reference count
     o_B_d = field_offset(_P.B_d, dims)
     o_result = field_offset(_P.result, dims)
     B_d_prev = field_view(buf, _P.B_d_prev, dims)
@@ -123,7 +122,11 @@ def pf_step(
     # rope-plane law steps its rope model with the spool on the path, σ(ϑ*), moving at
     # σ′ϑ̇* (ϑ̇* of the previous step): the TCP is within d of it, and a measured velocity
     # (J q̇) would feed the sensor noise into B_d and its feed-forward.
-    B = T[:3, 2]
+    # B into its buffer field first: a C-contiguous 3-vector, like every other caller's B (the
+    # column view T[:3, 2] is strided, and would compile the spool and rope kernels twice).
+    B = field_view(buf, _P.B, dims)
+    for i in range(3):
+        B[i] = T[i, 2]
     p = D[0]
     on = rope_plane_on(rope_plane_state)
     _, B_d_rate, pdot = rope_plane_outputs(rope_plane_state)
@@ -145,10 +148,10 @@ def pf_step(
     elif feedforward:
         # ω_d = B_d × Ḃ_d, the smallest angular velocity that turns the axis with B_d.
         _cross_rate(B_d_prev, B_d, buf[field_offset(_P.inv_dt, dims)], omega_d)
-        B_d_prev[:] = B_d
+        for i in range(3):  # a loop, not B_d_prev[:] = B_d: no shape check to compile
+            B_d_prev[i] = B_d[i]
     spool_axis_error_kernel(B, spool_state)  # sign convention of (3.59)
     for i in range(3):
-        buf[o_B + i] = B[i]
         buf[o_B_d + i] = B_d[i]
         e_r_out[i] = e_r[i]
 

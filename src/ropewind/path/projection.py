@@ -532,9 +532,21 @@ def _sampled_minima(samples, y, n):  # pragma: no cover - compiled
         if d2[i] <= left and d2[i] <= right:
             loc[m] = i
             m += 1
-    loc = loc[:m]
-    order = np.argsort(d2[loc], kind="mergesort")  # stable, as a tie-break by index
-    return loc[order][:n]
+    # The n nearest by selection, ties to the lower index (a stable sort's order): n is a few,
+    # and np.argsort(kind="mergesort") with fancy indexing took ~2 s of the first run's compile.
+    r = min(n, m)
+    out = np.empty(r, dtype=np.int64)
+    for j in range(r):
+        best = j
+        for i in range(j + 1, m):
+            if d2[loc[i]] < d2[loc[best]]:
+                best = i
+        pick = loc[best]
+        for i in range(best, j, -1):  # keep the rest in index order
+            loc[i] = loc[i - 1]
+        loc[j] = pick
+        out[j] = pick
+    return out
 
 
 def project(curve: Curve, y: np.ndarray, theta_prev: float | None = None) -> ProjectionResult:

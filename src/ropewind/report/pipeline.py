@@ -15,12 +15,14 @@ import json
 import multiprocessing
 import os
 import queue as _queue
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from ropewind.exceptions import InvalidInputError, RopewindError
+from ropewind.kernel_cache import build, missing
 from ropewind.report.comparison import (
     COMPARISON_NAMES,
     comparison_figures,
@@ -259,10 +261,16 @@ def _run_parallel(scenario, frames, out, t_end_s, n_jobs, tracker: _Tracker, ani
     ctx = multiprocessing.get_context("spawn")
     q = ctx.Queue()
     runs: dict[str, FrameRun] = {}
+    todo = missing()  # kernels not yet in the cache (a first run): compiled once, split
     with ProcessPoolExecutor(
         max_workers=n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,)
     ) as pool:
         with one_thread_per_worker():  # spawned children inherit this environment
+            if todo:
+                tracker.emit(f"compiling {len(todo)} kernels (first run; cached after)")
+                with tempfile.TemporaryDirectory() as claims:
+                    for f in [pool.submit(build, claims) for _ in range(n_jobs)]:
+                        f.result()  # all of them before any frame: none compiles another's
             futures = {
                 fr: pool.submit(
                     _simulate_frame_in_worker,
