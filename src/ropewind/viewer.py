@@ -262,33 +262,41 @@ def render_gif(
     fig = plt.figure(figsize=size_in, dpi=dpi)
     ax = fig.add_subplot(projection="3d")
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.93)
+    # The axes and the still parts are made once; each frame moves the arm's artists and
+    # draws (rebuilding the axes per frame made its ticks anew: most of the render time).
+    ax.plot(*scene.path.T, ":", color="0.55", lw=0.8)
+    trace = ax.plot(*scene.trace[:1].T, color="C0", lw=1.0)[0]
+    for rod in scene.rods:
+        ax.plot(*np.c_[rod.base, rod.tip], color="0.3", lw=4, solid_capstyle="round")
+    ch0 = scene.chain[0]
+    arm = ax.plot(*ch0.T, color="#f08a24", lw=11, solid_capstyle="round", alpha=0.55)[0]
+    joints = ax.scatter(*ch0[1:-1].T, color="0.25", s=10, depthshade=False)
+    spool = ax.plot(*np.zeros((3, 2)), color="C2", lw=6, solid_capstyle="butt")[0]
+    rope = None
+    if scene.anchor is not None:
+        rope = ax.plot(*np.c_[scene.anchor, scene.anchor], color="C3", lw=1.2)[0]
+        ax.scatter(*scene.anchor, color="C3", s=12)
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=32, azim=-50)
+    ax.set_xlabel("x [m]", fontsize=7, labelpad=-6)
+    ax.set_ylabel("y [m]", fontsize=7, labelpad=-6)
+    ax.set_zlabel("z [m]", fontsize=7, labelpad=-6)
+    ax.tick_params(labelsize=6, pad=-2)
+    title = ax.set_title("", fontsize=9)
     frames = []
     for k in ks:
-        ax.cla()
-        ax.plot(*scene.path.T, ":", color="0.55", lw=0.8)
-        tr = scene.trace[: k + 1]
-        ax.plot(*tr.T, color="C0", lw=1.0)
-        for rod in scene.rods:
-            ax.plot(*np.c_[rod.base, rod.tip], color="0.3", lw=4, solid_capstyle="round")
+        trace.set_data_3d(*scene.trace[: k + 1].T)
         ch = scene.chain[k]
-        ax.plot(*ch.T, color="#f08a24", lw=11, solid_capstyle="round", alpha=0.55)
-        ax.scatter(*ch[1:-1].T, color="0.25", s=10, depthshade=False)
+        arm.set_data_3d(*ch.T)
+        joints._offsets3d = tuple(ch[1:-1].T)  # mplot3d's own store of a 3D scatter's points
         p, b = scene.tcp[k], scene.spool_axis[k]
-        s = np.c_[p - 0.02 * b, p + 0.02 * b]
-        ax.plot(*s, color="C2", lw=6, solid_capstyle="butt")
-        if scene.anchor is not None:
-            ax.plot(*np.c_[scene.anchor, p], color="C3", lw=1.2)
-            ax.scatter(*scene.anchor, color="C3", s=12)
-        ax.set_xlim(c[0] - r, c[0] + r)
-        ax.set_ylim(c[1] - r, c[1] + r)
-        ax.set_zlim(c[2] - r, c[2] + r)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev=32, azim=-50)
-        ax.set_xlabel("x [m]", fontsize=7, labelpad=-6)
-        ax.set_ylabel("y [m]", fontsize=7, labelpad=-6)
-        ax.set_zlabel("z [m]", fontsize=7, labelpad=-6)
-        ax.tick_params(labelsize=6, pad=-2)
-        ax.set_title(f"{scene.title}  t = {scene.t[k]:5.1f} s", fontsize=9)
+        spool.set_data_3d(*np.c_[p - 0.02 * b, p + 0.02 * b])
+        if rope is not None:
+            rope.set_data_3d(*np.c_[scene.anchor, p])
+        title.set_text(f"{scene.title}  t = {scene.t[k]:5.1f} s")
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba())
         frames.append(Image.fromarray(rgba[..., :3]).quantize(colors=96))

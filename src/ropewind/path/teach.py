@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.path.spline import MIN_POINT_DISTANCE_M, QuarticSpline
@@ -280,6 +279,10 @@ def smooth_positions(
         raise InvalidInputError(
             f"cutoff_hz = {cutoff_hz!r} must be in (0, {0.5 * fs:g}) Hz (Nyquist at {fs:g} Hz)"
         )
+    # Imported here: scipy.signal takes ~1.5 s to import, and only a teach-in recording
+    # needs it (every run and every worker process imports this module).
+    from scipy.signal import butter, sosfiltfilt
+
     sos = butter(int(order), cutoff_hz, btype="low", fs=fs, output="sos")
     padlen = 3 * (2 * len(sos) + 1)
     if recording.n_samples <= padlen:
