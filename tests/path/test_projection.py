@@ -72,6 +72,23 @@ def test_global_start_candidates_are_the_sampled_local_minima(rng):
     assert len(pr.global_start(S(0.5) + np.array([0.0, 0.0, 0.5]))) >= 1
 
 
+def test_candidate_order_with_ties_is_a_stable_sort(rng):
+    """Equal distances keep the lower sample index first, as the stable argsort did, also when
+    fewer minima than asked for exist (samples on an integer grid make ties common)."""
+    from ropewind.path.projection import _sampled_minima
+
+    for _ in range(2000):
+        k = int(rng.integers(1, 40))
+        samples = rng.integers(0, 3, size=(k, 3)).astype(float)
+        y = rng.integers(0, 3, size=3).astype(float)
+        n = int(rng.integers(1, 8))
+        d2 = np.sum((samples - y) ** 2, axis=1)
+        pad = np.concatenate(([np.inf], d2, [np.inf]))
+        loc = np.flatnonzero((d2 <= pad[:-2]) & (d2 <= pad[2:]))
+        want = loc[np.argsort(d2[loc], kind="stable")][:n]
+        assert list(_sampled_minima(samples, y, n)) == list(want)
+
+
 def test_warm_start_tracks_moving_point(rng):
     S = _wavy_spline()
     P = Projector(S)
