@@ -193,11 +193,14 @@ def build(claims_dir: str | Path, tasks: Sequence[Task] | None = None,
           patience_s: float = PATIENCE_S) -> dict[str, float]:  # fmt: skip
     """Compile the missing tasks together with the other workers given the same folder.
 
-    Each worker calls this once (a pool task). It takes, in the list's order, the next task
-    that is neither cached nor claimed and whose callees are all cached, claims it (a file
-    created exclusively in ``claims_dir``) and compiles it. When every remaining task waits
-    for another worker's, it waits for them (polling the cache); a claim older than
-    ``patience_s`` is taken over. Returns when every task is cached.
+    Each worker calls this once (a pool task). It takes the next task that is neither cached
+    nor claimed and whose callees are all cached, claims it (a file created exclusively in
+    ``claims_dir``) and compiles it; the next is the one with the longest chain of recorded
+    compile time above it (list scheduling by critical path: on the main job's list, two
+    workers then need about half the time of one, where the list's own order needed 0.59,
+    by the recorded times). When every remaining task waits for another worker's, it waits
+    for them (polling the cache); a claim older than ``patience_s`` is taken over. Returns
+    when every task is cached.
 
     Args:
         claims_dir: an existing folder shared by the workers of one build (empty at first).
@@ -209,11 +212,12 @@ def build(claims_dir: str | Path, tasks: Sequence[Task] | None = None,
     """
     tasks = load_manifest() if tasks is None else list(tasks)
     claims = Path(claims_dir)
-    done: set[int] = set()
-    todo = list(range(len(tasks)))
+    done = {i for i, t in enumerate(tasks) if _is_cached(t)}
+    rank = _critical_path(tasks)
+    todo = sorted((i for i in range(len(tasks)) if i not in done), key=lambda i: -rank[i])
     n_compiled, t_compile, t_wait = 0, 0.0, 0.0
 
-    def cached(i: int) -> bool:
+    def ready(i: int) -> bool:  # cached: only another worker's claim can have made it so
         if i not in done and _is_cached(tasks[i]):
             done.add(i)
         return i in done
@@ -221,14 +225,16 @@ def build(claims_dir: str | Path, tasks: Sequence[Task] | None = None,
     while todo:
         progressed = False
         for i in list(todo):
-            if cached(i):
+            if i in done:
                 todo.remove(i)
                 progressed = True
                 continue
-            if not all(d in done or cached(d) for d in tasks[i].deps if d < len(tasks)):
+            if not all(d >= len(tasks) or d in done or ready(d) for d in tasks[i].deps):
                 continue
-            claim = claims / tasks[i].key()
-            if not _claim(claim, patience_s):
+            if not _claim(claims / tasks[i].key(), patience_s):  # another worker's
+                if ready(i):
+                    todo.remove(i)
+                    progressed = True
                 continue
             t0 = time.perf_counter()
             _compile(tasks[i])
@@ -243,6 +249,19 @@ def build(claims_dir: str | Path, tasks: Sequence[Task] | None = None,
             time.sleep(0.05)  # another worker compiles what the rest waits for
             t_wait += time.perf_counter() - t0
     return {"compiled": n_compiled, "compile_s": t_compile, "wait_s": t_wait}
+
+
+def _critical_path(tasks: Sequence[Task]) -> list[float]:
+    """Per task: its own recorded time plus the longest chain of its callers' [s]."""
+    users: list[list[int]] = [[] for _ in tasks]
+    for i, t in enumerate(tasks):
+        for d in t.deps:
+            if d < len(tasks):
+                users[d].append(i)
+    rank = [0.0] * len(tasks)
+    for i in reversed(range(len(tasks))):  # callers come after their callees
+        rank[i] = tasks[i].own_s + max((rank[u] for u in users[i]), default=0.0)
+    return rank
 
 
 def _claim(path: Path, patience_s: float) -> bool:
