@@ -222,3 +222,25 @@ def test_rope_wrap_figure_says_why_a_rod_is_not_wound():
     assert "B: 386° (not wound: snag 6.4 s)" in labels
     assert "C: 481° (wound)" in labels
     assert len(ax.patches) == 2  # one shaded span per snag interval
+
+
+def test_long_series_are_drawn_as_their_min_max_envelope():
+    """Every sample lies inside the drawn band of its bin, the extremes are drawn, the times
+    stay in order; a short series is drawn as it is."""
+    from ropewind.plotting import _series
+
+    rng = np.random.default_rng(3)
+    t = np.arange(56_001) * 1e-3
+    y = np.sin(3 * t) + 0.01 * rng.standard_normal(t.size)
+    y[12_345] = 5.0  # a one-sample spike must survive
+    tt, yy = _series(t, y, bins=1000)
+    assert tt.size == yy.size == 2000
+    assert np.all(np.diff(tt) >= 0)
+    assert yy.max() == y.max() == 5.0 and yy.min() == y.min()
+    lo, hi = yy[0::2], yy[1::2]
+    start = np.searchsorted(t, tt[0::2])
+    for b in range(1000):
+        seg = y[start[b] : start[b + 1] if b + 1 < 1000 else None]
+        assert lo[b] == seg.min() and hi[b] == seg.max()
+    short_t, short_y = _series(t[:500], y[:500], bins=1000)
+    assert np.array_equal(short_y, y[:500]) and np.array_equal(short_t, t[:500])

@@ -107,6 +107,27 @@ def _t(res) -> np.ndarray:
     return np.asarray(res["t"])
 
 
+ENVELOPE_BINS = 2000
+"""A time series longer than twice this is drawn as its min/max envelope over this many bins
+(a 56 s run at 1 kHz has 56 000 samples; a figure is ~800 pixels wide, so a bin is well under
+a pixel and the drawing is the same, peaks included, at a fraction of the drawing time)."""
+
+
+def _series(t, y, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) to draw: y itself, or its min and max in each of ``bins`` equal bins, both at
+    the bin's first time (every sample's value stays inside the drawn band, and the global
+    extremes are drawn)."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    k = t.size
+    if k <= 2 * bins or y.shape != t.shape:
+        return t, y
+    start = np.linspace(0, k, bins + 1).astype(int)[:-1]
+    out = np.empty(2 * bins)
+    out[0::2] = np.minimum.reduceat(y, start)
+    out[1::2] = np.maximum.reduceat(y, start)
+    return np.repeat(t[start], 2), out
+
+
 # --------------------------------------------------------------------------- time series
 class _Line(NamedTuple):
     """One labelled line of :func:`_line_panels`: ``r[signal][:, column] * scale`` over t."""
@@ -131,7 +152,7 @@ def _line_panels(res, panels, row_h: float, title: str):
                     y = np.asarray(y)[:, ln.column]
                 if ln.scale is not None:
                     y = np.asarray(y) * ln.scale
-                axs[i, j].plot(t, y, *(("--",) if ln.dashed else ()), label=ln.label)
+                axs[i, j].plot(*_series(t, y), *(("--",) if ln.dashed else ()), label=ln.label)
         for a in axs[:, j]:
             a.legend(loc="best", fontsize=8)
     for i, (ylabel, _) in enumerate(panels):
@@ -165,7 +186,7 @@ def fig_theta(res):
     runs = _runs(res)
     fig, axs = _grid(runs, 1, 3.0)
     for j, (_, r) in enumerate(runs):
-        axs[0, j].plot(_t(r), r["theta_star"])
+        axs[0, j].plot(*_series(_t(r), r["theta_star"]))
     axs[0, 0].set_ylabel("ϑ* [-]")
     return _finish(fig, axs, "Optimal path parameter (Fig. 4.11)")
 
@@ -184,7 +205,7 @@ def fig_orientation_error(res):
     for j, (_, r) in enumerate(runs):
         e = np.asarray(r["e_r"])
         for i, c in enumerate("xyz"):
-            axs[0, j].plot(_t(r), e[:, i], label=f"e_r,{c}")
+            axs[0, j].plot(*_series(_t(r), e[:, i]), label=f"e_r,{c}")
         axs[0, j].legend(loc="best", fontsize=8)
     axs[0, 0].set_ylabel("e_r [-]")
     return _finish(fig, axs, "Orientation error (Fig. 4.15)")
@@ -196,7 +217,7 @@ def _joint_plot(res, signal: str, scale: float, lims, symbol: str, unit: str, ti
     for j, (_, r) in enumerate(runs):
         t, v = _t(r), np.asarray(r[signal]) * scale
         for i in range(7):
-            axs[i, j].plot(t, v[:, i], lw=1.0)
+            axs[i, j].plot(*_series(t, v[:, i]), lw=1.0)
             if lims is not None:
                 lo, hi = lims
                 axs[i, j].axhline(hi[i], color="r", ls="--", lw=0.8)
@@ -234,7 +255,7 @@ def fig_external_torques(res):
     for j, (_, r) in enumerate(runs):
         v = np.asarray(r["tau_ext_hat"])
         for i in range(7):
-            axs[0, j].plot(_t(r), v[:, i], label=f"τ̂_ext,{i + 1}")
+            axs[0, j].plot(*_series(_t(r), v[:, i]), label=f"τ̂_ext,{i + 1}")
         axs[0, j].legend(loc="best", ncol=4, fontsize=7)
     axs[0, 0].set_ylabel("τ̂_ext [N m]")
     return _finish(fig, axs, "Estimated external torques (Fig. 4.26)")
@@ -517,7 +538,7 @@ def fig_timing(res, deadline_us: float | None = None):
     axs[0].set_ylabel("cycles")
     axs[0].legend(fontsize=8)
     axs[0].grid(True, which="both", alpha=0.3)
-    axs[1].plot(t, cyc, lw=0.5, label="cycle computation")
+    axs[1].plot(*_series(t, cyc), lw=0.5, label="cycle computation")
     if np.any(missed):
         axs[1].plot(t[missed], cyc[missed], "rx", ms=4, label=f"missed ({int(missed.sum())})")
     axs[1].axhline(deadline_us, color="k", ls="--", lw=1)
