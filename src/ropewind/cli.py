@@ -224,7 +224,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         sc = load_scenario(args.csv)
         if sc.path.plan is None:
             raise InvalidInputError(
-                f"{args.csv}: [path] has {sc.path.source}, not plan = \"rods\"; plan a "
+                f'{args.csv}: [path] has {sc.path.source}, not plan = "rods"; plan a '
                 "teach-in or points CSV with: ropewind plan FILE.csv --scenario SCENARIO.toml"
             )
         frames = (args.frame,) if args.frame else (sc.orientation.frame,)
@@ -440,11 +440,16 @@ def _cmd_check_rope(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- sweep
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    """Every sample x frame of a sweep file on the local cores (:mod:`ropewind.sweep`)."""
+    """Every sample x frame of a sweep file on the local cores or Ray (:mod:`ropewind.sweep`)."""
     from tqdm import tqdm
 
     from ropewind.sweep import load_sweep, run_sweep
 
+    if args.ray_address is not None and args.backend != "ray":
+        raise InvalidInputError(
+            f"--ray-address {args.ray_address} is given without --backend ray: add "
+            "--backend ray to run on that Ray cluster, or drop --ray-address"
+        )
     spec = load_sweep(args.sweep)
     print(f"sweep {args.sweep}: {spec.samples} samples x {len(spec.frames)} frames "
           f"({', '.join(spec.frames)}) of {spec.scenario.name}, varying {', '.join(spec.keys)}; "
@@ -459,7 +464,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         bars[0].update(done - bars[0].n)
 
     try:
-        res = run_sweep(spec, args.out, workers=args.workers, progress=show)
+        res = run_sweep(spec, args.out, workers=args.workers, progress=show,
+                        backend=args.backend, ray_address=args.ray_address)  # fmt: skip
     finally:
         for bar in bars:
             bar.close()
@@ -467,6 +473,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     print("success rate (completed, every rod wound), 95 % Wilson interval:")
     for rate in res.rates:
         print(f"  {rate.describe()}")
+    print(f"report: {Path(args.out) / 'report.html'}")
     return EXIT_OK
 
 

@@ -28,7 +28,8 @@ commands:
   execute   run a winding against a robot at 1 kHz (udp://HOST:PORT or sim): log, figures,
             summary.json with timing statistics, report.html
   sim-server  the simulated robot as a separate process, over UDP (docs/protocol.md)
-  sweep     run many seeded variations of a scenario on the local cores: results.csv
+  sweep     run many seeded variations of a scenario on the local cores or on Ray:
+            results.csv, report.html
   check-rope  did the rope wind? rod by rod, from a log
   view      interactive 3D view of a log in the browser
   demo      FK, IK and dynamics of a sample configuration
@@ -328,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument(
         "csv",
         metavar="TEACH.csv|POINTS.csv|SCENARIO.toml",
-        help="teach-in or points CSV file, or a scenario with [path] plan = \"rods\": its path "
+        help='teach-in or points CSV file, or a scenario with [path] plan = "rods": its path '
         "is planned from the rods and proved by the pre-flight (DIR/points.csv is then usable "
         "as path.points_file); a layout that cannot be wound exits 2 with the reason",
     )
@@ -364,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw = _command(
         sub,
         "sweep",
-        "run many seeded variations of a scenario on the local cores",
+        "run many seeded variations of a scenario on the local cores or on Ray",
         "Run every sample x frame of a sweep file (format: docs/sweep.md: a scenario, the "
         "frames, a seed and the scenario keys to vary with uniform, normal, choice, grid or "
         "jitter_m) as 'simulate' would, pre-flight included, in worker processes, and write:\n"
@@ -372,6 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
         "abort_reason,\n                    verdict, wound_all, max_path_distance_mm, ..., "
         "error (written as runs finish)\n"
         "  DIR/runs/S_F/     each run's summary.json (error.txt for a run that raised)\n"
+        "  DIR/report.html   the success rate per frame, the outcome against each varied key, "
+        "the\n                    worst runs with links, the abort reasons (figures in "
+        "DIR/figures/)\n"
         "  DIR/sweep.json    the sweep file's hash: rerun with the same --out to resume\n"
         "                    (finished runs are skipped; a changed sweep file is refused)\n"
         "A run that raises is recorded with its error and the sweep goes on; at the end the "
@@ -388,7 +392,25 @@ def build_parser() -> argparse.ArgumentParser:
         type=_jobs,
         default=None,
         metavar="N",
-        help="worker processes, 1 = sequential in this process (default: all CPU cores)",
+        help="worker processes, 1 = sequential in this process (default: all CPU cores); "
+        "with --backend ray: the CPUs of the Ray instance started, or with --ray-address at "
+        "most N runs at once",
+    )
+    sw.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="where the runs execute: local (a process pool on this machine, the default) or "
+        "ray (Ray tasks: a local Ray instance, or the cluster of --ray-address; needs "
+        "pip install 'ropewind[ray]')",
+    )
+    sw.add_argument(
+        "--ray-address",
+        default=None,
+        metavar="ADDR",
+        help="with --backend ray: a running Ray cluster, 'auto' (the one started on this "
+        "machine), HOST:PORT of its head or ray://HOST:PORT (Ray Client); default: start a "
+        "local Ray instance with --workers CPUs and shut it down at the end",
     )
     sw.add_argument(
         "--no-progress",

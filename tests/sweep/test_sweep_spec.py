@@ -198,19 +198,31 @@ def test_the_command_exits_2_with_one_paragraph_naming_the_key(tmp_path, capsys)
     assert not (tmp_path / "out").exists()  # nothing written for bad input
 
 
-def test_the_sweep_layer_imports_sim_and_below_only():
-    """ropewind.sweep sits above sim: never the report, the command line, the viewer, plots."""
+def _imports(package_file: str) -> list[tuple[str, str]]:
+    """(module file, imported name) of every import in the package of ``package_file``."""
     import ast
     from pathlib import Path
 
-    import ropewind.sweep
-
-    above = ("ropewind.report", "ropewind.cli", "ropewind.viewer", "ropewind.plotting")
     found = []
-    for path in Path(ropewind.sweep.__file__).parent.glob("*.py"):
+    for path in Path(package_file).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom | ast.Import):
                 names = [node.module] if isinstance(node, ast.ImportFrom) else []
                 names += [a.name for a in node.names]
-                found += [f"{path.name}: {n}" for n in names if n and n.startswith(above)]
-    assert not found, found
+                found += [(path.name, n) for n in names if n]
+    return found
+
+
+def test_the_sweep_layer_sits_above_the_report_and_below_the_command_line():
+    """ropewind.sweep imports sim and the report's page style (its report module only), never
+    the command line or the viewer; the report and sim never import the sweep layer."""
+    import ropewind.report
+    import ropewind.sim
+    import ropewind.sweep
+
+    mine = _imports(ropewind.sweep.__file__)
+    assert not [m for m in mine if m[1].startswith(("ropewind.cli", "ropewind.viewer"))], mine
+    above_sim = ("ropewind.report", "ropewind.plotting")
+    assert {f for f, n in mine if n.startswith(above_sim)} <= {"report.py"}
+    for pkg in (ropewind.report.__file__, ropewind.sim.__file__):
+        assert not [m for m in _imports(pkg) if m[1].startswith("ropewind.sweep")]

@@ -26,7 +26,7 @@ from ropewind.report.comparison import rod_infos
 from ropewind.report.results import FrameRun, Report
 from ropewind.sim.verdict import LIMITS, ROPE_RULE, VERDICT_FAIL, VERDICT_PASS, Check, jsonable
 
-__all__ = ["SUMMARY_LABELS", "expected_images", "write_html"]
+__all__ = ["PAGE_CSS", "SUMMARY_LABELS", "expected_images", "write_html"]
 
 #: summary key -> (label, unit, digits)
 SUMMARY_LABELS: dict[str, tuple[str, str, int]] = {
@@ -61,7 +61,8 @@ SUMMARY_LABELS: dict[str, tuple[str, str, int]] = {
     "rope_error": ("rope check error", "", 0),
 }
 
-_CSS = """
+#: The style sheet of the report pages (the run report, the sweep report).
+PAGE_CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;
 max-width:1320px;padding:0 1.2em 3em;color:#1b1f24;line-height:1.4}
 h1{margin:.6em 0 .2em}h2{border-bottom:1px solid #d0d7de;padding-bottom:.2em;margin-top:1.6em}
@@ -147,7 +148,7 @@ def write_html(report: Report, scenario, n_jobs: int = 1) -> Path:
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>ropewind report: {e(scenario.name)}</title><style>{_CSS}</style></head><body>",
+        f"<title>ropewind report: {e(scenario.name)}</title><style>{PAGE_CSS}</style></head><body>",
         f"<h1>ropewind report: {e(scenario.name)}</h1>",
         f"<p>{verdict}</p>",
         "<p>"

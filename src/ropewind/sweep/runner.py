@@ -1,5 +1,5 @@
-"""Running a sweep on the local cores: every sample x frame in a process pool, crash-safe and
-resumable.
+"""Running a sweep: every sample x frame on an executor (this process, a local process pool or
+Ray: :mod:`ropewind.sweep.executors`), crash-safe and resumable.
 
 :func:`run_sweep` runs each (sample, frame) as :func:`ropewind.sim.closed_loop.simulate` would,
 pre-flight included, and writes into the sweep folder::
@@ -12,37 +12,42 @@ pre-flight included, and writes into the sweep folder::
                                        and frame when the sweep is complete
     DIR/runs/<sample>_<frame>/         summary.json (the run's summary), sample.json (its
                                        values), error.txt (the traceback of a run that raised)
+    DIR/report.html, DIR/figures/      the sweep's report (:mod:`ropewind.sweep.report`),
+                                       written at the end of every call, a resumed one too
 
 A run that raises (a :class:`~ropewind.sim.preflight.PreflightError` included) is recorded with
 its error and the sweep goes on. Run again with the same folder, a sweep skips the runs
 ``results.csv`` holds (a half-written last row of a killed sweep is dropped and rerun); a folder
 of a sweep file or scenario with other content is refused. No wall-clock figure goes into
-``results.csv``, so a sweep gives the same rows on any number of workers.
+``results.csv``, so a sweep gives the same rows on any number of workers and on any backend.
+The rows are written here as the executor hands the outcomes back, whatever the backend; a Ray
+worker's files come back with its outcome (:func:`run_sent_back`), since a cluster's node may
+not see the sweep folder.
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
-import multiprocessing
 import os
+import tempfile
 import traceback
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from ropewind import __version__
-from ropewind.exceptions import InvalidInputError, RopewindError
+from ropewind.exceptions import InvalidInputError
 from ropewind.sim.closed_loop import simulate
 from ropewind.sim.preflight import PreflightError
 from ropewind.sim.scenario import Scenario
+from ropewind.sweep.executors import Executor, SerialExecutor, SweepRunError, make_executor
+from ropewind.sweep.report import write_report
 from ropewind.sweep.spec import SweepSpec, format_value
 from ropewind.sweep.stats import FrameRate, success_rates
-from ropewind.workers import one_thread_per_worker
 
 __all__ = [
     "RESULT_COLUMNS",
@@ -50,9 +55,11 @@ __all__ = [
     "RunTask",
     "SweepOutcome",
     "SweepRunError",
+    "crash_fields",
     "read_results",
     "result_columns",
     "run_one",
+    "run_sent_back",
     "run_sweep",
 ]
 
@@ -77,10 +84,6 @@ FORMAT = 1
 
 Progress = Callable[[int, int, str], None]
 """``progress(done, total, text)``: runs done of those this call runs, the last one's line."""
-
-
-class SweepRunError(RopewindError, RuntimeError):
-    """The sweep could not go on (a worker process died); rerun with the same folder to resume."""
 
 
 @dataclass(frozen=True)
@@ -249,30 +252,36 @@ def run_sweep(
     workers: int | None = None,
     progress: Progress | None = None,
     run_fn: Callable[[RunTask], dict[str, str]] = run_one,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> SweepOutcome:
-    """Run every sample x frame of ``spec`` not yet in ``DIR/results.csv``.
+    """Run every sample x frame of ``spec`` not yet in ``DIR/results.csv``; write
+    ``DIR/report.html``.
 
     Args:
         spec: the sweep (:func:`ropewind.sweep.spec.load_sweep`).
         out_dir: the sweep folder (created; an existing one is resumed).
-        workers: worker processes; default: all cores. 1 runs in this process.
+        workers: ``local``: worker processes (default: all cores; 1 runs in this process).
+            ``ray``: the CPUs of the local Ray instance started (default: all cores), or with
+            ``ray_address`` at most this many runs at once.
         progress: called with (runs done, runs to do, the last run's line) after each run.
-        run_fn: the function of one run (picklable for workers > 1).
+        run_fn: the function of one run (picklable for workers > 1 and for Ray).
+        backend: ``"local"`` (a process pool) or ``"ray"`` (:mod:`ropewind.sweep.ray_backend`).
+        ray_address: ``"auto"``, ``"HOST:PORT"`` or ``"ray://HOST:PORT"`` of a running Ray
+            cluster; None: a local Ray instance, started and shut down by this call.
 
     Returns:
         The :class:`SweepOutcome`.
 
     Raises:
-        InvalidInputError: ``workers`` < 1, or the folder holds a sweep of another sweep file
-            or scenario content.
-        SweepRunError: a worker process died (the runs so far are kept: rerun to resume).
+        InvalidInputError: ``workers`` < 1, the folder holds a sweep of another sweep file
+            or scenario content, Ray not installed or not reachable, an address without Ray.
+        SweepRunError: a local worker process died (the runs so far are kept: rerun to
+            resume). On Ray a dead worker is recorded as the run's error instead.
     """
-    n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if n_workers < 1:
-        raise InvalidInputError(f"workers must be >= 1, got {workers}")
     out = Path(out_dir)
     columns = result_columns(spec)
-    done = _prepare(spec, out, columns)
+    done = _prepare_checked(spec, out, columns, backend, workers, ray_address)
     tasks = [
         RunTask(i, fr, spec.scenarios[i], dict(zip(spec.keys, spec.values[i], strict=True)),
                 spec.t_end_s, out / "runs" / f"{i}_{fr}")
@@ -281,14 +290,47 @@ def run_sweep(
     if progress is not None:
         progress(0, len(tasks), f"{len(done)} of {spec.runs} runs done before" if done else "")
     results = out / "results.csv"
+    if tasks:
+        executor = make_executor(backend, workers, ray_address)
+        if len(tasks) == 1 and executor.shares_files:
+            executor = SerialExecutor()  # no pool to start for one run
+        try:
+            _run_tasks(executor, tasks, run_fn, columns, results, progress)
+        finally:
+            executor.close()
+    rows = _sorted_rows(spec, read_results(out))
+    if len({(r["sample"], r["frame"]) for r in rows}) == spec.runs:
+        _write_sorted(results, columns, rows)
+    rates = tuple(success_rates(rows, spec.frames))
+    write_report(spec, out, rows)
+    return SweepOutcome(out, results, len(tasks), len(done), tuple(rows), rates)
+
+
+def _prepare_checked(spec, out, columns, backend, workers, ray_address):
+    """:func:`_prepare` after the arguments that need no folder are checked."""
+    if workers is not None and int(workers) < 1:
+        raise InvalidInputError(f"workers must be >= 1, got {workers}")
+    if backend == "local" and ray_address is not None:
+        make_executor(backend, workers, ray_address)  # raises: an address without Ray
+    return _prepare(spec, out, columns)
+
+
+def _run_tasks(executor: Executor, tasks, run_fn, columns, results: Path, progress) -> None:
+    """Run ``tasks`` on ``executor``, appending each row to ``results.csv`` as it finishes."""
+    fn = run_fn if executor.shares_files else functools.partial(run_sent_back, run_fn)
     new_file = not results.is_file() or results.stat().st_size == 0
     with results.open("a", newline="") as fh:
         writer = csv.DictWriter(fh, columns, lineterminator="\n")
         if new_file:
             writer.writeheader()
             fh.flush()
-
-        def record(task: RunTask, fields: dict[str, str], n: int) -> None:
+        for n, (task, out) in enumerate(executor.map_unordered(fn, tasks), 1):
+            if isinstance(out, BaseException):
+                fields = crash_fields(out)
+            elif executor.shares_files:
+                fields = out
+            else:
+                fields = _write_sent_files(task.run_dir, *out)
             row = {"sample": str(task.sample), "frame": task.frame, **fields}
             row.update({k: format_value(v) for k, v in task.values.items()})
             writer.writerow(row)
@@ -299,39 +341,39 @@ def run_sweep(
                 progress(n, len(tasks), f"sample {task.sample} {task.frame}: "
                                         f"{fields['status']}{why}"[:80])  # fmt: skip
 
-        if n_workers == 1 or len(tasks) <= 1:
-            for n, task in enumerate(tasks, 1):
-                record(task, run_fn(task), n)
-        else:
-            _run_pool(tasks, min(n_workers, len(tasks)), run_fn, record)
-    rows = _sorted_rows(spec, read_results(out))
-    if len({(r["sample"], r["frame"]) for r in rows}) == spec.runs:
-        _write_sorted(results, columns, rows)
-    return SweepOutcome(out, results, len(tasks), len(done), tuple(rows),
-                        tuple(success_rates(rows, spec.frames)))  # fmt: skip
+
+def crash_fields(exc: BaseException) -> dict[str, str]:
+    """The row of a run whose call raised outside :func:`run_one`'s own handling (a result
+    that did not pickle, a Ray worker that died): ``status`` ``error``, ``error`` the
+    exception on one line."""
+    fields = dict.fromkeys(RESULT_FIELDS, "")
+    fields["status"] = STATUS_ERROR
+    fields["error"] = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return fields
 
 
-def _run_pool(tasks: Sequence[RunTask], n_workers: int, run_fn, record) -> None:
-    """``tasks`` on ``n_workers`` spawned processes; each result recorded as it arrives."""
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-        with one_thread_per_worker():  # spawned children inherit this environment
-            futures = {pool.submit(run_fn, t): t for t in tasks}
-        try:
-            for n, f in enumerate(as_completed(futures), 1):
-                task = futures[f]
-                try:
-                    fields = f.result()
-                except BrokenProcessPool as exc:
-                    raise SweepRunError(
-                        f"a worker process died ({exc}); the runs so far are in results.csv: "
-                        "rerun with the same --out to resume"
-                    ) from None
-                except Exception as exc:  # noqa: BLE001 - e.g. a result that did not pickle
-                    fields = dict.fromkeys(RESULT_FIELDS, "")
-                    fields["status"] = STATUS_ERROR
-                    fields["error"] = " ".join(f"{type(exc).__name__}: {exc}".split())
-                record(task, fields, n)
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+def run_sent_back(
+    run_fn: Callable[[RunTask], dict[str, str]], task: RunTask
+) -> tuple[dict[str, str], dict[str, bytes]]:
+    """``run_fn`` in a scratch folder of the worker's machine, its files sent back: a
+    cluster's worker may not see the sweep folder.
+
+    Returns:
+        (the run's fields, file name -> content of the files it wrote).
+    """
+    with tempfile.TemporaryDirectory(prefix="ropewind-run-") as tmp:
+        d = Path(tmp) / task.run_dir.name
+        d.mkdir()
+        fields = run_fn(replace(task, run_dir=d))
+        files = {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file()}
+    return fields, files
+
+
+def _write_sent_files(run_dir: Path, fields: dict[str, str], files: dict[str, bytes]):
+    """Write a run's files sent back by :func:`run_sent_back`; its fields."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    for stale in ("summary.json", "error.txt"):
+        (run_dir / stale).unlink(missing_ok=True)
+    for name, data in files.items():
+        (run_dir / Path(name).name).write_bytes(data)
+    return fields

@@ -144,6 +144,17 @@ class SweepSpec:
         """samples x frames."""
         return self.samples * len(self.frames)
 
+    def base_value(self, key: str) -> Any:
+        """The base scenario's own value of the varied ``key`` (the centre of a ``jitter_m``).
+
+        Raises:
+            KeyError: ``key`` is not varied.
+        """
+        for v in self.vary:
+            if v.key == key:
+                return _get(self.scenario.to_dict(), v.path)
+        raise KeyError(f"{key!r} is not a varied key; varied: {', '.join(self.keys)}")
+
 
 def format_value(value: Any) -> str:
     """A sampled value as written in ``results.csv``: floats exactly (``repr``), vectors as
