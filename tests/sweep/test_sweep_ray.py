@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import subprocess
 import sys
 
 import pytest
@@ -83,6 +84,16 @@ def test_an_unreachable_ray_address_is_bad_input_naming_it(tmp_path, capsys):
     assert "allowed: auto, HOST:PORT or ray://HOST:PORT" in " ".join(
         capsys.readouterr().err.split()
     )
+
+
+def test_ropewind_and_the_local_backend_do_not_import_ray():
+    code = (
+        "import sys, ropewind, ropewind.cli, ropewind.sweep\n"
+        "from ropewind.sweep.executors import make_executor\n"
+        "make_executor('local', 2); make_executor('local', 1)\n"
+        "assert 'ray' not in sys.modules, 'ray imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 # --------------------------------------------------------------------------- on Ray
