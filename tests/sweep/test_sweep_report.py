@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 import pytest
-from scipy.stats import spearmanr
+from scipy.stats import mannwhitneyu, spearmanr
 
 from ropewind.sim.summary import RunSummary
 from ropewind.sweep import load_sweep, read_results, run_sweep, success_rates
@@ -121,7 +121,7 @@ def test_the_tension_separates_success_from_failure(swept):
     spec, out, _ = swept
     rows = read_results(out)
     best = separating_key(key_outcomes(spec, rows))
-    assert best.key == "rope.tension_N" and best.spread == 1.0
+    assert best.key == "rope.tension_N" and best.separation == 1.0 and best.spread == 1.0
     assert '<p id="separating" data-key="rope.tension_N">' in page(out)
 
 
@@ -137,6 +137,15 @@ def test_the_key_statistics_against_independent_references(swept):
         keep = [i for i in range(len(t)) if math.isfinite(d[i])]
         ref = spearmanr([t[i] for i in keep], [d[i] for i in keep]).statistic
         assert outs[("rope.tension_N", fr)].rho == pytest.approx(ref, abs=1e-12)
+        # Somers' D from scipy's Mann-Whitney U: |2 U / (n_success n_fail) - 1|
+        ok = [r["status"] == "completed" and r["wound_all"] == "true" for r in mine]
+        for key in ("rope.tension_N", "rods[0].base"):
+            o = outs[(key, fr)]
+            wins = [v for v, s in zip(o.x, ok, strict=True) if s]
+            losses = [v for v, s in zip(o.x, ok, strict=True) if not s]
+            u = mannwhitneyu(wins, losses).statistic
+            ref = abs(2 * u / (sum(ok) * (len(ok) - sum(ok))) - 1)
+            assert o.separation == pytest.approx(ref, abs=1e-12)
         # the numeric bins cover every run once
         assert sum(b.runs for b in outs[("rope.tension_N", fr)].bins) == len(mine)
         # a choice key: one bin per value, its rate counted by hand

@@ -12,17 +12,23 @@ Each varied key gets one number per run, its *value*:
 
 Per key and frame, the success rate of each bin with its 95 % Wilson interval
 (:func:`ropewind.sweep.stats.wilson_interval`, success as :func:`~ropewind.sweep.stats.is_success`
-says), and two separation statistics:
+says), and these statistics [-]:
 
 * ``spread``: the largest difference of two bins' success rates (max − min over the bins that
-  hold runs) [-]: 0 when the key does not matter (or every run failed), 1 when one bin always
-  wins and another always fails;
+  hold runs): 0 when the key does not matter (or every run failed), 1 when one bin always
+  wins and another always fails. With few runs per bin it is noisy;
+* ``separation``, the number the keys are ranked by, in [0, 1]: for a number (or offset norm)
+  ``|2 AUC − 1|`` (Somers' D), where AUC is the probability that a success's value exceeds a
+  failure's (ties count one half; the Mann–Whitney U over successes × failures): 1 when one
+  threshold on the key splits the successes from the failures, about 0 when the key does not
+  matter; it uses every run rather than the bins. For a choice key: its ``spread``. 0 when
+  every run of the frame succeeded or every one failed;
 * ``rho``: Spearman's rank correlation between the value and the run's max path distance
   (``max_path_distance_mm``; runs without one are left out; None for choice keys and for
-  fewer than 3 runs) [-]: it still ranks keys when every run fails (e.g. truncated sweeps).
+  fewer than 3 runs): it still ranks keys when every run fails (e.g. truncated sweeps).
 
-The key that separates most is the one of the largest ``spread`` over the frames, ties broken
-by ``|rho|``.
+The key that separates most is the one of the largest ``separation`` over the frames, ties
+broken by ``|rho|``.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ __all__ = [
     "path_distance",
     "run_link",
     "separating_key",
+    "somers_d",
     "worst_runs",
 ]
 
@@ -95,6 +102,8 @@ class KeyOutcome:
         success: each run's success.
         bins: the binned success rates.
         spread: max − min of the bins' success rates [-].
+        separation: Somers' D of the value against success (a number), the spread (a
+            choice) [-].
         rho: Spearman's rank correlation of x and the distance, or None [-].
     """
 
@@ -106,6 +115,7 @@ class KeyOutcome:
     success: tuple[bool, ...]
     bins: tuple[Bin, ...]
     spread: float
+    separation: float
     rho: float | None
 
 
@@ -177,6 +187,19 @@ def _spearman(x: Sequence[float], y: Sequence[float]) -> float | None:
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
+def somers_d(x: Sequence[float], success: Sequence[bool]) -> float:
+    """``|2 AUC − 1|`` of the values of the successes against those of the failures: AUC the
+    probability that a success's value is larger than a failure's, ties one half [-]; 0 when
+    either group is empty."""
+    xs = np.asarray([a for a, ok in zip(x, success, strict=True) if ok], dtype=float)
+    xf = np.asarray([a for a, ok in zip(x, success, strict=True) if not ok], dtype=float)
+    if not len(xs) or not len(xf):
+        return 0.0
+    diff = xs[:, None] - xf[None, :]
+    auc = (np.count_nonzero(diff > 0) + 0.5 * np.count_nonzero(diff == 0)) / diff.size
+    return float(abs(2.0 * auc - 1.0))
+
+
 def key_outcomes(spec: SweepSpec, rows: Sequence[Mapping[str, str]]) -> list[KeyOutcome]:
     """The outcome against each varied key, per frame (keys in the file's order, then frames).
 
@@ -199,16 +222,18 @@ def key_outcomes(spec: SweepSpec, rows: Sequence[Mapping[str, str]]) -> list[Key
                 bins, rho = _numeric_bins(x, ok), _spearman(x, dist)
             rates = [b.rate for b in bins if b.runs]
             spread = max(rates) - min(rates) if rates else 0.0
+            sep = spread if kind == CHOICE else somers_d(x, ok)
             out.append(KeyOutcome(key, fr, kind, tuple(x), tuple(dist), tuple(ok), tuple(bins),
-                                  spread, rho))  # fmt: skip
+                                  spread, sep, rho))  # fmt: skip
     return out
 
 
 def separating_key(outcomes: Sequence[KeyOutcome]) -> KeyOutcome | None:
-    """The key (and frame) of the largest ``spread``, ties broken by the largest ``|rho|``."""
+    """The key (and frame) of the largest ``separation``, ties broken by the largest
+    ``|rho|``."""
     if not outcomes:
         return None
-    return max(outcomes, key=lambda o: (o.spread, abs(o.rho) if o.rho is not None else -1.0))
+    return max(outcomes, key=lambda o: (o.separation, abs(o.rho) if o.rho is not None else -1))
 
 
 def run_link(out_dir: Path, row: Mapping[str, str]) -> str | None:

@@ -132,17 +132,22 @@ def _rates_table(rates: Sequence[FrameRate]) -> str:
 def _separation(outs: Sequence[KeyOutcome]) -> str:
     best = separating_key(outs)
     head = ""
-    if best is not None and best.spread > 0:
+    if best is not None and best.separation > 0:
+        how = (
+            f"the success rates of its values differ by up to {_pct(best.spread)}"
+            if best.kind == CHOICE
+            else f"Somers' D of its value against success {best.separation:.2f}; its bins' "
+            f"success rates differ by up to {_pct(best.spread)}"
+        )
         head = (
             f'<p id="separating" data-key="{_e(best.key)}">The key that separates success from '
-            f"failure most: <b><code>{_e(best.key)}</code></b> ({_e(best.frame)}): its bins' "
-            f"success rates differ by up to {_pct(best.spread)}.</p>"
+            f"failure most: <b><code>{_e(best.key)}</code></b> ({_e(best.frame)}): {how}.</p>"
         )
     elif best is not None:
         head = (
             '<p id="separating" data-key="">No key separates success from failure: within '
-            "each frame every bin has the same success rate (e.g. every run failed, as every "
-            "run of a truncated sweep does). The rank correlation with the max path distance "
+            "each frame every run succeeded or every run failed (as every run of a truncated "
+            "sweep does), or no key matters. The rank correlation with the max path distance "
             f"is largest for <code>{_e(best.key)}</code> ({_e(best.frame)}).</p>"
             if best.rho is not None
             else '<p id="separating" data-key="">No key separates success from failure.</p>'
@@ -150,17 +155,22 @@ def _separation(outs: Sequence[KeyOutcome]) -> str:
     rows = "".join(
         f'<tr data-key="{_e(o.key)}" data-frame="{_e(o.frame)}"><td><code>{_e(o.key)}</code></td>'
         f"<td>{_e(o.frame)}</td><td>{_e(o.kind)}</td>"
+        f'<td class="num" data-separation="{o.separation!r}">{o.separation:.2f}</td>'
         f'<td class="num" data-spread="{o.spread!r}">{_pct(o.spread)}</td>'
         f'<td class="num">{_num(o.rho)}</td></tr>'
         for o in outs
     )
     return (
-        f'{head}<p class="note">spread: the largest difference of two bins\' success rates '
-        "(up to 5 bins of equal counts for a number, one per value for a choice, the offset "
-        "norm for a jittered point); ρ: Spearman's rank correlation between the key's value "
-        "and the run's max path distance (runs without one left out). The key of the largest "
-        "spread separates most, ties broken by |ρ|.</p>"
-        '<table id="separation"><tr><th>key</th><th>frame</th><th>value</th><th>spread</th>'
+        f'{head}<p class="note">separation: for a number (a jittered point: its offset norm) '
+        "Somers' D = |2 AUC − 1|, AUC the probability that a success's value exceeds a "
+        "failure's (1: a threshold on the key splits successes from failures; 0: the key does "
+        "not matter); for a choice the spread. spread: the largest difference of two bins' "
+        "success rates (up to 5 bins of equal counts for a number, one per value for a "
+        "choice); noisy with few runs per bin. ρ: Spearman's rank correlation between the "
+        "key's value and the run's max path distance (runs without one left out). The key of "
+        "the largest separation is named, ties broken by |ρ|.</p>"
+        '<table id="separation"><tr><th>key</th><th>frame</th><th>value</th>'
+        "<th>separation</th><th>spread</th>"
         f"<th>ρ (value, max path distance)</th></tr>{rows}</table>"
     )
 

@@ -27,6 +27,7 @@ not see the sweep folder.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import io
@@ -324,22 +325,26 @@ def _run_tasks(executor: Executor, tasks, run_fn, columns, results: Path, progre
         if new_file:
             writer.writeheader()
             fh.flush()
-        for n, (task, out) in enumerate(executor.map_unordered(fn, tasks), 1):
-            if isinstance(out, BaseException):
-                fields = crash_fields(out)
-            elif executor.shares_files:
-                fields = out
-            else:
-                fields = _write_sent_files(task.run_dir, *out)
-            row = {"sample": str(task.sample), "frame": task.frame, **fields}
-            row.update({k: format_value(v) for k, v in task.values.items()})
-            writer.writerow(row)
-            fh.flush()  # crash-safe: a killed sweep keeps every finished run
-            if progress is not None:
-                why = f" ({fields['abort_reason'] or fields['error']})" if (
-                    fields["abort_reason"] or fields["error"]) else ""  # fmt: skip
-                progress(n, len(tasks), f"sample {task.sample} {task.frame}: "
-                                        f"{fields['status']}{why}"[:80])  # fmt: skip
+        outcomes = contextlib.closing(executor.map_unordered(fn, tasks))  # stopped on error
+        with outcomes as finished:
+            _record_all(finished, writer, fh, len(tasks), executor.shares_files, progress)
+
+
+def _record_all(finished, writer, fh, total: int, shared: bool, progress) -> None:
+    """Append a row to ``results.csv`` for each ``(task, outcome)`` as it arrives."""
+    for n, (task, out) in enumerate(finished, 1):
+        if isinstance(out, BaseException):
+            fields = crash_fields(out)
+        else:
+            fields = out if shared else _write_sent_files(task.run_dir, *out)
+        row = {"sample": str(task.sample), "frame": task.frame, **fields}
+        row.update({k: format_value(v) for k, v in task.values.items()})
+        writer.writerow(row)
+        fh.flush()  # crash-safe: a killed sweep keeps every finished run
+        if progress is not None:
+            why = fields["abort_reason"] or fields["error"]
+            why = f" ({why})" if why else ""
+            progress(n, total, f"sample {task.sample} {task.frame}: {fields['status']}{why}"[:80])
 
 
 def crash_fields(exc: BaseException) -> dict[str, str]:
