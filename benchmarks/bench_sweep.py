@@ -15,6 +15,7 @@ The reference, measured in this same run before and after: one ``pin.computeAllT
 (:mod:`machine_reference`) [µs]. Usage::
 
     python benchmarks/bench_sweep.py [--samples 8] [--repeats 2]
+    python benchmarks/bench_sweep.py --per-run [--samples 6]   # runs timed inside the workers
 """
 
 from __future__ import annotations
@@ -68,6 +69,58 @@ CHILD = textwrap.dedent(
 )
 
 
+TIMED = textwrap.dedent(
+    """
+    import json, os, sys, tempfile, time
+    from pathlib import Path
+
+    def timed(task):  # the run as the sweep runs it, timed inside the worker
+        from ropewind.sweep.runner import run_one
+        t = time.time()
+        run_one(task)
+        return t, time.time(), os.getpid()
+
+    if __name__ == "__main__":
+        from ropewind.sweep import load_sweep
+        from ropewind.sweep.executors import PoolExecutor
+        from ropewind.sweep.runner import RunTask
+        backend, sweep = sys.argv[1], sys.argv[2]
+        spec = load_sweep(sweep)
+        d = Path(tempfile.mkdtemp())
+        tasks = [RunTask(i, "fs", spec.scenarios[i], {}, spec.t_end_s, d / str(i))
+                 for i in range(spec.samples)]
+        t0 = time.time()
+        if backend == "ray":
+            from ropewind.sweep.ray_backend import RayExecutor
+            ex = RayExecutor(workers=2)
+        else:
+            ex = PoolExecutor(2)
+        t1 = time.time()
+        got = []
+        for _, out in ex.map_unordered(timed, tasks):
+            got.append((out[0] - t1, out[1] - t1, time.time() - t1))
+        ex.close()
+        print(json.dumps({"init": t1 - t0, "runs": got, "total": time.time() - t0}))
+    """
+)
+
+
+def per_run(backend: str, sweep: Path) -> dict:
+    """2 workers of ``backend`` through the executor alone: each run's start, end and arrival
+    [s after the executor was made], timed inside the workers (a script file, so that the
+    spawned local workers can import its function)."""
+    script = sweep.parent / "timed_runs.py"
+    script.write_text(TIMED)
+    proc = subprocess.run([sys.executable, str(script), backend, str(sweep)],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    runs = res["runs"]
+    res["first_start"] = min(r[0] for r in runs)
+    res["mean_run"] = sum(r[1] - r[0] for r in runs) / len(runs)
+    res["mean_lag"] = sum(r[2] - r[1] for r in runs) / len(runs)  # end -> arrival
+    return res
+
+
 def measure(backend: str, workers: int, sweep: Path, out: Path) -> dict:
     env = dict(os.environ)
     proc = subprocess.run(
@@ -85,7 +138,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=2, help="A B C C B A blocks")
+    ap.add_argument(
+        "--per-run",
+        action="store_true",
+        help="instead: each run timed inside the workers, local vs Ray (2 workers)",
+    )
     args = ap.parse_args()
+    if args.per_run:
+        return per_run_main(args)
     configs = [("local", 1), ("local", 2), ("ray", 2)]
     order = []
     for k in range(args.repeats):
@@ -128,6 +188,25 @@ def main() -> None:
     s_l2, s_r2 = mean("steady_per_min", "local", 2), mean("steady_per_min", "ray", 2)
     print(f"Ray overhead per run (steady, 2 workers): {60 / s_r2 - 60 / s_l2:+.2f} s "
           f"(local {60 / s_l2:.2f} s, ray {60 / s_r2:.2f} s per run and worker pair)")  # fmt: skip
+
+
+def per_run_main(args) -> None:
+    """Local pool vs Ray, 2 workers, alternated: the workers' start, each run's own duration
+    and the lag from a run's end to its result arriving at the driver."""
+    ref0 = compute_all_terms_us()
+    with tempfile.TemporaryDirectory() as tmp:
+        sweep = Path(tmp) / "bench.toml"
+        sweep.write_text(SWEEP.format(samples=args.samples))
+        for k in range(args.repeats):
+            for backend in ("local", "ray") if k % 2 == 0 else ("ray", "local"):
+                r = per_run(backend, sweep)
+                print(f"{backend:5s}: executor made in {r['init']:.1f} s, first run started "
+                      f"{r['first_start']:.1f} s later, a run takes {r['mean_run']:.2f} s in "
+                      f"its worker, its result arrives {1e3 * r['mean_lag']:.0f} ms after it "
+                      f"ends; total {r['total']:.1f} s", flush=True)  # fmt: skip
+    ref1 = compute_all_terms_us()
+    print(f"reference pin.computeAllTerms: {ref0:.2f} us before, {ref1:.2f} us after; "
+          f"load average {os.getloadavg()}")  # fmt: skip
 
 
 if __name__ == "__main__":

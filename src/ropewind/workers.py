@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 
-__all__ = ["THREAD_VARS", "one_thread_per_worker"]
+__all__ = ["THREAD_VARS", "one_thread_per_worker", "worker_environment"]
 
 THREAD_VARS = (
     "OMP_NUM_THREADS",
@@ -25,11 +25,11 @@ THREAD_VARS = (
 
 
 @contextlib.contextmanager
-def one_thread_per_worker() -> Iterator[None]:
-    """Within the block, :data:`THREAD_VARS` are "1" (start the workers here); afterwards
-    they are as they were."""
-    saved = {k: os.environ.get(k) for k in THREAD_VARS}
-    os.environ.update(dict.fromkeys(THREAD_VARS, "1"))
+def worker_environment(env: Mapping[str, str]) -> Iterator[None]:
+    """Within the block, the variables of ``env`` are set (start the workers here);
+    afterwards every one of them is as it was."""
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
     try:
         yield
     finally:
@@ -38,3 +38,9 @@ def one_thread_per_worker() -> Iterator[None]:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+def one_thread_per_worker() -> contextlib.AbstractContextManager[None]:
+    """Within the block, :data:`THREAD_VARS` are "1" (start the workers here); afterwards
+    they are as they were."""
+    return worker_environment(dict.fromkeys(THREAD_VARS, "1"))

@@ -188,3 +188,22 @@ def test_a_run_that_raises_and_a_worker_that_dies_are_recorded_on_ray(ray_instan
     local = run_sweep(spec, tmp_path / "local", workers=1, run_fn=_fake_runs(crash_sample=1))
     assert {k: v for k, v in local.rows[2].items()} == by[("1", "fs")]
     assert [r.errors for r in res.rates] == [2, 2]
+
+
+def test_the_ray_workers_get_the_numba_cache_and_one_thread_per_pool(ray_instance, tmp_path):
+    spec = load_sweep(sweep_file(tmp_path, TINY.replace("samples = 3", "samples = 2")))
+
+    def env_of_worker(task):
+        fields = dict.fromkeys(RESULT_FIELDS, "")
+        fields["status"] = "completed"
+        names = ("NUMBA_CACHE_DIR", "MPLBACKEND", "NUMBA_NUM_THREADS", "OMP_NUM_THREADS")
+        fields["error"] = json.dumps({k: os.environ.get(k) for k in names} | {"pid": os.getpid()})
+        return fields
+
+    res = run_sweep(spec, tmp_path / "o", backend="ray", run_fn=env_of_worker)
+    for row in res.rows:
+        env = json.loads(row["error"])
+        assert env["pid"] != os.getpid()  # in a Ray worker
+        assert env["NUMBA_CACHE_DIR"] == os.environ.get("NUMBA_CACHE_DIR")
+        assert env["MPLBACKEND"] == os.environ.get("MPLBACKEND", "Agg")
+        assert env["NUMBA_NUM_THREADS"] == env["OMP_NUM_THREADS"] == "1"

@@ -11,10 +11,11 @@ Ray's error; neither is retried (``max_retries = 0``: a run that kills its worke
 next one too), and the sweep goes on.
 
 The workers get the driver's ``NUMBA_CACHE_DIR`` and ``MPLBACKEND`` and one thread per pool
-(:data:`ropewind.workers.THREAD_VARS`) through the job's ``runtime_env``, so that the workers of
-one machine share the compiled kernels (numba's ``cache=True`` files) instead of each compiling
-them. On a cluster of several machines every node needs ropewind (the same version) and its
-dependencies installed; each node compiles once into its own cache.
+(:data:`ropewind.workers.THREAD_VARS`), so that the workers of one machine share the compiled
+kernels (numba's ``cache=True`` files) instead of each compiling them: a local instance
+inherits them from the environment it is started in, a cluster gets them through the job's
+``runtime_env`` (``env_vars``). On a cluster of several machines every node needs ropewind (the
+same version) and its dependencies installed; each node compiles once into its own cache.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.workers import THREAD_VARS
+from ropewind.workers import THREAD_VARS, worker_environment
 
 __all__ = ["INSTALL_HINT", "RayExecutor", "worker_env"]
 
@@ -115,11 +116,16 @@ class RayExecutor:
             pass
         elif address is None:
             n = (os.cpu_count() or 1) if workers is None else int(workers)
-            ray.init(num_cpus=n, **self._init_kwargs())
+            # A local instance's raylet, and so its workers, inherit this environment; a job
+            # runtime_env would cost ~6 s here (the workers started with the instance would
+            # not match it, new ones would be started for the first tasks).
+            with worker_environment(worker_env()):
+                ray.init(num_cpus=n, **self._init_kwargs())
             self._owned = True
         else:
             try:
-                ray.init(address=address, **self._init_kwargs())
+                runtime_env = {"env_vars": worker_env()}  # the nodes do not inherit it
+                ray.init(address=address, runtime_env=runtime_env, **self._init_kwargs())
             except Exception as exc:  # noqa: BLE001 - Ray's reason, in one message
                 raise _unreachable(address, f"{type(exc).__name__}: {exc}") from None
         if address is not None:
@@ -133,7 +139,6 @@ class RayExecutor:
             "include_dashboard": False,
             "log_to_driver": False,
             "configure_logging": False,
-            "runtime_env": {"env_vars": worker_env()},
         }
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]):
