@@ -20,6 +20,7 @@ same version) and its dependencies installed; each node compiles once into its o
 
 from __future__ import annotations
 
+import collections
 import os
 import socket
 from collections.abc import Callable, Sequence
@@ -146,12 +147,12 @@ class RayExecutor:
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)
         fn_ref = ray.put(fn)  # shipped once, not with every task
         pending: dict[Any, Any] = {}
-        queue = list(items)
+        queue = collections.deque(items)
         limit = self._limit or len(queue)
         try:
             while queue or pending:
                 while queue and len(pending) < limit:
-                    item = queue.pop(0)
+                    item = queue.popleft()
                     pending[remote.remote(fn_ref, ray.put(item))] = item
                 ready, _ = ray.wait(list(pending), num_returns=1)
                 for ref in ready:
