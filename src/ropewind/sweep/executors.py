@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from ropewind.exceptions import InvalidInputError, RopewindError
+from ropewind.kernel_cache import build, missing
 from ropewind.workers import one_thread_per_worker
 
 __all__ = [
@@ -100,6 +102,10 @@ class PoolExecutor:
         n = max(1, min(self.workers, len(items)))
         with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
             with one_thread_per_worker():  # spawned children inherit this environment
+                if missing():  # a first run: every worker helps compile each kernel once
+                    with tempfile.TemporaryDirectory() as claims:
+                        for f in [pool.submit(build, claims) for _ in range(n)]:
+                            f.result()
                 futures = {pool.submit(fn, item): item for item in items}
             try:
                 for f in as_completed(futures):

@@ -15,7 +15,9 @@ The workers get the driver's ``NUMBA_CACHE_DIR`` and ``MPLBACKEND`` and one thre
 kernels (numba's ``cache=True`` files) instead of each compiling them: a local instance
 inherits them from the environment it is started in, a cluster gets them through the job's
 ``runtime_env`` (``env_vars``). On a cluster of several machines every node needs ropewind (the
-same version) and its dependencies installed; each node compiles once into its own cache.
+same version) and its dependencies installed; each node compiles once into its own cache. A
+local instance's workers first compile the kernels missing from the cache together, each
+kernel once (:func:`ropewind.kernel_cache.build`), as the local pool's do.
 """
 
 from __future__ import annotations
@@ -23,10 +25,12 @@ from __future__ import annotations
 import collections
 import os
 import socket
+import tempfile
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from ropewind.exceptions import InvalidInputError
+from ropewind.kernel_cache import build, missing
 from ropewind.workers import THREAD_VARS, worker_environment
 
 __all__ = ["INSTALL_HINT", "RayExecutor", "worker_env"]
@@ -145,6 +149,11 @@ class RayExecutor:
     def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]):
         ray = self._ray
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        if self._owned and missing():
+            # A local instance shares this machine's numba cache: its workers compile each
+            # missing kernel once, together (a cluster's nodes each compile what they run).
+            with tempfile.TemporaryDirectory() as claims:
+                ray.get([remote.remote(build, claims) for _ in range(self.workers)])
         fn_ref = ray.put(fn)  # shipped once, not with every task
         pending: dict[Any, Any] = {}
         queue = collections.deque(items)
