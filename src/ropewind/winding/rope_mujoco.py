@@ -52,7 +52,8 @@ from typing import Any
 import numpy as np
 
 from ropewind.exceptions import InvalidInputError, RopewindError
-from ropewind.winding.rods import RodLike, rod_coordinates
+from ropewind.winding.rods import RodLike
+from ropewind.winding.rope_chain import chain_diagnostics
 from ropewind.winding.rope_geometric import check_rope_geometric
 from ropewind.winding.rope_result import (
     DEFAULT_TOLERANCE_DEG,
@@ -72,6 +73,7 @@ GATE_TENSION = 0.10  # allowed relative deviation of the tension at the feeder [
 PAY_OUT_EDGES = 1.5  # release a stored node when the last free node is this far from the feeder
 TAKE_UP_EDGES = 0.25  # store the last free node when it is this close to the feeder
 _UNSTABLE = ("mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL")
+_CHAIN_BATCH = 256  # output samples measured together (rope_chain.chain_diagnostics)
 
 
 def _mujoco():
@@ -122,7 +124,7 @@ def build_scene(anchor, rods, p0, *, n_nodes, node_spacing_m, rope_radius_m, nod
             f'size="{rod.radius_m:.9g}" rgba="0.6 0.6 0.65 1" contype="1" conaffinity="0" '
             f'friction="{fr}"/>'
         )
-    bodies, tendons, equalities, actuators = [], [], [], []
+    bodies, tendons, equalities = [], [], []
     for j in range(1, n_nodes):
         bodies.append(
             f'<body name="n{j}" pos="{_fmt(ref[j])}">'
@@ -137,12 +139,7 @@ def build_scene(anchor, rods, p0, *, n_nodes, node_spacing_m, rope_radius_m, nod
             f'<spatial name="e{j}" width="{r:.9g}" rgba="{rope_rgba}">'
             f'<site site="{prev}"/><site site="s{j}"/></spatial>'
         )
-        tendons.append(
-            f'<spatial name="g{j}" group="3" width="{0.5 * r:.9g}">'
-            f'<site site="s{j}"/><site site="feeder"/></spatial>'
-        )
         equalities.append(f'<tendon name="q{j}" tendon1="e{j}" polycoef="0 0 0 0 0"/>')
-        actuators.append(f'<motor name="f{j}" tendon="g{j}" gear="1"/>')
     low = min(float(np.min(ref[:, 2])), float(p0[2]), *(float(rod.base[2]) for rod in rods))
     nl = "\n    "
     xml = f"""<mujoco model="ropewind-rope">
@@ -174,48 +171,8 @@ def build_scene(anchor, rods, p0, *, n_nodes, node_spacing_m, rope_radius_m, nod
   <equality>
     {nl.join(equalities)}
   </equality>
-  <actuator>
-    {nl.join(actuators)}
-  </actuator>
 </mujoco>"""
     return xml, ref
-
-
-def _near_rods(x, rods, r_eff, margin) -> np.ndarray:
-    """(N, n_rods) flags: node within margin of the rod surface (and of its length)."""
-    out = np.zeros((x.shape[0], len(rods)), dtype=bool)
-    for i, rod in enumerate(rods):
-        h, radial = rod_coordinates(x, rod)
-        out[:, i] = (radial < r_eff[i] + margin) & (h > -margin) & (h < rod.length_m + margin)
-    return out
-
-
-def _wrap_from_nodes(x, rods, r_eff, margin, near=None):
-    """Wrap angle [deg] about each rod of the polyline x (N, 3): anchor, nodes, feeder.
-
-    The angle the rope's direction turns about the rod axis (segments projected on the plane
-    normal to it) at the nodes within ``margin`` of the rod surface. On a taut rope this is
-    the angle between the tangent points where the rope meets and leaves the rod -- the
-    geometric model's wrap angle; straight rope near the rod adds nothing, unlike counting
-    the angle the nodes sweep about the axis.
-    """
-    if near is None:
-        near = _near_rods(x, rods, r_eff, margin)
-    out = np.zeros(len(rods))
-    if x.shape[0] < 3:
-        return out
-    seg = np.diff(x, axis=0)
-    for i, rod in enumerate(rods):
-        nr = near[1:-1, i]  # interior points: they have a segment in and out
-        if not nr.any():
-            continue
-        a = np.asarray(rod.axis, dtype=float)
-        a = a / np.linalg.norm(a)
-        sp = seg - (seg @ a)[:, None] * a
-        s_in, s_out = sp[:-1][nr], sp[1:][nr]
-        turn = np.arctan2(np.cross(s_in, s_out) @ a, np.sum(s_in * s_out, axis=1))
-        out[i] = abs(math.degrees(float(np.sum(turn))))
-    return out
 
 
 def check_rope_mujoco(
@@ -306,11 +263,11 @@ def check_rope_mujoco(
     )  # fmt: skip
     m = mujoco.MjModel.from_xml_string(xml)
     d = mujoco.MjData(m)
-    mocap = int(m.body_mocapid[m.body("spool").id])
-    # node j (1..N-1): qpos/qvel [3(j-1), 3j), sphere geom, edge equality j-1, actuator j-1
-    if not (m.nq == m.nv == 3 * (N - 1) and m.neq == m.nu == N - 1):  # pragma: no cover
-        raise RopewindError("rope scene: unexpected layout of joints/equalities/actuators")
-    node_geom = np.array([m.body(f"n{j}").geomadr[0] for j in range(1, N)])
+    # node j (1..N-1): qpos/qvel [3(j-1), 3j), sphere geom, edge equality j-1
+    if not (m.nq == m.nv == 3 * (N - 1) and m.neq == N - 1):  # pragma: no cover
+        raise RopewindError("rope scene: unexpected layout of joints/equalities")
+    node_body = np.array([m.body(f"n{j}").id for j in range(1, N)])
+    node_geom = m.body_geomadr[node_body]
     qpos = d.qpos.reshape(N - 1, 3)  # views into MjData
     qvel = d.qvel.reshape(N - 1, 3)
     ref1 = ref[1:]
@@ -325,8 +282,6 @@ def check_rope_mujoco(
     n_steps = int(math.floor((t[-1] - t[0]) / timestep_s)) + 1
     ts = t[0] + np.arange(n_steps) * timestep_s
     Pi = np.column_stack([np.interp(ts, t, P[:, k]) for k in range(3)])
-    Bi = np.column_stack([np.interp(ts, t, Bn[:, k]) for k in range(3)])
-    Bi /= np.linalg.norm(Bi, axis=1, keepdims=True)
     every = max(1, int(round(sample_dt_s / timestep_s)))
     frame_every = max(1, int(round(frame_dt_s / timestep_s)))
 
@@ -338,8 +293,10 @@ def check_rope_mujoco(
     d.eq_active[:last] = True
     m.geom_conaffinity[node_geom] = 0
     m.geom_conaffinity[node_geom[:last]] = 1
-    d.ctrl[:] = 0.0
-    d.ctrl[last - 1] = -tension_N
+    m.body_conaffinity[node_body] = 0
+    m.body_conaffinity[node_body[:last]] = 1
+    force = d.qfrc_applied.reshape(N - 1, 3)  # the spool motor's pull, on the last free node
+    force[:] = 0.0
     qpos[:] = F - ref1
     qpos[:last] = 0.0  # the reference line runs from the anchor towards the feeder
     qvel[:] = 0.0
@@ -348,82 +305,93 @@ def check_rope_mujoco(
         qpos[j - 1] = xj - ref1[j - 1]
         qvel[j - 1] = vj
         d.eq_active[j - 1] = True
+        # collisions on: the geom's filter and its body's (the broadphase tests bodies)
         m.geom_conaffinity[node_geom[j - 1]] = 1
-        d.ctrl[j - 2] = 0.0
-        d.ctrl[j - 1] = -tension_N
+        m.body_conaffinity[node_body[j - 1]] = 1
+        force[j - 2] = 0.0
 
     def store(j: int) -> None:  # node j goes back to the store (parked at the feeder)
         d.eq_active[j - 1] = False
         m.geom_conaffinity[node_geom[j - 1]] = 0
-        d.ctrl[j - 1] = 0.0
-        d.ctrl[j - 2] = -tension_N
+        m.body_conaffinity[node_body[j - 1]] = 0
+        force[j - 1] = 0.0
+        qvel[j - 1] = 0.0
 
-    out_t, out_wrap, out_leave, out_lastrod, out_paid, out_tension, out_strain = (
-        [] for _ in range(7)
-    )
+    # the node chains (anchor, nodes, feeder) of the output samples, measured a batch at a
+    # time (rope_chain.chain_diagnostics)
+    chains = np.empty((_CHAIN_BATCH, N + 1, 3))
+    chain_last = np.empty(_CHAIN_BATCH, dtype=np.int64)
+    n_chain = 0
+    out_t, out_tension, diags = [], [], []
+
+    def measure() -> None:  # the chains recorded so far
+        diags.append(
+            chain_diagnostics(
+                chains[:n_chain], chain_last[:n_chain], rods, r_eff, contact_margin_m, L0
+            )
+        )
+        out_leave.append(chains[np.arange(n_chain), diags[-1].leave_index])
+
+    out_leave: list[np.ndarray] = []
     frames_t, frames, frames_last = [], [], []
-    quat = np.zeros(4)
     n_empty = n_paid_out = n_taken_up = 0
     k = 0
     x = np.empty((N, 3))
     x[0] = anchor
+    pay_out, take_up = PAY_OUT_EDGES * L0, TAKE_UP_EDGES * L0
     for k in range(n_steps):
         F = Pi[k]
-        d.mocap_pos[mocap] = F
-        mujoco.mju_quatZ2Vec(quat, Bi[k])
-        d.mocap_quat[mocap] = quat
         # pay-out / take-up through the feeder
         while True:
             xl = ref1[last - 1] + qpos[last - 1]
             gap = F - xl
-            ell = float(np.linalg.norm(gap))
-            if ell > PAY_OUT_EDGES * L0:
+            ell = math.sqrt(gap @ gap)
+            if ell > pay_out:
                 if last == N - 1:
                     n_empty += 1
                     break
                 last += 1
                 release(last, xl + gap * (L0 / ell), qvel[last - 2].copy())
                 n_paid_out += 1
-            elif ell < TAKE_UP_EDGES * L0 and last > 1:
+            elif ell < take_up and last > 1:
                 store(last)
                 last -= 1
                 n_taken_up += 1
             else:
                 break
-        # the stored rope moves with the feeder
-        qpos[last:] = F - ref1[last:]
-        qvel[last:] = 0.0
+        # the spool motor in torque mode (Eq. 4.1): the set tension pulls the last free node
+        # towards the feeder (a constant-force motor on the tendon node -> feeder, applied as
+        # its generalised force: the slide joints are the world axes)
+        force[last - 1] = gap * (tension_N / ell) if ell > 0.0 else 0.0
         mujoco.mj_step(m, d)
-        if unstable and any(d.warning[i].number > 0 for i in unstable):
-            break
         sample = k % every == 0 or k == n_steps - 1
-        if sample or k % frame_every == 0:
-            x[1:] = ref1 + qpos
+        keep = k % frame_every == 0 or k == n_steps - 1
+        if not (sample or keep):
+            continue
+        # instability ends the run (checked where something is recorded: MuJoCo resets an
+        # unstable state, a result is never read from it)
+        if any(d.warning[i].number > 0 for i in unstable) or not np.all(np.isfinite(d.qpos)):
+            break
+        x[1:] = ref1 + qpos
+        x[last + 1 :] = F  # the stored rope, at the feeder
         if sample:
-            xs = x[: last + 1]
-            seg = np.linalg.norm(np.diff(xs, axis=0), axis=1)
-            xf = np.vstack([xs, F])
             rows = np.nonzero(
                 (d.efc_type[: d.nefc] == EQ) & (d.efc_id[: d.nefc] == last - 1)
             )[0]  # fmt: skip
-            tension = abs(float(d.efc_force[rows[0]])) if rows.size else float("nan")
-            near = _near_rods(xf, rods, r_eff, contact_margin_m)
+            # tension at the spool: the force of the last edge constraint
+            out_tension.append(abs(float(d.efc_force[rows[0]])) if rows.size else float("nan"))
             out_t.append(ts[k])
-            out_wrap.append(_wrap_from_nodes(xf, rods, r_eff, contact_margin_m, near))
-            # leave point: the last node in contact with a rod, else the anchor
-            touching = np.nonzero(near[1:-1].any(axis=1))[0]
-            j_lp = int(touching[-1]) + 1 if touching.size else 0
-            out_leave.append(xs[j_lp].copy())
-            out_lastrod.append(int(np.argmax(near[j_lp])) if j_lp else -1)
-            out_paid.append(float(seg[:j_lp].sum()))  # + the free rope, below
-            out_tension.append(tension)
-            out_strain.append(float(np.max(np.abs(seg / L0 - 1.0))))
-        if k % frame_every == 0 or k == n_steps - 1:
+            chains[n_chain, :N] = x
+            chains[n_chain, N] = F
+            chain_last[n_chain] = last
+            n_chain += 1
+            if n_chain == _CHAIN_BATCH:
+                measure()
+                n_chain = 0
+        if keep:
             frames_t.append(ts[k])
             frames.append(x.copy())
             frames_last.append(last)
-        if not np.all(np.isfinite(d.qpos)):
-            break
     finished = k == n_steps - 1 and bool(np.all(np.isfinite(d.qpos)))
     warnings = {
         warn_names[i]: int(d.warning[i].number)
@@ -432,9 +400,14 @@ def check_rope_mujoco(
     }
     if n_empty:
         warnings["rope_store_empty"] = n_empty
+    if n_chain:
+        measure()
     ot = np.array(out_t)
-    wrap = np.array(out_wrap).reshape(-1, len(rods))
-    leave = np.array(out_leave).reshape(-1, 3)
+    wrap = np.concatenate([g.wrap_deg for g in diags]) if diags else np.zeros((0, len(rods)))
+    leave = np.concatenate(out_leave) if diags else np.zeros((0, 3))
+    lastrod = np.concatenate([g.leave_rod for g in diags]) if diags else np.zeros(0, np.int64)
+    paid_nodes = np.concatenate([g.length_to_leave_m for g in diags]) if diags else np.zeros(0)
+    strain = np.concatenate([g.strain_max for g in diags]) if diags else np.zeros(0)
     Pk = np.column_stack([np.interp(ot, t, P[:, j]) for j in range(3)])
     Bk = np.column_stack([np.interp(ot, t, Bn[:, j]) for j in range(3)])
     # free rope, spool elevation and snags as the geometric check: the free rope runs straight
@@ -442,7 +415,7 @@ def check_rope_mujoco(
     dl = leave - Pk
     dn = np.linalg.norm(dl, axis=1)
     free = np.sqrt(np.maximum(dn**2 - spool_radius_m**2, 0.0))
-    paid = np.array(out_paid) + free
+    paid = paid_nodes + free
     ab = np.sum(dl * Bk, axis=1)  # along B [m]
     sin_e = np.divide(ab, dn, out=np.zeros_like(dn), where=dn > 1e-12)
     elev = np.degrees(np.arcsin(np.clip(sin_e, -1, 1)))
@@ -455,7 +428,6 @@ def check_rope_mujoco(
     snag = (np.abs(elev) > snag_angle_deg) | arm | (dn <= 1e-12)
     taut = ot >= (t_taut_s if t_taut_s is not None else ot[0]) if ot.size else ot.astype(bool)
     tens = np.array(out_tension)
-    strain = np.array(out_strain)
     ok_t = taut & np.isfinite(tens)
     tmed = float(np.median(tens[ok_t])) if ok_t.any() else float("nan")
     smax = float(np.max(strain[taut])) if taut.any() else float("nan")
@@ -478,7 +450,6 @@ def check_rope_mujoco(
         if hit.size:
             events.append(RopeEvent(float(ot[hit[0]]), "push", nm, 0.0))
     events.sort(key=lambda e: e.t)
-    lastrod = np.array(out_lastrod, dtype=np.int64)
     options = dict(
         rope_radius_m=rope_radius_m, snag_angle_deg=snag_angle_deg,
         spool_radius_m=spool_radius_m, housing_radius_m=housing_radius_m,
