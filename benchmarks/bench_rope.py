@@ -1,26 +1,33 @@
 """Speed of the rope check (plain script).
 
-Run: ``python benchmarks/bench_rope.py [LOG]``. Uses the simulation log LOG (default: simulate
-the default three-rod scenario once, PT frame, ~12 s), padded to exactly 60 s at 1 kHz by
-holding the last pose, and measures
+Run: ``python benchmarks/bench_rope.py [LOG] [--no-mujoco] [--profile]``. Uses the simulation
+log LOG (default: simulate the default three-rod scenario once, PT frame, ~12 s), padded to
+exactly 60 s at 1 kHz by holding the last pose, and measures
 
 1. ``check_rope`` over the 60 000 samples (target: ≥ 1000× real time, i.e. ≤ 60 ms),
 2. ``RopeTracker.step`` per call (median, p99 [µs]) along the same trajectory, split into
-   steps with and without a wrap-stack event.
+   steps with and without a wrap-stack event,
+3. the MuJoCo check (``method="mujoco"``, the scenario's rope) over the same trajectory, once:
+   its real-time factor next to the geometric check's of item 1 (measured in the same run:
+   this machine's speed drifts by 2x) and the ratio of the two; wall-clock and CPU time (a
+   busy machine inflates the first only). Target (issue 18): ≥ 5× real time.
+   ``--profile`` also prints where its time goes: MuJoCo's stage timers (``mjcb_time``; they
+   add a little) and the Python share (the time outside ``mj_step``).
 
 Times exclude the one-off numba compilation (cached on disk after the first run).
 """
 
 from __future__ import annotations
 
+import argparse
 import gc
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from ropewind.sim.closed_loop import load_result, simulate
+from ropewind.sim.rope_check import scenario_rope_options
 from ropewind.sim.scenario import Scenario, default_scenario
 from ropewind.winding.rope import RopeTracker, check_rope
 
@@ -49,8 +56,66 @@ def load(path: str | None):
     return sc, t, P, B
 
 
+def bench_mujoco(sc, t, P, B, geometric_s: float, profile: bool) -> None:
+    """The MuJoCo check once over the trajectory, next to the geometric check's time."""
+    import mujoco
+
+    opts = scenario_rope_options(sc, "mujoco")
+    steps = {"n": 0, "s": 0.0}
+    captured = {}
+    if profile:  # time mj_step and keep the check's MjData for its stage timers
+        step, make_data, pc = mujoco.mj_step, mujoco.MjData, time.perf_counter
+
+        def timed_step(m, d):
+            a = pc()
+            step(m, d)
+            steps["s"] += pc() - a
+            steps["n"] += 1
+
+        def keep_data(m):
+            captured["d"] = make_data(m)
+            captured["m"] = m
+            return captured["d"]
+
+        mujoco.mj_step, mujoco.MjData = timed_step, keep_data
+        mujoco.set_mjcb_time(lambda: time.perf_counter() * 1e6)  # [us]
+    gc.collect()
+    w0, c0 = time.perf_counter(), time.process_time()
+    res = check_rope(t, P, B, sc.rope.anchor, sc.rods, method="mujoco", **opts)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    T = float(t[-1] - t[0])
+    print(f"check_rope(method='mujoco') over the same {T:.0f} s:")
+    print(f"  wall {wall:.2f} s -> {T / wall:.2f}x real time; CPU {cpu:.2f} s -> {T / cpu:.2f}x "
+          f"(target >= 5x)")  # fmt: skip
+    print(f"  geometric check in this run: {geometric_s * 1e3:.1f} ms -> "
+          f"{T / geometric_s:.0f}x real time; MuJoCo / geometric speed: {geometric_s / wall:.5f} "
+          f"(wall), {geometric_s / cpu:.5f} (CPU)")  # fmt: skip
+    g = res.gates
+    print(f"  valid {res.valid}: strain max {g['edge_strain_max']['value'] * 100:.2f} %, tension "
+          f"{g['tension_at_spool_N']['value']:.3f} N, warnings {g['no_warnings']['value']}; "
+          + ", ".join(f"{r.name} {r.final_wrap_deg:.1f} deg" for r in res.rods))  # fmt: skip
+    if profile:
+        m, d = captured["m"], captured["d"]
+        n = max(1, steps["n"])
+        print(f"  model: {m.nbody - 2} nodes, nv {m.nv}, {m.ntendon} tendons, {m.neq} equalities, "
+              f"{m.nu} actuators, {m.ngeom} geoms; timestep {m.opt.timestep * 1e3:.1f} ms, "
+              f"{n} steps")  # fmt: skip
+        rest = wall - steps["s"]
+        print(f"  mj_step {steps['s'] / n * 1e6:.1f} us/step ({steps['s']:.2f} s), Python and "
+              f"the rest {rest / n * 1e6:.1f} us/step ({rest:.2f} s)")  # fmt: skip
+        for name, v in mujoco.mjtTimer.__members__.items():
+            tm = d.timer[int(v)] if name != "mjNTIMER" else None
+            if tm is not None and tm.number:
+                print(f"    {name[8:]:16s} {tm.duration / n:7.1f} us/step")
+
+
 def main() -> None:
-    sc, t, P, B = load(sys.argv[1] if len(sys.argv) > 1 else None)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("log", nargs="?", help="simulation log (default: simulate the default, PT)")
+    ap.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo check")
+    ap.add_argument("--profile", action="store_true", help="profile the MuJoCo check")
+    a = ap.parse_args()
+    sc, t, P, B = load(a.log)
     args = (t, P, B, sc.rope.anchor, sc.rods)
     check_rope(*args)  # compile / load the cache
     times = []
@@ -99,6 +164,8 @@ def main() -> None:
     tracemalloc.stop()
     grown = sum(st.size_diff for st in s1.compare_to(s0, "filename") if st.size_diff > 0)
     print(f"  memory allocated and kept over 1000 steps: {grown} bytes")
+    if not a.no_mujoco:
+        bench_mujoco(sc, t, P, B, min(times), a.profile)
 
 
 if __name__ == "__main__":

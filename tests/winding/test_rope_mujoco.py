@@ -130,3 +130,64 @@ def test_methods_agree_on_default_scenario(tmp_path):
     assert mj.contact_order == geo.contact_order == ("A", "B", "C")
     for rm, rg in zip(mj.rods, geo.rods, strict=True):
         assert rm.final_wrap_deg == pytest.approx(rg.final_wrap_deg, rel=AGREE_REL), rm.name
+
+
+def test_rope_that_misses_a_rod_does_not_wind_it():
+    """Rod B moved out of the spool's reach: the physics check must not wind it (and agrees
+    with the geometric one), while rod A is still wound; the run is valid, not all wound."""
+    t, p, b, anchor, rods = small_case()
+    far = SimpleRod("B", base=(0.0, 0.35, 0.0), axis=(0, 0, 1), length_m=0.3, radius_m=0.015)
+    res = check_rope(t, p, b, anchor, [*rods, far], method="mujoco", rope_length_m=0.8)
+    geo = check_rope(t, p, b, anchor, [*rods, far])
+    assert res.valid, _failed(res)
+    assert res.rod("B").final_wrap_deg < 1.0 and res.rod("B").first_contact_s is None
+    assert not res.rod("B").wound and not geo.rod("B").wound
+    assert res.rod("A").wound and geo.rod("A").wound
+    assert res.contact_order == geo.contact_order == ("A",)
+    assert not res.all_wound
+
+
+STEP_CONVERGED_DEG = 1.5  # wrap, default 2 ms step vs 1 ms (1 ms vs 0.5 ms: 0.7 deg) [deg]
+
+
+def test_default_step_is_converged(mj_result):
+    """The default step (2 ms, solref 4 ms, solimp d = 0.9975) against the earlier default
+    (1 ms, solref 2 ms, d = 0.99: the same static edge strain, about 0.5 %): the wrap agrees
+    sample by sample, also while the rope lays on the rod (the spool 3x faster than the
+    robot's), and the gates pass alike."""
+    t, p, b, anchor, rods = small_case()
+    fine = check_rope(
+        t, p, b, anchor, rods, method="mujoco", rope_length_m=0.8,
+        timestep_s=0.001, solref_s=0.002, solimp_d=0.99,
+    )  # fmt: skip
+    assert fine.valid, _failed(fine)
+    np.testing.assert_array_equal(mj_result.t, fine.t)
+    np.testing.assert_allclose(
+        mj_result.rods[0].wrap_deg, fine.rods[0].wrap_deg, atol=STEP_CONVERGED_DEG, rtol=0
+    )
+    assert mj_result.gates["edge_strain_max"]["value"] == pytest.approx(
+        fine.gates["edge_strain_max"]["value"], rel=0.2
+    )
+
+
+def test_spool_motor_as_an_applied_force_equals_a_tendon_motor():
+    """The check pulls the last free node with the applied force T (F - x) / |F - x| on its
+    slide joints; MuJoCo's constant-force motor on a tendon node -> feeder (the model it
+    replaces) gives the same generalised force."""
+    mujoco = pytest.importorskip("mujoco")
+    x, feeder, tension = np.array([0.1, -0.05, 0.2]), np.array([0.13, 0.02, 0.17]), 6.0
+    xml = f"""<mujoco><worldbody>
+      <body mocap="true" pos="{feeder[0]} {feeder[1]} {feeder[2]}"><site name="f"/></body>
+      <body pos="{x[0]} {x[1]} {x[2]}"><joint type="slide" axis="1 0 0"/>
+        <joint type="slide" axis="0 1 0"/><joint type="slide" axis="0 0 1"/>
+        <geom type="sphere" size="0.002" mass="0.04"/><site name="n"/></body>
+      </worldbody><tendon><spatial name="g"><site site="n"/><site site="f"/></spatial></tendon>
+      <actuator><motor tendon="g" gear="1"/></actuator></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.ctrl[0] = -tension
+    mujoco.mj_forward(m, d)
+    gap = feeder - x
+    np.testing.assert_allclose(
+        d.qfrc_actuator, gap * (tension / np.linalg.norm(gap)), rtol=1e-12, atol=1e-12
+    )
