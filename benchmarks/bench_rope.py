@@ -56,8 +56,9 @@ def load(path: str | None):
     return sc, t, P, B
 
 
-def bench_mujoco(sc, t, P, B, geometric_s: float, profile: bool) -> None:
-    """The MuJoCo check once over the trajectory, next to the geometric check's time."""
+def bench_mujoco(sc, t, P, B, geo_wall_s: float, geo_cpu_s: float, profile: bool) -> None:
+    """The MuJoCo check once over the trajectory, next to the geometric check's times (the
+    fastest of its runs above, wall-clock and CPU)."""
     import mujoco
 
     opts = scenario_rope_options(sc, "mujoco")
@@ -87,9 +88,11 @@ def bench_mujoco(sc, t, P, B, geometric_s: float, profile: bool) -> None:
     print(f"check_rope(method='mujoco') over the same {T:.0f} s:")
     print(f"  wall {wall:.2f} s -> {T / wall:.2f}x real time; CPU {cpu:.2f} s -> {T / cpu:.2f}x "
           f"(target >= 5x)")  # fmt: skip
-    print(f"  geometric check in this run: {geometric_s * 1e3:.1f} ms -> "
-          f"{T / geometric_s:.0f}x real time; MuJoCo / geometric speed: {geometric_s / wall:.5f} "
-          f"(wall), {geometric_s / cpu:.5f} (CPU)")  # fmt: skip
+    print(f"  geometric check in this run: wall {geo_wall_s * 1e3:.1f} ms -> "
+          f"{T / geo_wall_s:.0f}x real time; CPU {geo_cpu_s * 1e3:.1f} ms -> "
+          f"{T / geo_cpu_s:.0f}x")  # fmt: skip
+    print(f"  MuJoCo / geometric speed: {geo_wall_s / wall:.5f} (wall), "
+          f"{geo_cpu_s / cpu:.5f} (CPU)")  # fmt: skip
     g = res.gates
     print(f"  valid {res.valid}: strain max {g['edge_strain_max']['value'] * 100:.2f} %, tension "
           f"{g['tension_at_spool_N']['value']:.3f} N, warnings {g['no_warnings']['value']}; "
@@ -114,16 +117,17 @@ def main() -> None:
     ap.add_argument("log", nargs="?", help="simulation log (default: simulate the default, PT)")
     ap.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo check")
     ap.add_argument("--profile", action="store_true", help="profile the MuJoCo check")
-    a = ap.parse_args()
-    sc, t, P, B = load(a.log)
+    cli = ap.parse_args()
+    sc, t, P, B = load(cli.log)
     args = (t, P, B, sc.rope.anchor, sc.rods)
     check_rope(*args)  # compile / load the cache
-    times = []
+    times, cpus = [], []
     for _ in range(7):
         gc.collect()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = check_rope(*args, spool_radius_m=sc.rope.spool_radius_m)
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     med = float(np.median(times))
     print(f"check_rope, {t.size} samples ({T_BENCH_S:.0f} s at 1 kHz):")
     print(f"  median {med * 1e3:.1f} ms, min {min(times) * 1e3:.1f} ms "
@@ -164,8 +168,8 @@ def main() -> None:
     tracemalloc.stop()
     grown = sum(st.size_diff for st in s1.compare_to(s0, "filename") if st.size_diff > 0)
     print(f"  memory allocated and kept over 1000 steps: {grown} bytes")
-    if not a.no_mujoco:
-        bench_mujoco(sc, t, P, B, min(times), a.profile)
+    if not cli.no_mujoco:
+        bench_mujoco(sc, t, P, B, min(times), min(cpus), cli.profile)
 
 
 if __name__ == "__main__":

@@ -15,27 +15,36 @@
   friction cones with ``impratio`` 10: MuJoCo's soft friction creeps under a steady load with
   its defaults (pyramidal, 1), enough to walk the wrap on rod B of the default scenario off
   its free end.
-* **spool / feeder**: a mocap body following the trajectory, the feeder (rope exit) at the
-  spool centre. The rope between the anchor and the feeder is the simulated rope; the stored
-  rope is not simulated: its nodes sit at the feeder (moved with it every step) with their
-  edge constraints off and their collisions off. The last free node is pulled towards the
-  feeder by a constant-force actuator (``motor`` on the tendon node -> feeder) equal to the set
-  tension -- the spool motor in torque mode (thesis Eq. 4.1). **Pay-out**: when the last free
-  node is more than 1.5 edges from the feeder, the next stored node is released on the line
-  to the feeder one edge further on (its edge constraint and collisions switched on, the
-  actuator moved to it); **take-up**: a last node closer than 0.25 edges is stored again.
+* **spool / feeder**: a mocap body following the trajectory (drawn by :func:`render_mujoco`),
+  the feeder (rope exit) at the spool centre. The rope between the anchor and the feeder is
+  the simulated rope; the stored rope is not simulated: its nodes are parked with their edge
+  constraints and their collisions off (geom and body filters: the broadphase tests bodies)
+  and no force on them, so nothing acts on them and they are not moved (the recorded frames
+  show them at the feeder). The last free node is pulled towards the feeder by the set
+  tension, applied as its generalised force T (F - x)/|F - x| on its slide joints -- the
+  spool motor in torque mode (thesis Eq. 4.1); this is exactly what a constant-force
+  ``motor`` on a tendon node -> feeder gives, without one tendon and one actuator per node.
+  **Pay-out**: when the last free node is more than 1.5 edges from the feeder, the next
+  stored node is released on the line to the feeder one edge further on (its edge constraint
+  and collisions switched on, the pull moved to it); **take-up**: a last node closer than
+  0.25 edges is stored again.
 
-The per-rod wrap angle is measured from the node chain (anchor, free nodes, feeder): the angle
-the rope's direction turns about the rod axis at the nodes within ``contact_margin_m`` of the
-rod surface -- the angle between the tangent points, as the geometric model's. The leave point
-is the last node within the margin of a rod; free and paid-out length, spool elevation and
-snags follow from it as in the geometric check.
+The per-rod wrap angle is measured from the node chain (anchor, free nodes, feeder) by
+:func:`~ropewind.winding.rope_chain.chain_diagnostics`, a batch of output samples at a time:
+the angle the rope's direction turns about the rod axis at the nodes within
+``contact_margin_m`` of the rod surface -- the angle between the tangent points, as the
+geometric model's. The leave point is the last node within the margin of a rod; free and
+paid-out length, spool elevation and snags follow from it as in the geometric check.
 
 Acceptance gates (``RopeCheckResult.gates``), else ``valid=False``: no warning (``data.warning``
 of MuJoCo: instability / bad qacc, contact or constraint buffer full, ...; and the check's own
 ``rope_store_empty``), largest edge strain < 5 %, the median tension of the rope at the feeder
 (force of the last edge constraint) within 10 % of the set value, and the run finished. The
-run stops at the first instability warning.
+run stops at the first output sample (or kept frame) after an instability warning.
+
+Speed (``docs/rope.md``): 2 ms steps (solref 4 ms, solimp d = 0.9975: the static edge strain
+of the earlier 1 ms / 2 ms / 0.99, about 0.5 %), no per-node tendons or actuators, stored
+nodes out of the broadphase and untouched, and the measurements vectorised.
 
 Renders: :func:`render_mujoco` draws the rope on the rods (offscreen; set ``MUJOCO_GL=egl``
 on a headless machine) and saves PNGs.
@@ -277,7 +286,7 @@ def check_rope_mujoco(
         k for k, v in sorted(mujoco.mjtWarning.__members__.items(), key=lambda kv: int(kv[1]))
         if k != "mjNWARNING"
     ][: len(d.warning)]  # fmt: skip
-    unstable = [i for i, k in enumerate(warn_names) if k in _UNSTABLE]
+    unstable = [d.warning[i] for i, k in enumerate(warn_names) if k in _UNSTABLE]  # live views
 
     n_steps = int(math.floor((t[-1] - t[0]) / timestep_s)) + 1
     ts = t[0] + np.arange(n_steps) * timestep_s
@@ -325,12 +334,14 @@ def check_rope_mujoco(
     out_t, out_tension, diags = [], [], []
 
     def measure() -> None:  # the chains recorded so far
+        # the points past the batch's last free node all sit at the feeder: the first of
+        # them ends every chain of the batch
+        n_pts = min(int(chain_last[:n_chain].max()) + 2, N + 1)
+        cut = chains[:n_chain, :n_pts]
         diags.append(
-            chain_diagnostics(
-                chains[:n_chain], chain_last[:n_chain], rods, r_eff, contact_margin_m, L0
-            )
+            chain_diagnostics(cut, chain_last[:n_chain], rods, r_eff, contact_margin_m, L0)
         )
-        out_leave.append(chains[np.arange(n_chain), diags[-1].leave_index])
+        out_leave.append(cut[np.arange(n_chain), diags[-1].leave_index])
 
     out_leave: list[np.ndarray] = []
     frames_t, frames, frames_last = [], [], []
@@ -339,8 +350,8 @@ def check_rope_mujoco(
     x = np.empty((N, 3))
     x[0] = anchor
     pay_out, take_up = PAY_OUT_EDGES * L0, TAKE_UP_EDGES * L0
-    for k in range(n_steps):
-        F = Pi[k]
+    Pi_rows = list(Pi)  # row views made once
+    for k, F in enumerate(Pi_rows):
         # pay-out / take-up through the feeder
         while True:
             xl = ref1[last - 1] + qpos[last - 1]
@@ -370,7 +381,7 @@ def check_rope_mujoco(
             continue
         # instability ends the run (checked where something is recorded: MuJoCo resets an
         # unstable state, a result is never read from it)
-        if any(d.warning[i].number > 0 for i in unstable) or not np.all(np.isfinite(d.qpos)):
+        if any(w.number for w in unstable) or not math.isfinite(d.qpos.sum()):
             break
         x[1:] = ref1 + qpos
         x[last + 1 :] = F  # the stored rope, at the feeder
