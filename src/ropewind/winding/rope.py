@@ -46,6 +46,7 @@ one concept each, below it (lower ones never import higher ones):
 * :mod:`~ropewind.winding.rope_result` -- :class:`RopeCheckResult`, :class:`RodResult`, the
   pass rule;
 * :mod:`~ropewind.winding.rope_geometric` -- the geometric check (the tracker over a trajectory);
+* :mod:`~ropewind.winding.rope_chain` -- the MuJoCo check's measurements of its node chains;
 * :mod:`~ropewind.winding.rope_mujoco` -- the MuJoCo check.
 
 Example:
