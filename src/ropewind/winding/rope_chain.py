@@ -97,15 +97,17 @@ def chain_diagnostics(
         h, radial = rod_coordinates(flat, rod)
         on = (radial < r_eff_m[i] + margin_m) & (h > -margin_m) & (h < rod.length_m + margin_m)
         near[:, :, i] = on.reshape(C, M) & interior
-    seg = np.diff(X, axis=1)  # (C, M-1, 3)
+    seg = np.diff(X, axis=1)  # (C, M-1, 3); segment e joins points e and e+1
     wrap = np.zeros((C, len(rods)))
     for i, rod in enumerate(rods):
         a = np.asarray(rod.axis, dtype=float)
         a = a / np.linalg.norm(a)
-        sp = seg - (seg @ a)[:, :, None] * a
-        s_in, s_out = sp[:, :-1], sp[:, 1:]  # at the points 1..M-2
-        turn = np.arctan2(np.cross(s_in, s_out) @ a, np.sum(s_in * s_out, axis=2))
-        wrap[:, i] = np.abs(np.degrees(np.sum(np.where(near[:, 1:-1, i], turn, 0.0), axis=1)))
+        c, p = np.nonzero(near[:, :, i])  # the points on the rod (interior: 1 <= p <= last)
+        s_in, s_out = seg[c, p - 1], seg[c, p]
+        s_in = s_in - (s_in @ a)[:, None] * a  # projected on the plane normal to the axis
+        s_out = s_out - (s_out @ a)[:, None] * a
+        turn = np.arctan2(np.cross(s_in, s_out) @ a, np.sum(s_in * s_out, axis=1))
+        wrap[:, i] = np.abs(np.degrees(np.bincount(c, weights=turn, minlength=C)))
     on_any = near.any(axis=2)  # (C, M), interior only
     has = on_any.any(axis=1)
     leave = np.where(has, M - 1 - np.argmax(on_any[:, ::-1], axis=1), 0)
