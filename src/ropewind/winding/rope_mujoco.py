@@ -351,18 +351,26 @@ def check_rope_mujoco(
     x[0] = anchor
     pay_out, take_up = PAY_OUT_EDGES * L0, TAKE_UP_EDGES * L0
     Pi_rows = list(Pi)  # row views made once
+    # the per-step bookkeeping in plain floats (small NumPy operations cost microseconds each)
+    Pl, ref_l = Pi.tolist(), ref1.tolist()
+    q_rows, f_rows = list(qpos), list(force)  # row views into MjData, made once
+    step = mujoco.mj_step
     for k, F in enumerate(Pi_rows):
+        fx, fy, fz = Pl[k]
         # pay-out / take-up through the feeder
         while True:
-            xl = ref1[last - 1] + qpos[last - 1]
-            gap = F - xl
-            ell = math.sqrt(gap @ gap)
+            rx, ry, rz = ref_l[last - 1]
+            qx, qy, qz = q_rows[last - 1].tolist()
+            xl = (rx + qx, ry + qy, rz + qz)  # the last free node
+            gx, gy, gz = fx - xl[0], fy - xl[1], fz - xl[2]  # from it to the feeder
+            ell = math.sqrt(gx * gx + gy * gy + gz * gz)
             if ell > pay_out:
                 if last == N - 1:
                     n_empty += 1
                     break
                 last += 1
-                release(last, xl + gap * (L0 / ell), qvel[last - 2].copy())
+                release(last, np.array(xl) + np.array((gx, gy, gz)) * (L0 / ell),
+                        qvel[last - 2].copy())  # fmt: skip
                 n_paid_out += 1
             elif ell < take_up and last > 1:
                 store(last)
@@ -373,8 +381,9 @@ def check_rope_mujoco(
         # the spool motor in torque mode (Eq. 4.1): the set tension pulls the last free node
         # towards the feeder (a constant-force motor on the tendon node -> feeder, applied as
         # its generalised force: the slide joints are the world axes)
-        force[last - 1] = gap * (tension_N / ell) if ell > 0.0 else 0.0
-        mujoco.mj_step(m, d)
+        c = tension_N / ell if ell > 0.0 else 0.0
+        f_rows[last - 1][:] = (gx * c, gy * c, gz * c)
+        step(m, d)
         sample = k % every == 0 or k == n_steps - 1
         keep = k % frame_every == 0 or k == n_steps - 1
         if not (sample or keep):
