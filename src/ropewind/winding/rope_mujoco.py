@@ -218,7 +218,7 @@ def check_rope_mujoco(
         tension_N: the set tension of the spool motor [N].
         node_spacing_m: edge length of the rope [m].
         node_mass_kg: mass per node [kg] (heavy: see the module docstring).
-        timestep_s: MuJoCo time step [s].
+        timestep_s: MuJoCo time step [s] (2 ms: within 1.1° of 1 ms, ``docs/rope.md``).
         solref_s: time constant of the edge and contact constraints [s] (≥ 2 time steps).
         solimp_d: impedance of the edge constraints (0..1; closer to 1 = stiffer). The static
             edge strain is about (1 − d)/d · 2·T/m · solref² / spacing (0.5 % by default).
@@ -319,7 +319,7 @@ def check_rope_mujoco(
         m.body_conaffinity[node_body[j - 1]] = 1
         force[j - 2] = 0.0
 
-    def store(j: int) -> None:  # node j goes back to the store (parked at the feeder)
+    def store(j: int) -> None:  # node j goes back to the store (parked, at rest, inert)
         d.eq_active[j - 1] = False
         m.geom_conaffinity[node_geom[j - 1]] = 0
         m.body_conaffinity[node_body[j - 1]] = 0
