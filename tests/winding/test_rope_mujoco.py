@@ -191,3 +191,14 @@ def test_spool_motor_as_an_applied_force_equals_a_tendon_motor():
     np.testing.assert_allclose(
         d.qfrc_actuator, gap * (tension / np.linalg.norm(gap)), rtol=1e-12, atol=1e-12
     )
+
+
+def test_stored_rope_is_inert(mj_result):
+    """Stored nodes are parked with no constraint, contact or force: a store twice as long
+    (more parked nodes, elsewhere) changes nothing, to the last bit."""
+    t, p, b, anchor, rods = small_case()
+    longer = check_rope(t, p, b, anchor, rods, method="mujoco", rope_length_m=1.6)
+    assert longer.extras["frames"].shape[1] > mj_result.extras["frames"].shape[1]
+    np.testing.assert_array_equal(longer.rods[0].wrap_deg, mj_result.rods[0].wrap_deg)
+    np.testing.assert_array_equal(longer.paid_out_m, mj_result.paid_out_m)
+    np.testing.assert_array_equal(longer.extras["tension_N"], mj_result.extras["tension_N"])
