@@ -3,8 +3,8 @@
 The MuJoCo check (:mod:`ropewind.winding.rope_mujoco`) records the rope as a chain of points
 every output sample: the anchor, the rope nodes 1..N-1 and the feeder, where the nodes past
 the last free one are stored at the feeder. :func:`chain_diagnostics` measures a batch of such
-chains at once (vectorised over the samples: one call per batch instead of a dozen NumPy calls
-per sample, which cost the check about as much as the physics of the free rope):
+chains at once (vectorised over the samples: one call per batch instead of a dozen small NumPy
+calls per sample, which were about half of the check's Python time):
 
 * **wrap angle per rod**: the angle the rope's direction (segments projected on the plane
   normal to the rod axis) turns at the free nodes within ``margin_m`` of the rod surface. On a
