@@ -1,13 +1,24 @@
-"""The compiled serial chain (ropewind.robot.chain) against Pinocchio: ABA and TCP kinematics."""
+"""The compiled serial chain (ropewind.robot.chain) against Pinocchio: ABA, CRBA and TCP
+kinematics; the Cholesky factorisation and solve against numpy."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from ropewind.robot import Payload, lwr4
-from ropewind.robot.chain import aba, serial_chain, tcp_kinematics, tcp_placement
+from ropewind.robot.chain import (
+    aba,
+    cho_solve,
+    cholesky,
+    crba,
+    serial_chain,
+    tcp_kinematics,
+    tcp_placement,
+)
 
 TOL_ABA_REL = 1e-12  # the compiled ABA against Pinocchio's (both exact; rounding only)
+TOL_CRBA_REL = 1e-13  # the compiled CRBA against Pinocchio's (both exact; rounding only)
+TOL_SOLVE_REL = 1e-12  # M⁻¹ b by the compiled Cholesky against numpy's solve (cond(M) ~ 1e4)
 TOL_KIN = 1e-13  # pose [m, -] and Jacobian [m, -] against Pinocchio (rounding only)
 
 
@@ -40,6 +51,38 @@ def test_compiled_aba_matches_pinocchio(rng, name):
         ref = pin.aba(m, d, q, dq, u)
         err = np.abs(out - ref).max() / max(1.0, np.abs(ref).max())
         assert err < TOL_ABA_REL, err
+
+
+@pytest.mark.parametrize("name", list(_models()))
+def test_compiled_crba_matches_pinocchio(rng, name):
+    """The plant's composite-rigid-body algorithm is Pinocchio's M(q) (armature included) to
+    rounding, and its Cholesky solve is numpy's solve."""
+    robot = _models()[name]
+    m = robot.pin_model
+    d = m.createData()
+    E, p, inertia, arm, _ = serial_chain(m)
+    work, scr = np.zeros((4, 7, 6, 6)), np.zeros((3, 6, 6))
+    M, L, y = np.zeros((7, 7)), np.zeros((7, 7)), np.zeros(7)
+    for _ in range(200):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        crba(q, E, p, inertia, arm, M, work, scr)
+        ref = pin.crba(m, d, q)
+        ref = np.triu(ref) + np.triu(ref, 1).T  # Pinocchio fills the upper triangle
+        err = np.abs(M - ref).max() / np.abs(ref).max()
+        assert err < TOL_CRBA_REL, err
+        b = 10.0 * rng.normal(size=7)
+        assert cholesky(M, L)
+        np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, M, rtol=0, atol=1e-14)
+        cho_solve(L, b, y)
+        x = np.linalg.solve(ref, b)
+        assert np.abs(y - x).max() < TOL_SOLVE_REL * np.abs(x).max()
+
+
+def test_cholesky_refuses_an_indefinite_matrix():
+    L = np.zeros((3, 3))
+    assert cholesky(np.diag([1.0, 2.0, 3.0]), L)
+    assert not cholesky(np.diag([1.0, -2.0, 3.0]), L)
+    assert not cholesky(np.array([[1.0, 2.0], [2.0, 1.0]]), np.zeros((2, 2)))
 
 
 @pytest.mark.parametrize("name", list(_models()))

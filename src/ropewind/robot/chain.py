@@ -14,7 +14,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["serial_chain", "tcp_placement", "aba", "rk4_aba", "tcp_kinematics"]
+__all__ = [
+    "serial_chain",
+    "tcp_placement",
+    "aba",
+    "rk4_aba",
+    "crba",
+    "cholesky",
+    "cho_solve",
+    "tcp_kinematics",
+]
 
 
 def serial_chain(model):
@@ -53,6 +62,83 @@ def _skew(v) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
+def _joint_rotation(E, i, qi, R):  # pragma: no cover - compiled
+    """R = E_i Rz(q_i): the rotation of joint i's frame in its parent's."""
+    cq, sq = np.cos(qi), np.sin(qi)
+    for r in range(3):
+        R[r, 0] = E[i, r, 0] * cq + E[i, r, 1] * sq
+        R[r, 1] = -E[i, r, 0] * sq + E[i, r, 1] * cq
+        R[r, 2] = E[i, r, 2]
+
+
+@njit(cache=True, nogil=True)
+def _add_congruence(Ia, R, pi, P, scr):  # pragma: no cover - compiled
+    """P += Xᵀ Ia X for the motion transform X = [Rᵀ 0; −Rᵀ[p]× Rᵀ] of a joint (rotation R,
+    origin p in the parent): a spatial inertia Ia (6, 6) of the child moved to the parent.
+
+    In 3×3 blocks (X is never formed), for Ia = [A B; Bᵀ C]:
+    Xᵀ Ia X = [A' + V + Vᵀ − W P, B' + W; (B' + W)ᵀ, C'] with A' = R A Rᵀ (same for B', C'),
+    P = [p]×, W = P C', V = P B'ᵀ. scr: (3, 6, 6) scratch; scr[1, 0] is left untouched.
+    """
+    px, py, pz = pi[0], pi[1], pi[2]
+    Q = scr[0]  # 3×3 blocks: Q[0:3] = A', Q[3:6, 0:3] = B', scr[2, 0:3] = C', scr[2, 3:6] = W
+    C = scr[2, 0:3]
+    W = scr[2, 3:6]
+    # Rotated blocks A' = R A Rᵀ, B' = R B Rᵀ, C' = R C Rᵀ (via Q rows 0-2, 3-5, C).
+    for b in range(3):
+        ro = 0 if b < 2 else 3  # row offset of the block in Ia
+        co = 0 if b == 0 else 3  # column offset
+        for r in range(3):  # S = R · block
+            for c in range(3):
+                scr[1, 1 + r, c] = (R[r, 0] * Ia[ro, co + c] + R[r, 1] * Ia[ro + 1, co + c]
+                                    + R[r, 2] * Ia[ro + 2, co + c])  # fmt: skip
+        out = Q[0:3] if b == 0 else (Q[3:6] if b == 1 else C)
+        for r in range(3):  # out = S Rᵀ
+            for c in range(3):
+                out[r, c] = (scr[1, 1 + r, 0] * R[c, 0] + scr[1, 1 + r, 1] * R[c, 1]
+                             + scr[1, 1 + r, 2] * R[c, 2])  # fmt: skip
+    # W = P C' (columns p × C'[:, c]); V = P B'ᵀ (columns p × B'[c, :]), kept in scr[1, 1:4].
+    V = scr[1, 1:4]
+    for c in range(3):
+        W[0, c] = py * C[2, c] - pz * C[1, c]
+        W[1, c] = pz * C[0, c] - px * C[2, c]
+        W[2, c] = px * C[1, c] - py * C[0, c]
+        b0, b1, b2 = Q[3 + c, 0], Q[3 + c, 1], Q[3 + c, 2]
+        V[0, c] = py * b2 - pz * b1
+        V[1, c] = pz * b0 - px * b2
+        V[2, c] = px * b1 - py * b0
+    for r in range(3):
+        # (W P) row r = W[r, :] × p
+        wp0 = W[r, 1] * pz - W[r, 2] * py
+        wp1 = W[r, 2] * px - W[r, 0] * pz
+        wp2 = W[r, 0] * py - W[r, 1] * px
+        P[r, 0] += Q[r, 0] + V[r, 0] + V[0, r] - wp0
+        P[r, 1] += Q[r, 1] + V[r, 1] + V[1, r] - wp1
+        P[r, 2] += Q[r, 2] + V[r, 2] + V[2, r] - wp2
+        for c in range(3):
+            tr = Q[3 + r, c] + W[r, c]
+            P[r, c + 3] += tr
+            P[c + 3, r] += tr
+            P[r + 3, c + 3] += C[r, c]
+
+
+@njit(cache=True, nogil=True)
+def _add_force_to_parent(f, R, pi, out):  # pragma: no cover - compiled
+    """out += Xᵀ f: a spatial force f = [n; f] of the child in the parent's axes,
+    f_p = R f, n_p = R n + p × f_p."""
+    px, py, pz = pi[0], pi[1], pi[2]
+    fx = R[0, 0] * f[3] + R[0, 1] * f[4] + R[0, 2] * f[5]
+    fy = R[1, 0] * f[3] + R[1, 1] * f[4] + R[1, 2] * f[5]
+    fz = R[2, 0] * f[3] + R[2, 1] * f[4] + R[2, 2] * f[5]
+    out[0] += R[0, 0] * f[0] + R[0, 1] * f[1] + R[0, 2] * f[2] + py * fz - pz * fy
+    out[1] += R[1, 0] * f[0] + R[1, 1] * f[1] + R[1, 2] * f[2] + pz * fx - px * fz
+    out[2] += R[2, 0] * f[0] + R[2, 1] * f[1] + R[2, 2] * f[2] + px * fy - py * fx
+    out[3] += fx
+    out[4] += fy
+    out[5] += fz
+
+
+@njit(cache=True, nogil=True)
 def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover - compiled
     """Articulated-body algorithm (Featherstone, RBDA Table 7.1) for a serial chain of
     revolute-z joints, spatial vectors [ω; v]: ddq = M(q)⁻¹ (u − C(q, dq) dq − g(q)), with the
@@ -75,14 +161,9 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
     D = work[3, :, 0, 0]
     uu = work[3, :, 0, 1]
     tmp = scr[1, 0]
-    Q = scr[0]  # 3×3 blocks: Q[0:3] = A', Q[3:6, 0:3] = B', scr[2, 0:3] = C', scr[2, 3:6] = W
     for i in range(n):
-        cq, sq = np.cos(q[i]), np.sin(q[i])
         R = Rs[i]
-        for r in range(3):
-            R[r, 0] = E[i, r, 0] * cq + E[i, r, 1] * sq
-            R[r, 1] = -E[i, r, 0] * sq + E[i, r, 1] * cq
-            R[r, 2] = E[i, r, 2]
+        _joint_rotation(E, i, q[i], R)
         v = vec[i, 0]
         if i == 0:
             for r in range(6):
@@ -120,8 +201,6 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
         pa[3] = w1 * f2 - w2 * f1
         pa[4] = w2 * f0 - w0 * f2
         pa[5] = w0 * f1 - w1 * f0
-    C = scr[2, 0:3]
-    W = scr[2, 3:6]
     for i in range(n - 1, -1, -1):
         U = vec[i, 3]
         Ia = IA[i]
@@ -144,55 +223,8 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
                 acc += Ia[r, c] * cvec[c]
             tmp[r] = acc
         R = Rs[i]
-        px, py, pz = p[i, 0], p[i, 1], p[i, 2]
-        # Rotated blocks A' = R A Rᵀ, B' = R B Rᵀ, C' = R C Rᵀ (via Q rows 0-2, 3-5, C).
-        for b in range(3):
-            ro = 0 if b < 2 else 3  # row offset of the block in Ia
-            co = 0 if b == 0 else 3  # column offset
-            for r in range(3):  # S = R · block
-                for c in range(3):
-                    scr[1, 1 + r, c] = (R[r, 0] * Ia[ro, co + c] + R[r, 1] * Ia[ro + 1, co + c]
-                                        + R[r, 2] * Ia[ro + 2, co + c])  # fmt: skip
-            out = Q[0:3] if b == 0 else (Q[3:6] if b == 1 else C)
-            for r in range(3):  # out = S Rᵀ
-                for c in range(3):
-                    out[r, c] = (scr[1, 1 + r, 0] * R[c, 0] + scr[1, 1 + r, 1] * R[c, 1]
-                                 + scr[1, 1 + r, 2] * R[c, 2])  # fmt: skip
-        # W = P C' (columns p × C'[:, c]); V = P B'ᵀ (columns p × B'[c, :]), kept in scr[1, 1:4].
-        V = scr[1, 1:4]
-        for c in range(3):
-            W[0, c] = py * C[2, c] - pz * C[1, c]
-            W[1, c] = pz * C[0, c] - px * C[2, c]
-            W[2, c] = px * C[1, c] - py * C[0, c]
-            b0, b1, b2 = Q[3 + c, 0], Q[3 + c, 1], Q[3 + c, 2]
-            V[0, c] = py * b2 - pz * b1
-            V[1, c] = pz * b0 - px * b2
-            V[2, c] = px * b1 - py * b0
-        P = IA[i - 1]
-        for r in range(3):
-            # (W P) row r = W[r, :] × p
-            wp0 = W[r, 1] * pz - W[r, 2] * py
-            wp1 = W[r, 2] * px - W[r, 0] * pz
-            wp2 = W[r, 0] * py - W[r, 1] * px
-            P[r, 0] += Q[r, 0] + V[r, 0] + V[0, r] - wp0
-            P[r, 1] += Q[r, 1] + V[r, 1] + V[1, r] - wp1
-            P[r, 2] += Q[r, 2] + V[r, 2] + V[2, r] - wp2
-            for c in range(3):
-                tr = Q[3 + r, c] + W[r, c]
-                P[r, c + 3] += tr
-                P[c + 3, r] += tr
-                P[r + 3, c + 3] += C[r, c]
-        # Xᵀ pa: f_p = R f, n_p = R n + p × f_p.
-        fx = R[0, 0] * tmp[3] + R[0, 1] * tmp[4] + R[0, 2] * tmp[5]
-        fy = R[1, 0] * tmp[3] + R[1, 1] * tmp[4] + R[1, 2] * tmp[5]
-        fz = R[2, 0] * tmp[3] + R[2, 1] * tmp[4] + R[2, 2] * tmp[5]
-        pp = vec[i - 1, 2]
-        pp[0] += R[0, 0] * tmp[0] + R[0, 1] * tmp[1] + R[0, 2] * tmp[2] + py * fz - pz * fy
-        pp[1] += R[1, 0] * tmp[0] + R[1, 1] * tmp[1] + R[1, 2] * tmp[2] + pz * fx - px * fz
-        pp[2] += R[2, 0] * tmp[0] + R[2, 1] * tmp[1] + R[2, 2] * tmp[2] + px * fy - py * fx
-        pp[3] += fx
-        pp[4] += fy
-        pp[5] += fz
+        _add_congruence(Ia, R, p[i], IA[i - 1], scr)
+        _add_force_to_parent(tmp, R, p[i], vec[i - 1, 2])
     for i in range(n):
         a = vec[i, 4]
         cvec = vec[i, 1]
@@ -241,6 +273,80 @@ def rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st): 
             dq[i] += w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(n):
         ddq[i] = k4[i]
+
+
+@njit(cache=True, nogil=True)
+def crba(q, E, p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
+    """Composite-rigid-body algorithm (Featherstone, RBDA Table 6.2) for the same chain as
+    :func:`aba`: the joint-space inertia matrix M(q) (n, n) [kg m²] of Eq. (2.46), with the
+    armature on its diagonal (as Pinocchio's ``crba``).
+
+    The composite inertia of link i and its successors, I_c,i = I_i + X_{i+1}ᵀ I_c,i+1 X_{i+1},
+    gives M_ii = Sᵀ I_c,i S; the force F = I_c,i S carried to the parents j < i gives
+    M_ij = M_ji = Sᵀ F (S = e_ωz). work: (4, n, 6, 6) scratch as :func:`aba`'s (rotations in
+    work[0], composite inertias in work[1], forces in work[2, :, 0]); scr: (3, 6, 6) scratch.
+    """
+    n = q.shape[0]
+    Rs = work[0]
+    Ic = work[1]
+    for i in range(n):
+        _joint_rotation(E, i, q[i], Rs[i])
+        for r in range(6):
+            for c in range(6):
+                Ic[i, r, c] = inertia[i, r, c]
+    for i in range(n - 1, 0, -1):
+        _add_congruence(Ic[i], Rs[i], p[i], Ic[i - 1], scr)
+    f = work[2, 0, 0]  # F = I_c,i S in the frame of joint j
+    g = work[2, 0, 1]  # F in the frame of joint j − 1
+    for i in range(n):
+        for r in range(6):
+            f[r] = Ic[i, r, 2]
+        M[i, i] = f[2] + arm[i]
+        for j in range(i, 0, -1):
+            for r in range(6):
+                g[r] = 0.0
+            _add_force_to_parent(f, Rs[j], p[j], g)
+            for r in range(6):
+                f[r] = g[r]
+            M[i, j - 1] = f[2]
+            M[j - 1, i] = f[2]
+
+
+@njit(cache=True, nogil=True)
+def cholesky(A, L):  # pragma: no cover - compiled
+    """The Cholesky factor L (lower triangle of the (n, n) output; the upper is not written)
+    of a symmetric positive-definite A, A = L Lᵀ; False if A is not positive definite to
+    working precision (L then unspecified)."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def cho_solve(L, b, y):  # pragma: no cover - compiled
+    """y = A⁻¹ b for A = L Lᵀ (:func:`cholesky`): L z = b, then Lᵀ y = z (y may be b)."""
+    n = b.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * y[k]
+        y[i] = s / L[i, i]
 
 
 def tcp_placement(model, frame_id: int) -> np.ndarray | None:
