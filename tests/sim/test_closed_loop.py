@@ -2,15 +2,24 @@
 the log holds every signal and reads back."""
 
 import dataclasses
+import functools
+from unittest import mock
 
 import numpy as np
 import pytest
 
+from ropewind.sim import cell
 from ropewind.sim.closed_loop import SIGNALS, load_result, simulate
+from ropewind.sim.plant import FlexiblePlant
 from ropewind.sim.scenario import default_scenario
 
 START_TOL_MM = 12.0  # at t_on the TCP is at the start: d ≈ d0 = 10 mm plus the approach error
 CONVERGED_MM = 0.5  # the path follower has pulled the TCP onto the path 1 s after switch-on
+# The flexible plant's compiled multirate integrator against its RK4 reference in the closed
+# loop (the first T_FLEX_S of the default PT run): joint angles and path distance.
+T_FLEX_S = 3.5
+TOL_FLEX_Q_RAD = 3e-7  # measured 6.1e-8 over 6 s (the reference against 25 µs: 9.3e-8)
+TOL_FLEX_D_M = 2e-8  # measured 5.1e-9 m over 6 s
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +82,21 @@ def test_external_torque_estimate_is_configurable():
 
 def test_flexible_plant_follows_the_path():
     """Flexible joints with the torque loop (Eq. 2.56, 2.58); the controller uses the reduced
-    model M + B̃ (Eq. 2.60): the path follower still converges."""
-    res = simulate(default_scenario().with_plant("flexible"), frame="pt", t_end_s=2.6)
+    model M + B̃ (Eq. 2.60): the path follower still converges. The compiled multirate plant
+    gives the run of the RK4 reference plant (Python, Pinocchio's ABA at every stage, the same
+    50 µs sub-step)."""
+    sc = default_scenario().with_plant("flexible")
+    res = simulate(sc, frame="pt", t_end_s=T_FLEX_S)
     t, d = res["t"], res["d"]
     assert res.summary["status"] == "completed"
     assert d[np.searchsorted(t, 2.5)] * 1e3 <= CONVERGED_MM
+    reference = functools.partial(FlexiblePlant, integrator="rk4")
+    with mock.patch.object(cell, "FlexiblePlant", reference):
+        ref = simulate(sc, frame="pt", t_end_s=T_FLEX_S)
+    assert ref.summary["status"] == "completed"
+    np.testing.assert_array_equal(t, ref["t"])
+    assert np.abs(res["q"] - ref["q"]).max() < TOL_FLEX_Q_RAD
+    on = ~np.isnan(ref["d"])
+    assert on.sum() >= 1400  # the path follower was on for 1.4 s or more
+    np.testing.assert_array_equal(np.isnan(res["d"]), ~on)
+    assert np.abs(res["d"][on] - ref["d"][on]).max() < TOL_FLEX_D_M
