@@ -72,7 +72,8 @@ def test_compiled_crba_matches_pinocchio(rng, name):
         assert err < TOL_CRBA_REL, err
         b = 10.0 * rng.normal(size=7)
         assert cholesky(M, L)
-        np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, M, rtol=0, atol=1e-14)
+        C = np.tril(L, -1) + np.diag(1.0 / np.diag(L))  # the diagonal is stored inverted
+        np.testing.assert_allclose(C @ C.T, M, rtol=0, atol=1e-14)
         cho_solve(L, b, y)
         x = np.linalg.solve(ref, b)
         assert np.abs(y - x).max() < TOL_SOLVE_REL * np.abs(x).max()

@@ -314,9 +314,10 @@ def crba(q, E, p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def cholesky(A, L):  # pragma: no cover - compiled
-    """The Cholesky factor L (lower triangle of the (n, n) output; the upper is not written)
-    of a symmetric positive-definite A, A = L Lᵀ; False if A is not positive definite to
-    working precision (L then unspecified)."""
+    """The Cholesky factor of a symmetric positive-definite A (n, n), A = C Cᵀ, for
+    :func:`cho_solve`: L's strict lower triangle is C's, its diagonal holds 1 / C_jj (a solve
+    then multiplies instead of dividing); the upper triangle is not written. False if A is not
+    positive definite to working precision (L then unspecified)."""
     n = A.shape[0]
     for j in range(n):
         s = A[j, j]
@@ -324,29 +325,31 @@ def cholesky(A, L):  # pragma: no cover - compiled
             s -= L[j, k] * L[j, k]
         if not s > 0.0:
             return False
-        L[j, j] = np.sqrt(s)
+        d = 1.0 / np.sqrt(s)
+        L[j, j] = d
         for i in range(j + 1, n):
             s = A[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
+            L[i, j] = s * d
     return True
 
 
 @njit(cache=True, nogil=True)
 def cho_solve(L, b, y):  # pragma: no cover - compiled
-    """y = A⁻¹ b for A = L Lᵀ (:func:`cholesky`): L z = b, then Lᵀ y = z (y may be b)."""
+    """y = A⁻¹ b for A = C Cᵀ factored by :func:`cholesky`: C z = b, then Cᵀ y = z (y may be
+    b)."""
     n = b.shape[0]
     for i in range(n):
         s = b[i]
         for k in range(i):
             s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
+        y[i] = s * L[i, i]
     for i in range(n - 1, -1, -1):
         s = y[i]
         for k in range(i + 1, n):
             s -= L[k, i] * y[k]
-        y[i] = s / L[i, i]
+        y[i] = s * L[i, i]
 
 
 def tcp_placement(model, frame_id: int) -> np.ndarray | None:

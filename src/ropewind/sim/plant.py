@@ -255,10 +255,12 @@ class FlexiblePlant:
 
 
 @njit(cache=True, nogil=True)
-def _flexible_rhs(x, s, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, out):  # pragma: no cover
+def _flexible_rhs(
+    x, s, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, out, ddq
+):  # pragma: no cover
     """out = dx/dt of Eq. (2.56) with the torque loop (2.58) at the period's fraction s, with
-    M(q) by its frozen Cholesky factor L and n(q, q̇) ≈ nle + s dnle (:class:`FlexiblePlant`).
-    r: (n,) scratch."""
+    M(q) by its frozen Cholesky factor L and n(q, q̇) ≈ nle + s dnle (:class:`FlexiblePlant`);
+    ddq: the view out[n:2n]. r: (n,) scratch."""
     n = tau_d.shape[0]
     for j in range(n):
         q, dq, th, dth = x[j], x[n + j], x[2 * n + j], x[3 * n + j]
@@ -269,7 +271,7 @@ def _flexible_rhs(x, s, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, out):  
         out[2 * n + j] = dth
         out[3 * n + j] = Binv[j] * (tau_m - tau)  # Eq. (2.56b)
         r[j] = tau + tau_ext[j] - (nle[j] + s * dnle[j])  # M q̈ = τ + τ_ext − n (2.56a)
-    cho_solve(L, r, out[n : 2 * n])
+    cho_solve(L, r, ddq)
 
 
 @njit(cache=True, nogil=True)
@@ -332,20 +334,21 @@ def flexible_period(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: no 
     h = dt / substeps
     m = 4 * n
     k1, k2, k3, k4, xs = st[0], st[1], st[2], st[3], st[4]
+    a1, a2, a3, a4 = k1[n : 2 * n], k2[n : 2 * n], k3[n : 2 * n], k4[n : 2 * n]  # the q̈ slots
     for k in range(substeps):  # classical RK4; s is the fraction of the period
         s0 = k / substeps
         sm = (k + 0.5) / substeps
-        _flexible_rhs(x, s0, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k1)
+        _flexible_rhs(x, s0, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k1, a1)
         for i in range(m):
             xs[i] = x[i] + 0.5 * h * k1[i]
-        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k2)
+        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k2, a2)
         for i in range(m):
             xs[i] = x[i] + 0.5 * h * k2[i]
-        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k3)
+        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k3, a3)
         for i in range(m):
             xs[i] = x[i] + h * k3[i]
         _flexible_rhs(xs, (k + 1) / substeps, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle,
-                      r, k4)  # fmt: skip
+                      r, k4, a4)  # fmt: skip
         w = h / 6.0
         for i in range(m):
             x[i] += w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
