@@ -1,6 +1,7 @@
 """Benchmark: the flexible-joint plant (thesis Eq. 2.56-2.61): speed and accuracy.
 
 Run: python benchmarks/bench_flexible.py [--frames fs,pt] [--t-end S] [--convergence-s S]
+[--runs N]
 
 Prints, in one process (this machine's speed drifts 2x between runs, so every figure stands
 next to a reference measured in the same run):
@@ -8,9 +9,10 @@ next to a reference measured in the same run):
 1. one plant step [µs per 1 ms period], median of 3 x 2000: the rigid plant (compiled RK4 of
    the ABA), the flexible plant's compiled multirate integrator (the default) and its Python
    RK4 reference (today's plant before the compiled one);
-2. per frame, the default scenario's whole closed-loop run with the rigid plant, the flexible
-   plant (multirate) and the flexible reference plant (RK4, Pinocchio's ABA at every stage,
-   the same 50 µs sub-step): the real-time factor of each and the ratios, and the accuracy of
+2. per frame, the default scenario's whole closed-loop run with the rigid plant and the
+   flexible plant (multirate), alternating, N runs each (default 3), and once with the
+   flexible reference plant (RK4, Pinocchio's ABA at every stage, the same 50 µs sub-step):
+   the real-time factors (medians) and their ratios, and the accuracy of
    the multirate run against the reference: joint angles, path distance, the summary figures
    (max/RMS path distance, traversal time, wraps);
 3. (``--convergence-s S``, default 6; 0: off) the reference's own error: RK4 at 20 against 40
@@ -104,22 +106,29 @@ def _deviation(a, b) -> str:
     return f"max |q - q_ref| {dq:.3e} rad, max |d - d_ref| {dd:.3e} mm"
 
 
-def bench_run(frame: str, t_end: float | None) -> None:
+def bench_run(frame: str, t_end: float | None, runs: int) -> None:
     sc = default_scenario()
     flex = sc.with_plant("flexible")
-    rigid, w_rigid = _run(sc, frame, t_end)
-    multi, w_multi = _run(flex, frame, t_end, integrator="multirate")
+    rtf: dict[str, list[float]] = {"rigid": [], "multirate": []}
+    for _ in range(runs):  # alternating: the machine drifts
+        rigid, w_rigid = _run(sc, frame, t_end)
+        multi, w_multi = _run(flex, frame, t_end, integrator="multirate")
+        rtf["rigid"].append(rigid.summary.realtime_factor)
+        rtf["multirate"].append(multi.summary.realtime_factor)
     ref, w_ref = _run(flex, frame, t_end, integrator="rk4")
-    print(f"closed-loop run ({frame}, {multi.summary.duration_s:.1f} s simulated):")
+    print(f"closed-loop run ({frame}, {multi.summary.duration_s:.1f} s simulated; the last):")
     print(_summary_line("rigid plant", rigid, w_rigid))
     print(_summary_line("flexible, multirate", multi, w_multi))
     print(_summary_line("flexible, RK4 reference", ref, w_ref))
-    r_rigid = rigid.summary.realtime_factor
+    r_rigid, r_multi = np.median(rtf["rigid"]), np.median(rtf["multirate"])
+    r_ref = ref.summary.realtime_factor
+    for name, v in rtf.items():
+        print(f"  real-time factor, {name}, {runs} runs: median {np.median(v):.2f} "
+              f"(min {min(v):.2f}, max {max(v):.2f})")  # fmt: skip
     print(
-        f"  real-time factor: flexible multirate / rigid "
-        f"{multi.summary.realtime_factor / r_rigid:.2f}, RK4 reference / rigid "
-        f"{ref.summary.realtime_factor / r_rigid:.3f}, multirate / reference "
-        f"{multi.summary.realtime_factor / ref.summary.realtime_factor:.1f}"
+        f"  real-time factor ratios (medians): flexible multirate / rigid {r_multi / r_rigid:.2f}; "
+        f"RK4 reference (1 run) / rigid {r_ref / r_rigid:.3f}; multirate / reference "
+        f"{r_multi / r_ref:.1f}"
     )
     print(f"  accuracy, multirate vs reference: {_deviation(multi, ref)}")
 
@@ -136,12 +145,13 @@ def bench_convergence(t_end: float) -> None:
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", default="fs,pt", help="frames to run (default fs,pt)")
+    ap.add_argument("--frames", default="fs,pt", help="frames to run (default fs,pt; '': none)")
     ap.add_argument("--t-end", type=float, default=None, help="truncate the runs [s]")
     ap.add_argument("--convergence-s", type=float, default=6.0, help="0: off (default 6)")
+    ap.add_argument("--runs", type=int, default=3, help="rigid/multirate runs per frame (3)")
     args = ap.parse_args()
     bench_plant_step()
-    for fr in args.frames.split(","):
-        bench_run(fr.strip(), args.t_end)
+    for fr in filter(None, (f.strip() for f in args.frames.split(","))):
+        bench_run(fr, args.t_end, args.runs)
     if args.convergence_s > 0:
         bench_convergence(args.convergence_s)

@@ -1,12 +1,13 @@
 """Compiled dynamics and kinematics of a serial chain of revolute joints (every SRS model).
 
-Pinocchio is the robot model of ropewind; this module repeats two of its algorithms in numba
-for the simulated plant only, because the simulation calls them thousands of times per second
+Pinocchio is the robot model of ropewind; this module repeats three of its algorithms in numba
+for the simulated plants only, because the simulation calls them thousands of times per second
 and each call of Pinocchio from Python costs more than its arithmetic (~2 µs for ABA, ~1.6 µs
 for a frame Jacobian, measured): the articulated-body algorithm with a classical RK4 step around
-it, and the TCP pose and Jacobian. Both are tested against Pinocchio to rounding
-(tests/robot/test_chain.py). The controller keeps using Pinocchio, so that plant and controller
-do not share an implementation.
+it (the rigid plant), the composite-rigid-body algorithm M(q) with a Cholesky factorisation and
+solve (the flexible plant, ``sim.plant.flexible_period``), and the TCP pose and Jacobian. All
+are tested against Pinocchio (or numpy) to rounding (tests/robot/test_chain.py). The controller
+keeps using Pinocchio, so that plant and controller do not share an implementation.
 """
 
 from __future__ import annotations

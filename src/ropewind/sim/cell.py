@@ -14,8 +14,9 @@ of it lags (``robot.tau_ext_estimate_lag_s``); the faults corrupt what is measur
 A period of the rigid plant of a serial chain (every SRS model) is one compiled call: RK4 of the
 forward dynamics, the TCP kinematics, the rope tracker and the rope torque
 (:func:`_rigid_period`); each call from Python costs about as much as the arithmetic it
-starts, and the simulation makes 1000 periods per simulated second. Other plants step in
-Python and sense in one compiled call (:func:`_sense_kernel`).
+starts, and the simulation makes 1000 periods per simulated second. The flexible-joint plant
+steps in its own compiled call (``sim.plant.flexible_period``) and senses in another
+(:func:`_sense_kernel`).
 """
 
 from __future__ import annotations

@@ -5,8 +5,10 @@ held constant over the period (zero-order hold, as a 1 kHz torque interface does
 plant integrates with classical RK4 at the control period; its forward dynamics is the
 articulated-body algorithm, compiled together with the RK4 stages for a serial chain of revolute
 joints (every model of ``ropewind.robot``; equal to Pinocchio's ABA to rounding, tested), else
-Pinocchio's ``aba``. The flexible plant, whose joint stiffness makes it stiff, integrates with
-RK4 on ``substeps`` sub-steps.
+Pinocchio's ``aba``. The flexible plant, whose joint stiffness makes it stiff, integrates the
+fast spring-motor-link dynamics with RK4 on ``substeps`` sub-steps and the slow rigid-body terms
+M(q), n(q, q̇) once per period (multirate, one compiled call: :class:`FlexiblePlant`); its
+Python RK4 with Pinocchio's ABA at every stage stays as the reference (``integrator="rk4"``).
 """
 
 from __future__ import annotations
@@ -168,7 +170,8 @@ class FlexiblePlant:
       Accuracy against ``"rk4"`` at the same sub-step: tests/sim/test_plant.py and
       ``benchmarks/bench_flexible.py`` (docs/simulation.md).
     - ``"rk4"``: the reference, classical RK4 of the full model on ``substeps`` sub-steps
-      per period in Python, Pinocchio's ABA at every stage (~40× slower).
+      per period in Python, Pinocchio's ABA at every stage (a step costs 50–80× the
+      multirate's, benchmarks/bench_flexible.py).
 
     Args:
         robot: the plant's robot model.
