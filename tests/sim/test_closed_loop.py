@@ -18,8 +18,8 @@ CONVERGED_MM = 0.5  # the path follower has pulled the TCP onto the path 1 s aft
 # The flexible plant's compiled multirate integrator against its RK4 reference in the closed
 # loop (the first T_FLEX_S of the default PT run): joint angles and path distance.
 T_FLEX_S = 3.5
-TOL_FLEX_Q_RAD = 3e-7  # measured 6.1e-8 over 6 s (the reference against 25 µs: 9.3e-8)
-TOL_FLEX_D_M = 2e-8  # measured 5.1e-9 m over 6 s
+TOL_FLEX_Q_RAD = 5e-8  # measured 1.5e-8 rad (the reference's own against 25 µs: 9.3e-8 over 6 s)
+TOL_FLEX_D_M = 5e-9  # measured 1.3e-9 m
 
 
 @pytest.fixture(scope="module")

@@ -13,19 +13,19 @@ from ropewind.sim.plant import FlexiblePlant, RigidPlant
 
 TOL_ENERGY_REL = 1e-6  # relative energy drift of the unforced rigid plant over 1 s at 1 ms
 TOL_HOLD_RAD = 1e-6  # drift of the flexible plant held by its equilibrium torque over 0.2 s
-# The compiled multirate flexible plant against the RK4 reference at the same 50 µs sub-step,
-# 0.3 s of a PD drive (0.2 rad at 1 Hz): measured 3.7e-7 rad, 7.7e-6 rad/s (the splitting of
-# M(q), n(q, q̇) per period; the reference's own error against 25 µs is 2.1e-8 rad).
-TOL_FLEX_Q_RAD = 1e-6
-TOL_FLEX_DQ_RADS = 2e-5
-# The splitting error is second order in the period: halving it divides it by 4 (measured
-# 4.06 and 4.01 for 1 -> 0.5 -> 0.25 ms).
+# The compiled multirate flexible plant (M(q), n(q, q̇) every 0.5 ms) against the RK4 reference
+# at the same 50 µs sub-step, 0.3 s of a PD drive (0.2 rad at 1 Hz): measured 9.0e-8 rad,
+# 2.1e-6 rad/s (the reference's own error against 25 µs: 2.1e-8 rad, 2.0e-7 rad/s).
+TOL_FLEX_Q_RAD = 3e-7
+TOL_FLEX_DQ_RADS = 6e-6
+# The splitting error is second order in the segment between evaluations: halving it divides
+# the error by 4 (measured 4.04 and 4.00 for 1 -> 0.5 -> 0.25 ms).
 MIN_ORDER_RATIO = 3.5
 # Unforced, no gravity, no torque loop: relaxed springs, slow link motion: the energy is kept
-# to a measured 3.9e-9 over 1 s (the reference RK4: 6e-14).
-TOL_FLEX_ENERGY_REL = 2e-8
+# to a measured 9.8e-10 over 1 s (the reference RK4: 6e-14).
+TOL_FLEX_ENERGY_REL = 5e-9
 # Springs deflected by 1 N m: RK4 at 50 µs damps the undamped fast modes (up to 9e3 rad/s):
-# the energy falls by 5.4e-4 over 1 s (the reference RK4: 6.4e-4), and never grows.
+# the energy falls by 4.9e-4 over 1 s (the reference RK4: 6.4e-4), and never grows.
 MAX_FLEX_ENERGY_LOSS_REL = 1e-3
 Q0 = np.radians([10.0, 40.0, -15.0, -70.0, 20.0, 45.0, 30.0])
 
@@ -91,20 +91,21 @@ def _pd_drive(plant, robot, dq0, t_end_s=0.3):
 
 def test_compiled_flexible_plant_follows_the_rk4_reference(rng):
     """The multirate plant (one compiled call per period) against the Python RK4 of the full
-    model at the same sub-step, 300 periods; and its error is second order in the period."""
+    model at the same sub-step, 300 periods; and its error is second order in the segment
+    between evaluations of M(q) and n(q, q̇)."""
     robot = lwr4(tool_offset=0.05)
     dq0 = 0.3 * rng.normal(size=7)
+    ref = _pd_drive(FlexiblePlant(robot, 1e-3, integrator="rk4"), robot, dq0)
+    assert np.abs(ref[:7] - Q0).max() > 0.15  # it moved
+    a = _pd_drive(FlexiblePlant(robot, 1e-3), robot, dq0)  # the default: 2 evaluations
+    np.testing.assert_allclose(a[:7], ref[:7], rtol=0, atol=TOL_FLEX_Q_RAD)
+    np.testing.assert_allclose(a[7:14], ref[7:14], rtol=0, atol=TOL_FLEX_DQ_RADS)
+    np.testing.assert_allclose(a[14:21], ref[14:21], rtol=0, atol=TOL_FLEX_Q_RAD)
+    np.testing.assert_allclose(a[21:], ref[21:], rtol=0, atol=TOL_FLEX_DQ_RADS)
     errors = []
-    for dt, substeps in ((1e-3, 20), (5e-4, 10), (2.5e-4, 5)):  # the same 50 µs sub-step
-        a = _pd_drive(FlexiblePlant(robot, dt, substeps), robot, dq0)
-        ref = _pd_drive(FlexiblePlant(robot, dt, substeps, integrator="rk4"), robot, dq0)
-        assert np.abs(ref[:7] - Q0).max() > 0.15  # it moved
-        errors.append(np.abs(a[:7] - ref[:7]).max())
-        if dt == 1e-3:
-            np.testing.assert_allclose(a[:7], ref[:7], rtol=0, atol=TOL_FLEX_Q_RAD)
-            np.testing.assert_allclose(a[7:14], ref[7:14], rtol=0, atol=TOL_FLEX_DQ_RADS)
-            np.testing.assert_allclose(a[14:21], ref[14:21], rtol=0, atol=TOL_FLEX_Q_RAD)
-            np.testing.assert_allclose(a[21:], ref[21:], rtol=0, atol=TOL_FLEX_DQ_RADS)
+    for evaluations in (1, 2, 4):  # segments of 1, 0.5, 0.25 ms; the same 50 µs sub-step
+        b = _pd_drive(FlexiblePlant(robot, 1e-3, evaluations=evaluations), robot, dq0)
+        errors.append(np.abs(b[:7] - ref[:7]).max())
     assert errors[0] / errors[1] > MIN_ORDER_RATIO, errors
     assert errors[1] / errors[2] > MIN_ORDER_RATIO, errors
 
@@ -148,3 +149,9 @@ def test_flexible_plant_refuses_bad_settings():
         FlexiblePlant(robot, 1e-3, integrator="euler")
     with pytest.raises(InvalidInputError, match="substeps must be >= 1"):
         FlexiblePlant(robot, 1e-3, substeps=0)
+    with pytest.raises(
+        InvalidInputError, match=r"evaluations must be >= 1 and divide substeps \(20\)"
+    ):
+        FlexiblePlant(robot, 1e-3, evaluations=3)
+    with pytest.raises(InvalidInputError, match="evaluations must be >= 1"):
+        FlexiblePlant(robot, 1e-3, evaluations=0)

@@ -180,13 +180,24 @@ class FlexiblePlant:
             20 at 1 ms, i.e. 50 µs, resolves the fastest mode with ω h ≈ 0.46).
         params: flexible-joint parameters (default: those of :mod:`ropewind.robot.flexible`).
         integrator: ``"multirate"`` or ``"rk4"`` (above).
+        evaluations: ``"multirate"``: evaluations of M(q) and n(q, q̇) per period, in equal
+            segments (a divisor of ``substeps``); the splitting error falls with its square.
+            2 (every 0.5 ms): the joint angles of the default run within 1.5e-7 rad of RK4 at
+            25 µs, as the reference (docs/simulation.md).
 
     Raises:
-        InvalidInputError: an unknown integrator, or substeps < 1.
+        InvalidInputError: an unknown integrator, substeps < 1, or evaluations not a divisor
+            of substeps.
     """
 
     def __init__(
-        self, robot, dt: float, substeps: int = 20, params=None, integrator: str = "multirate"
+        self,
+        robot,
+        dt: float,
+        substeps: int = 20,
+        params=None,
+        integrator: str = "multirate",
+        evaluations: int = 2,
     ) -> None:
         if integrator not in INTEGRATORS:
             raise InvalidInputError(
@@ -194,6 +205,12 @@ class FlexiblePlant:
             )
         if int(substeps) < 1:
             raise InvalidInputError(f"FlexiblePlant substeps must be >= 1, got {substeps}")
+        if int(evaluations) < 1 or int(substeps) % int(evaluations):
+            raise InvalidInputError(
+                f"FlexiblePlant evaluations must be >= 1 and divide substeps ({substeps}), "
+                f"got {evaluations}"
+            )
+        self.evaluations = int(evaluations)
         self.robot = robot
         self.dt = float(dt)
         self.substeps = int(substeps)
@@ -242,7 +259,8 @@ class FlexiblePlant:
         """Advance by one control period; τ_d [N m] is the desired joint torque of the loop."""
         if self.integrator == "multirate":
             flexible_period(
-                self.x, tau_d, tau_ext, self.dt, self.substeps, self._const, self._buf
+                self.x, tau_d, tau_ext, self.dt, self.substeps, self.evaluations, self._const,
+                self._buf,
             )  # fmt: skip
             return
         h = self.dt / self.substeps
@@ -278,11 +296,21 @@ def _flexible_rhs(
 
 
 @njit(cache=True, nogil=True)
-def flexible_period(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: no cover - compiled
+def flexible_period(x, tau_d, tau_ext, dt, substeps, evaluations, const, buf):  # pragma: no cover
     """One control period dt [s] of the flexible plant, in place on x = (q, q̇, ϑ, ϑ̇) (4 n,),
-    τ_d and τ_ext [N m] held: M(q) and n(q, q̇) once, then RK4 on ``substeps`` sub-steps
-    (the method: :class:`FlexiblePlant`). const, buf: :data:`FLEX_CONSTANTS`,
-    :data:`FLEX_BUFFERS`."""
+    τ_d and τ_ext [N m] held: ``evaluations`` equal segments, each with M(q) and n(q, q̇) once
+    and RK4 on substeps / evaluations sub-steps (the method: :class:`FlexiblePlant`).
+    const, buf: :data:`FLEX_CONSTANTS`, :data:`FLEX_BUFFERS`."""
+    for _ in range(evaluations):
+        _flexible_segment(x, tau_d, tau_ext, dt / evaluations, substeps // evaluations, const,
+                          buf)  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _flexible_segment(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: no cover
+    """A segment dt [s] of :func:`flexible_period`: M(q) and n(q, q̇) once (n extrapolated,
+    M frozen at its extrapolated midpoint, from the previous segment's), RK4 on ``substeps``
+    sub-steps."""
     n = tau_d.shape[0]
     nk = (n,)
     E = field_view(const, _FC.E, nk)
