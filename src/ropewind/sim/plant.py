@@ -7,7 +7,7 @@ articulated-body algorithm, compiled together with the RK4 stages for a serial c
 joints (every model of ``ropewind.robot``; equal to Pinocchio's ABA to rounding, tested), else
 Pinocchio's ``aba``. The flexible plant, whose joint stiffness makes it stiff, integrates the
 fast spring-motor-link dynamics with RK4 on ``substeps`` sub-steps and the slow rigid-body terms
-M(q), n(q, q̇) once per period (multirate, one compiled call: :class:`FlexiblePlant`); its
+M(q), n(q, q̇) twice per period (multirate, one compiled call: :class:`FlexiblePlant`); its
 Python RK4 with Pinocchio's ABA at every stage stays as the reference (``integrator="rk4"``).
 """
 
@@ -127,9 +127,9 @@ FLEX_CONSTANTS = Layout(
 )  # fmt: skip
 
 #: The buffers of the compiled flexible plant: ABA's and CRBA's work (4, n, 6, 6) and scratch
-#: (3, 6, 6), M(q) of this and of the previous period and the Cholesky factor of the frozen M
+#: (3, 6, 6), M(q) of this and of the previous segment and the Cholesky factor of the frozen M
 #: (n, n) [kg m²], the Coriolis, centrifugal and gravity torque n(q, q̇) of this and the
-#: previous period and its change per period [N m], the link-side net torque [N m] and free
+#: previous segment and its change per segment [N m], the link-side net torque [N m] and free
 #: acceleration [rad/s²] (n,), whether the previous period's values are there (1,), and the
 #: RK4 stages of the state (5, 4 n).
 FLEX_BUFFERS = Layout(
@@ -156,10 +156,11 @@ class FlexiblePlant:
       to ~9.2e3 rad/s at ζ ≈ 0.03 for the LWR's defaults: the light wrist links on K), but
       only the spring–motor–link coupling is fast; the rigid-body terms M(q) and
       n(q, q̇) = C q̇ + g change with the slow motion. So M (compiled CRBA) and n (compiled
-      ABA at zero torque, n = −M q̈₀) are evaluated once per period; over the period n is
-      extrapolated linearly from this and the previous period's value and M is frozen at
-      its extrapolated midpoint value 1.5 M_k − 0.5 M_{k−1} (both second order in the
-      period, as an Adams–Bashforth step), factored once (Cholesky). The full 28-state model
+      ABA at zero torque, n = −M q̈₀) are evaluated ``evaluations`` times per period, at the
+      start of equal segments; over a segment n is extrapolated linearly from this and the
+      previous segment's value and M is frozen at its extrapolated midpoint value
+      1.5 M_k − 0.5 M_{k−1} (both second order in the segment, as an Adams–Bashforth
+      step), factored once (Cholesky). The full 28-state model
       with these terms, M q̈ = τ + τ_ext − n, B ϑ̈ + τ = τ_m (Eq. 2.56, 2.58), is then
       integrated by classical RK4 on ``substeps`` sub-steps, each stage a triangular solve
       instead of an ABA. Why not the alternatives: the thesis' reduced model (Eq. 2.60,
