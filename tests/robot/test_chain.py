@@ -8,6 +8,7 @@ import pytest
 from ropewind.robot import Payload, lwr4
 from ropewind.robot.chain import (
     aba,
+    cho_inverse,
     cho_solve,
     cholesky,
     crba,
@@ -63,6 +64,7 @@ def test_compiled_crba_matches_pinocchio(rng, name):
     E, p, inertia, arm, _ = serial_chain(m)
     work, scr = np.zeros((4, 7, 6, 6)), np.zeros((3, 6, 6))
     M, L, y = np.zeros((7, 7)), np.zeros((7, 7)), np.zeros(7)
+    Minv, Y = np.zeros((7, 7)), np.zeros((7, 7))
     for _ in range(200):
         q = rng.uniform(robot.q_min, robot.q_max)
         crba(q, E, p, inertia, arm, M, work, scr)
@@ -77,6 +79,9 @@ def test_compiled_crba_matches_pinocchio(rng, name):
         cho_solve(L, b, y)
         x = np.linalg.solve(ref, b)
         assert np.abs(y - x).max() < TOL_SOLVE_REL * np.abs(x).max()
+        cho_inverse(L, Minv, Y)
+        assert np.abs(Minv @ b - x).max() < TOL_SOLVE_REL * np.abs(x).max()
+        np.testing.assert_array_equal(Minv, Minv.T)
 
 
 def test_cholesky_refuses_an_indefinite_matrix():

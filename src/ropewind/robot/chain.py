@@ -23,6 +23,7 @@ __all__ = [
     "crba",
     "cholesky",
     "cho_solve",
+    "cho_inverse",
     "tcp_kinematics",
 ]
 
@@ -351,6 +352,30 @@ def cho_solve(L, b, y):  # pragma: no cover - compiled
         for k in range(i + 1, n):
             s -= L[k, i] * y[k]
         y[i] = s * L[i, i]
+
+
+@njit(cache=True, nogil=True)
+def cho_inverse(L, out, Y):  # pragma: no cover - compiled
+    """out = A⁻¹ (n, n) for A = C Cᵀ factored by :func:`cholesky`: Y = C⁻¹ by forward
+    substitution (Y: (n, n) scratch), A⁻¹ = Yᵀ Y. For many solves with one A: a product with
+    A⁻¹ has no chain of dependent operations, two triangular solves have one."""
+    n = L.shape[0]
+    for j in range(n):
+        for i in range(n):
+            if i < j:
+                Y[i, j] = 0.0
+                continue
+            s = 1.0 if i == j else 0.0
+            for k in range(j, i):
+                s -= L[i, k] * Y[k, j]
+            Y[i, j] = s * L[i, i]
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            for k in range(j, n):
+                s += Y[k, i] * Y[k, j]
+            out[i, j] = s
+            out[j, i] = s
 
 
 def tcp_placement(model, frame_id: int) -> np.ndarray | None:

@@ -19,7 +19,7 @@ from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.layout import Dim, Layout, field_view
-from ropewind.robot.chain import aba, cho_solve, cholesky, crba, rk4_aba, serial_chain
+from ropewind.robot.chain import aba, cho_inverse, cholesky, crba, rk4_aba, serial_chain
 from ropewind.robot.flexible import FLEX_STATE, FlexibleJointModel
 
 __all__ = [
@@ -127,15 +127,15 @@ FLEX_CONSTANTS = Layout(
 )  # fmt: skip
 
 #: The buffers of the compiled flexible plant: ABA's and CRBA's work (4, n, 6, 6) and scratch
-#: (3, 6, 6), M(q) of this and of the previous segment and the Cholesky factor of the frozen M
-#: (n, n) [kg m²], the Coriolis, centrifugal and gravity torque n(q, q̇) of this and the
-#: previous segment and its change per segment [N m], the link-side net torque [N m] and free
-#: acceleration [rad/s²] (n,), whether the previous period's values are there (1,), and the
-#: RK4 stages of the state (5, 4 n).
+#: (3, 6, 6); M(q) of this and of the previous segment, the Cholesky factor of the frozen M,
+#: its inverse and the inverse's scratch (n, n) [kg m², 1/(kg m²)]; the Coriolis, centrifugal
+#: and gravity torque n(q, q̇) of this and the previous segment and its change per segment
+#: [N m]; the link-side net torque [N m] and free acceleration [rad/s²] (n,); whether the
+#: previous segment's values are there (1,); the RK4 stages of the state (5, 4 n).
 FLEX_BUFFERS = Layout(
     "flexible plant buffers", dims=(_n,), work=(4, _n, 6, 6), aba=(3, 6, 6), M=(_n, _n),
-    M_prev=(_n, _n), L=(_n, _n), nle=(_n,), nle_prev=(_n,), dnle=(_n,), r=(_n,), acc=(_n,),
-    has_prev=(1,), stages=(5, _n * 4),
+    M_prev=(_n, _n), L=(_n, _n), Minv=(_n, _n), Y=(_n, _n), nle=(_n,), nle_prev=(_n,),
+    dnle=(_n,), r=(_n,), acc=(_n,), has_prev=(1,), stages=(5, _n * 4),
 )  # fmt: skip
 _FC = FLEX_CONSTANTS.spec
 _FB = FLEX_BUFFERS.spec
@@ -160,14 +160,15 @@ class FlexiblePlant:
       start of equal segments; over a segment n is extrapolated linearly from this and the
       previous segment's value and M is frozen at its extrapolated midpoint value
       1.5 M_k − 0.5 M_{k−1} (both second order in the segment, as an Adams–Bashforth
-      step), factored once (Cholesky). The full 28-state model
-      with these terms, M q̈ = τ + τ_ext − n, B ϑ̈ + τ = τ_m (Eq. 2.56, 2.58), is then
-      integrated by classical RK4 on ``substeps`` sub-steps, each stage a triangular solve
-      instead of an ABA. Why not the alternatives: the thesis' reduced model (Eq. 2.60,
-      the torque loop as a boundary layer) drops the fast dynamics this plant is there to
-      simulate (its error is O(K^-1/2), tests/robot/test_robot_flexible.py); an implicit
-      integrator of the whole system needs the Jacobian of M(q)⁻¹ every period; the exact
-      exponential of the linear subsystem costs a 28 × 28 matrix exponential per period.
+      step), factored once (Cholesky). The full 28-state model with these terms,
+      M q̈ = τ + τ_ext − n, B ϑ̈ + τ = τ_m (Eq. 2.56, 2.58), is then integrated by classical
+      RK4 on ``substeps`` sub-steps, each stage a product with the segment's M⁻¹ (from the
+      Cholesky factor) instead of an ABA. Why not the alternatives: the thesis' reduced
+      model (Eq. 2.60, the torque loop as a boundary layer) drops the fast dynamics this
+      plant is there to simulate (its error is O(K^-1/2), tests/robot/test_robot_flexible.py);
+      an implicit integrator of the whole system needs the Jacobian of M(q)⁻¹ every period;
+      the exact exponential of the linear subsystem costs a 28 × 28 matrix exponential per
+      period.
       Accuracy against ``"rk4"`` at the same sub-step: tests/sim/test_plant.py and
       ``benchmarks/bench_flexible.py`` (docs/simulation.md).
     - ``"rk4"``: the reference, classical RK4 of the full model on ``substeps`` sub-steps
@@ -278,10 +279,10 @@ class FlexiblePlant:
 
 @njit(cache=True, nogil=True)
 def _flexible_rhs(
-    x, s, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, out, ddq
+    x, s, tau_d, tau_ext, K, Binv, Kt, D, Minv, nle, dnle, r, out, ddq
 ):  # pragma: no cover
-    """out = dx/dt of Eq. (2.56) with the torque loop (2.58) at the period's fraction s, with
-    M(q) by its frozen Cholesky factor L and n(q, q̇) ≈ nle + s dnle (:class:`FlexiblePlant`);
+    """out = dx/dt of Eq. (2.56) with the torque loop (2.58) at the segment's fraction s, with
+    M(q) by its frozen inverse Minv and n(q, q̇) ≈ nle + s dnle (:class:`FlexiblePlant`);
     ddq: the view out[n:2n]. r: (n,) scratch."""
     n = tau_d.shape[0]
     for j in range(n):
@@ -293,7 +294,11 @@ def _flexible_rhs(
         out[2 * n + j] = dth
         out[3 * n + j] = Binv[j] * (tau_m - tau)  # Eq. (2.56b)
         r[j] = tau + tau_ext[j] - (nle[j] + s * dnle[j])  # M q̈ = τ + τ_ext − n (2.56a)
-    cho_solve(L, r, ddq)
+    for i in range(n):  # q̈ = M⁻¹ r
+        a = 0.0
+        for k in range(n):
+            a += Minv[i, k] * r[k]
+        ddq[i] = a
 
 
 @njit(cache=True, nogil=True)
@@ -328,6 +333,7 @@ def _flexible_segment(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: n
     M = field_view(buf, _FB.M, nk)
     M_prev = field_view(buf, _FB.M_prev, nk)
     L = field_view(buf, _FB.L, nk)
+    Minv = field_view(buf, _FB.Minv, nk)
     nle = field_view(buf, _FB.nle, nk)
     nle_prev = field_view(buf, _FB.nle_prev, nk)
     dnle = field_view(buf, _FB.dnle, nk)
@@ -348,7 +354,7 @@ def _flexible_segment(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: n
         nle[i] = s
     factored = False
     if has_prev[0] > 0.0:
-        for i in range(n):  # M at the period's midpoint, extrapolated; n's change per period
+        for i in range(n):  # M at the segment's midpoint, extrapolated; n's change per segment
             dnle[i] = nle[i] - nle_prev[i]
             for k in range(n):
                 M_prev[i, k] = 1.5 * M[i, k] - 0.5 * M_prev[i, k]
@@ -358,6 +364,7 @@ def _flexible_segment(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: n
             dnle[i] = 0.0
     if not factored:
         cholesky(M, L)  # M(q) is positive definite (docs/robot.md)
+    cho_inverse(L, Minv, field_view(buf, _FB.Y, nk))
     for i in range(n):
         nle_prev[i] = nle[i]
         for k in range(n):
@@ -367,19 +374,19 @@ def _flexible_segment(x, tau_d, tau_ext, dt, substeps, const, buf):  # pragma: n
     m = 4 * n
     k1, k2, k3, k4, xs = st[0], st[1], st[2], st[3], st[4]
     a1, a2, a3, a4 = k1[n : 2 * n], k2[n : 2 * n], k3[n : 2 * n], k4[n : 2 * n]  # the q̈ slots
-    for k in range(substeps):  # classical RK4; s is the fraction of the period
+    for k in range(substeps):  # classical RK4; s is the fraction of the segment
         s0 = k / substeps
         sm = (k + 0.5) / substeps
-        _flexible_rhs(x, s0, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k1, a1)
+        _flexible_rhs(x, s0, tau_d, tau_ext, K, Binv, Kt, D, Minv, nle, dnle, r, k1, a1)
         for i in range(m):
             xs[i] = x[i] + 0.5 * h * k1[i]
-        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k2, a2)
+        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, Minv, nle, dnle, r, k2, a2)
         for i in range(m):
             xs[i] = x[i] + 0.5 * h * k2[i]
-        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle, r, k3, a3)
+        _flexible_rhs(xs, sm, tau_d, tau_ext, K, Binv, Kt, D, Minv, nle, dnle, r, k3, a3)
         for i in range(m):
             xs[i] = x[i] + h * k3[i]
-        _flexible_rhs(xs, (k + 1) / substeps, tau_d, tau_ext, K, Binv, Kt, D, L, nle, dnle,
+        _flexible_rhs(xs, (k + 1) / substeps, tau_d, tau_ext, K, Binv, Kt, D, Minv, nle, dnle,
                       r, k4, a4)  # fmt: skip
         w = h / 6.0
         for i in range(m):
