@@ -9,7 +9,6 @@ from ropewind.robot import Payload, lwr4
 from ropewind.robot.chain import (
     aba,
     cho_inverse,
-    cho_solve,
     cholesky,
     crba,
     serial_chain,
@@ -57,13 +56,13 @@ def test_compiled_aba_matches_pinocchio(rng, name):
 @pytest.mark.parametrize("name", list(_models()))
 def test_compiled_crba_matches_pinocchio(rng, name):
     """The plant's composite-rigid-body algorithm is Pinocchio's M(q) (armature included) to
-    rounding, and its Cholesky solve is numpy's solve."""
+    rounding, and M⁻¹ from its Cholesky factor is numpy's solve."""
     robot = _models()[name]
     m = robot.pin_model
     d = m.createData()
     E, p, inertia, arm, _ = serial_chain(m)
     work, scr = np.zeros((4, 7, 6, 6)), np.zeros((3, 6, 6))
-    M, L, y = np.zeros((7, 7)), np.zeros((7, 7)), np.zeros(7)
+    M, L = np.zeros((7, 7)), np.zeros((7, 7))
     Minv, Y = np.zeros((7, 7)), np.zeros((7, 7))
     for _ in range(200):
         q = rng.uniform(robot.q_min, robot.q_max)
@@ -76,9 +75,7 @@ def test_compiled_crba_matches_pinocchio(rng, name):
         assert cholesky(M, L)
         C = np.tril(L, -1) + np.diag(1.0 / np.diag(L))  # the diagonal is stored inverted
         np.testing.assert_allclose(C @ C.T, M, rtol=0, atol=1e-14)
-        cho_solve(L, b, y)
         x = np.linalg.solve(ref, b)
-        assert np.abs(y - x).max() < TOL_SOLVE_REL * np.abs(x).max()
         cho_inverse(L, Minv, Y)
         assert np.abs(Minv @ b - x).max() < TOL_SOLVE_REL * np.abs(x).max()
         np.testing.assert_array_equal(Minv, Minv.T)

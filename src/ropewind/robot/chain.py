@@ -5,7 +5,7 @@ for the simulated plants only, because the simulation calls them thousands of ti
 and each call of Pinocchio from Python costs more than its arithmetic (~2 µs for ABA, ~1.6 µs
 for a frame Jacobian, measured): the articulated-body algorithm with a classical RK4 step around
 it (the rigid plant), the composite-rigid-body algorithm M(q) with a Cholesky factorisation and
-solve (the flexible plant, ``sim.plant.flexible_period``), and the TCP pose and Jacobian. All
+inverse (the flexible plant, ``sim.plant.flexible_period``), and the TCP pose and Jacobian. All
 are tested against Pinocchio (or numpy) to rounding (tests/robot/test_chain.py). The controller
 keeps using Pinocchio, so that plant and controller do not share an implementation.
 """
@@ -22,7 +22,6 @@ __all__ = [
     "rk4_aba",
     "crba",
     "cholesky",
-    "cho_solve",
     "cho_inverse",
     "tcp_kinematics",
 ]
@@ -317,9 +316,9 @@ def crba(q, E, p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def cholesky(A, L):  # pragma: no cover - compiled
     """The Cholesky factor of a symmetric positive-definite A (n, n), A = C Cᵀ, for
-    :func:`cho_solve`: L's strict lower triangle is C's, its diagonal holds 1 / C_jj (a solve
-    then multiplies instead of dividing); the upper triangle is not written. False if A is not
-    positive definite to working precision (L then unspecified)."""
+    :func:`cho_inverse`: L's strict lower triangle is C's, its diagonal holds 1 / C_jj (a
+    substitution then multiplies instead of dividing); the upper triangle is not written.
+    False if A is not positive definite to working precision (L then unspecified)."""
     n = A.shape[0]
     for j in range(n):
         s = A[j, j]
@@ -335,23 +334,6 @@ def cholesky(A, L):  # pragma: no cover - compiled
                 s -= L[i, k] * L[j, k]
             L[i, j] = s * d
     return True
-
-
-@njit(cache=True, nogil=True)
-def cho_solve(L, b, y):  # pragma: no cover - compiled
-    """y = A⁻¹ b for A = C Cᵀ factored by :func:`cholesky`: C z = b, then Cᵀ y = z (y may be
-    b)."""
-    n = b.shape[0]
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s * L[i, i]
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * y[k]
-        y[i] = s * L[i, i]
 
 
 @njit(cache=True, nogil=True)
