@@ -172,7 +172,7 @@ class FlexiblePlant:
       Accuracy against ``"rk4"`` at the same sub-step: tests/sim/test_plant.py and
       ``benchmarks/bench_flexible.py`` (docs/simulation.md).
     - ``"rk4"``: the reference, classical RK4 of the full model on ``substeps`` sub-steps
-      per period in Python, Pinocchio's ABA at every stage (a step costs 50–80× the
+      per period in Python, Pinocchio's ABA at every stage (a step costs 75–160× the
       multirate's, benchmarks/bench_flexible.py).
 
     Args:
@@ -185,7 +185,7 @@ class FlexiblePlant:
         evaluations: ``"multirate"``: evaluations of M(q) and n(q, q̇) per period, in equal
             segments (a divisor of ``substeps``); the splitting error falls with its square.
             2 (every 0.5 ms): the joint angles of the default run within 1.5e-7 rad of RK4 at
-            25 µs, as the reference (docs/simulation.md).
+            25 µs (the reference itself: 9.3e-8 rad; docs/simulation.md).
 
     Raises:
         InvalidInputError: an unknown integrator, substeps < 1, or evaluations not a divisor
