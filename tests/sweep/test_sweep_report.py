@@ -168,3 +168,22 @@ def test_a_resumed_sweep_writes_the_report_again(swept):
     (out / "report.html").unlink()
     res = run_sweep(load_sweep(spec.source_file), out, workers=1)
     assert res.ran == 0 and (out / "report.html").is_file()
+
+
+def test_failures_are_counted_by_their_kind():
+    """Aborts by their check's name (not the run's own figures), raised runs by their status,
+    and completed runs that did not wind every rod."""
+    rows = [
+        {"frame": "fs", "status": "aborted", "abort_reason": "path_distance: 20.1 mm > 20.0 mm",
+         "wound_all": "false"},
+        {"frame": "fs", "status": "aborted", "abort_reason": "path_distance: 26.7 mm > 20.0 mm",
+         "wound_all": "false"},
+        {"frame": "fs", "status": "aborted",
+         "abort_reason": "joint_velocity_limit: joint 3: |dq| = 2.191 rad/s", "wound_all": "false"},
+        {"frame": "fs", "status": "completed", "abort_reason": "", "wound_all": "false"},
+        {"frame": "fs", "status": "completed", "abort_reason": "", "wound_all": "true"},
+        {"frame": "fs", "status": "preflight_failed", "abort_reason": "", "wound_all": ""},
+    ]  # fmt: skip
+    c = abort_counts(rows, ["fs"])["fs"]
+    assert c == {"path_distance": 2, "joint_velocity_limit": 1, "preflight_failed": 1,
+                 "completed, a rod not wound": 1}  # fmt: skip

@@ -49,6 +49,7 @@ __all__ = [
     "CHOICE",
     "MAX_BINS",
     "NUMERIC",
+    "NOT_WOUND",
     "OFFSET",
     "Bin",
     "KeyOutcome",
@@ -258,9 +259,15 @@ def worst_runs(out_dir: Path, rows: Sequence[Mapping[str, str]], n: int = 10) ->
     return [WorstRun(r, run_link(out_dir, r)) for r in ranked[:n]]
 
 
+NOT_WOUND = "completed, a rod not wound"
+"""The failure of a run that completed but did not wind every rod (a short wrap, a snag)."""
+
+
 def abort_counts(rows: Sequence[Mapping[str, str]], frames: Sequence[str]) -> dict[str, Counter]:
-    """Per frame, how often each way a run did not complete happened: its ``abort_reason``, or
-    its status (``error``, ``preflight_failed``) for a run that raised."""
+    """Per frame, how often each way a run failed happened: the kind of its ``abort_reason``
+    (the check's name before the first ``:``, e.g. ``path_distance``: the figures after it
+    differ from run to run), its status for a run that raised (``error``,
+    ``preflight_failed``), or ``completed, a rod not wound``."""
     out: dict[str, Counter] = {}
     for fr in frames:
         c: Counter = Counter()
@@ -268,8 +275,10 @@ def abort_counts(rows: Sequence[Mapping[str, str]], frames: Sequence[str]) -> di
             if r.get("frame") != fr:
                 continue
             if r.get("abort_reason"):
-                c[r["abort_reason"]] += 1
+                c[r["abort_reason"].split(":", 1)[0].strip()] += 1
             elif r.get("status") in ("error", "preflight_failed"):
                 c[r["status"]] += 1
+            elif r.get("status") == "completed" and r.get("wound_all") == "false":
+                c[NOT_WOUND] += 1
         out[fr] = c
     return out

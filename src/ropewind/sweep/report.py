@@ -211,7 +211,7 @@ def _aborts_table(rows: Sequence[Mapping[str, str]], frames: Sequence[str]) -> s
     counts = abort_counts(rows, frames)
     reasons = sorted({k for c in counts.values() for k in c})
     if not reasons:
-        return '<p id="aborts">No run aborted or raised.</p>'
+        return '<p id="aborts">No run failed.</p>'
     head = "".join(f"<th>{_e(fr)}</th>" for fr in frames)
     body = "".join(
         f"<tr><td>{_e(k)}</td>"
@@ -219,7 +219,11 @@ def _aborts_table(rows: Sequence[Mapping[str, str]], frames: Sequence[str]) -> s
         + "</tr>"
         for k in reasons
     )
-    return f'<table id="aborts"><tr><th>reason</th>{head}</tr>{body}</table>'
+    return (
+        "<p>Runs per way of failing: an abort by its check (the check's name), a run that "
+        "raised by its status, and runs that completed without winding every rod.</p>"
+        f'<table id="aborts"><tr><th>reason</th>{head}</tr>{body}</table>'
+    )
 
 
 def write_report(spec: SweepSpec, out_dir: str | Path, rows: Sequence[Mapping[str, str]]) -> Path:
@@ -274,7 +278,7 @@ def write_report(spec: SweepSpec, out_dir: str | Path, rows: Sequence[Mapping[st
         '<h2 id="worst-runs">Worst runs</h2><p class="note">Failures first (runs that raised '
         "before the others), then by the largest max path distance.</p>",
         _worst_table(out, rows),
-        '<h2 id="abort-reasons">Abort reasons</h2>',
+        '<h2 id="abort-reasons">Why runs failed</h2>',
         _aborts_table(rows, spec.frames),
         "</body></html>",
     ]
