@@ -226,3 +226,15 @@ def test_the_sweep_layer_sits_above_the_report_and_below_the_command_line():
     assert {f for f, n in mine if n.startswith(above_sim)} <= {"report.py"}
     for pkg in (ropewind.report.__file__, ropewind.sim.__file__):
         assert not [m for m in _imports(pkg) if m[1].startswith("ropewind.sweep")]
+
+
+def test_the_shipped_robustness_sweep_loads():
+    """docs/sweep.md's sweep file is valid: 200 samples of the default scenario, both frames."""
+    from pathlib import Path
+
+    import ropewind
+
+    f = Path(ropewind.__file__).parent / "scenarios" / "robustness_sweep.toml"
+    spec = load_sweep(f)
+    assert len(spec.values) == 200 and tuple(spec.frames) == ("fs", "pt")
+    assert "faults.payload_kg" in spec.keys
