@@ -32,16 +32,33 @@ COMPARISON_NAMES = (
 """The FS-vs-PT figures of the report (keys of ``ropewind.plotting.COMPARISON_FIGURES``)."""
 
 
+FIGURE_COST_S = {
+    "fig4_16_torques": 0.95,
+    "fig4_17_joints": 0.85,
+    "fig4_10_tangential": 0.73,
+    "fig4_26_external_torques": 0.54,
+    "fig4_12_transversal": 0.53,
+    "fig4_09_distance": 0.43,
+    "fig4_15_orientation_error": 0.39,
+    "fig4_25_spool_motor": 0.28,
+    "fig4_11_theta": 0.27,
+    "rope_wrap": 1.0,
+}
+"""Drawing time of each comparison figure, measured on the default run (quiet machine) [s]:
+only their ratios matter, to split the figures evenly over the workers."""
+
+
 def split_figures(n: int) -> list[list[str]]:
-    """The comparison figures in n groups of similar cost (the joint plots are the heavy ones)."""
-    heavy = ["fig4_16_torques", "fig4_17_joints"]
-    rest = [k for k in COMPARISON_NAMES if k not in heavy] + ["rope_wrap"]
-    if n <= 1:
-        return [heavy + rest]
+    """The comparison figures in n groups of similar cost (:data:`FIGURE_COST_S`; the
+    costliest first to the least loaded group)."""
+    names = [*COMPARISON_NAMES, "rope_wrap"]
+    n = max(1, int(n))
     groups: list[list[str]] = [[] for _ in range(n)]
-    groups[0] += heavy
-    for i, k in enumerate(rest):
-        groups[1 + i % (n - 1)].append(k)
+    load = [0.0] * n
+    for k in sorted(names, key=lambda k: -FIGURE_COST_S.get(k, 0.5)):
+        g = min(range(n), key=load.__getitem__)
+        groups[g].append(k)
+        load[g] += FIGURE_COST_S.get(k, 0.5)
     return [g for g in groups if g]
 
 
