@@ -76,3 +76,38 @@ def eventually(condition: Callable[[], bool], what: str, timeout_s: float = 2.0)
     while not condition():
         assert time.monotonic() < end, what
         time.sleep(1e-3)
+
+
+def spline_path_controller(frame: str = "pt", spool_rotation: str = "free"):
+    """A small winding set-up for controller tests: the LWR, a 1.25-turn quartic-spline helix
+    near x = 0.5 m, its spool law (``frame``, 10° inclination) and a path follower with a fixed
+    null-space reference: ``(robot, curve, controller, q_ref)``."""
+    from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+    from ropewind.path import QuarticSpline
+    from ropewind.robot import lwr4
+    from ropewind.winding.spool import SpoolOrientation
+
+    robot = lwr4()
+    th = np.linspace(0.0, 1.5 * np.pi, 12)
+    pts = np.c_[0.5 + 0.1 * np.cos(th), 0.1 * np.sin(th), -0.15 + 0.03 * th]
+    curve = QuarticSpline(pts)
+    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0)
+    q_ref = np.radians([0.0, 40.0, 0.0, -70.0, 0.0, 60.0, 0.0])
+    ctrl = PathFollowingController(
+        robot, curve, spool, PathFollowingGains(), q_ref=q_ref, spool_rotation=spool_rotation
+    )
+    return robot, curve, ctrl, q_ref
+
+
+def state_near_path(robot, curve, q_ref: np.ndarray, rng: np.random.Generator):
+    """A configuration whose TCP lies a few mm from σ(0.3) (q_ref's TCP pulled onto it by damped
+    least squares) and a random joint velocity (0.2 rad/s scale): ``(q, dq)``."""
+    q = q_ref.copy()
+    target = curve(0.3) + np.array([0.004, -0.003, 0.002])
+    for _ in range(50):
+        e = target - robot.fk(q)[:3, 3]
+        Jv = robot.jacobian(q)[:3]
+        q += Jv.T @ np.linalg.solve(Jv @ Jv.T + 1e-6 * np.eye(3), e)
+    dq = 0.2 * rng.normal(size=7)
+    return q, dq
+

@@ -169,4 +169,23 @@ def test_a_stale_entry_costs_nothing(tmp_path):
     gone = Task("ropewind.layout", "no_such_kernel", ("float64",))
     assert missing([ghost, gone]) == [0, 1]
     res = build(tmp_path, [ghost, gone])
-    assert res["compiled"] == 2 and res["wait_s"] == 0.0
+    assert res["compiled"] == 0 and res["wait_s"] == 0.0
+
+
+def test_a_stale_entry_stalls_no_other_worker(tmp_path):
+    """A kernel whose recorded signature is no longer its own (an argument added since the
+    list was recorded) cannot be compiled: the worker that claimed it says so in its claim,
+    and the next worker, finding the claim, does not wait for it (nor for its callers) until
+    its patience runs out. Then a gone kernel and its caller: done for every worker at once."""
+    import threading
+
+    stale = Task("ropewind.robot.ik_path", "plain_pose", ("float64", "float64"))
+    caller = Task("ropewind.layout", "no_such_kernel", ("float64",), deps=(0,))
+    tasks = [stale, caller]
+    first = build(tmp_path, tasks, patience_s=1e9)
+    assert first["compiled"] == 1  # it tried the stale one
+    results = []
+    second = threading.Thread(target=lambda: results.append(build(tmp_path, tasks, 1e9)))
+    second.start()
+    second.join(timeout=600)  # a guard only: without the mark it would wait for ever
+    assert not second.is_alive() and results[0]["compiled"] == 0

@@ -43,6 +43,8 @@ __all__ = [
 MANIFEST_PATH = Path(__file__).with_name("kernels.json")
 """The kernels of the main job (``ropewind run`` of the default scenario, both frames)."""
 
+_STALE = "stale"  # what a claim file holds once its task was found stale
+
 PATIENCE_S = 300.0
 """How long a worker waits for a kernel another worker claimed before compiling it itself
 (that worker may have died) [s]."""
@@ -212,13 +214,15 @@ def build(claims_dir: str | Path, tasks: Sequence[Task] | None = None,
     """
     tasks = load_manifest() if tasks is None else list(tasks)
     claims = Path(claims_dir)
-    done = {i for i, t in enumerate(tasks) if _is_cached(t)}
+    # A listed kernel that is gone (renamed, removed) has nothing to build: done for every
+    # worker at once, so that none waits for it (or for its callers) to appear in the cache.
+    done = {i for i, t in enumerate(tasks) if _gone(t) or _is_cached(t)}
     rank = _critical_path(tasks)
     todo = sorted((i for i in range(len(tasks)) if i not in done), key=lambda i: -rank[i])
     n_compiled, t_compile, t_wait = 0, 0.0, 0.0
 
-    def ready(i: int) -> bool:  # cached: only another worker's claim can have made it so
-        if i not in done and _is_cached(tasks[i]):
+    def ready(i: int) -> bool:  # cached (or found stale) by the worker that claimed it
+        if i not in done and (_is_cached(tasks[i]) or _stale_mark(claims / tasks[i].key())):
             done.add(i)
         return i in done
 
@@ -237,7 +241,8 @@ def build(claims_dir: str | Path, tasks: Sequence[Task] | None = None,
                     progressed = True
                 continue
             t0 = time.perf_counter()
-            _compile(tasks[i])
+            if not _compile(tasks[i]):  # a stale entry: tell the other workers not to wait
+                (claims / tasks[i].key()).write_text(_STALE, encoding="utf-8")
             t_compile += time.perf_counter() - t0
             n_compiled += 1
             done.add(i)  # numba saved it before compile returned
@@ -276,15 +281,38 @@ def _claim(path: Path, patience_s: float) -> bool:
             return False
 
 
-def _compile(task: Task) -> None:
-    """Compile (or load) one task in this process; a task whose kernel is gone is skipped."""
+def _gone(task: Task) -> bool:
+    """The task's kernel or one of its argument types no longer exists (a stale entry)."""
     try:
-        disp = task.dispatcher()
-        sig = task.signature()
+        task.dispatcher()
+        task.signature()
     except (ImportError, AttributeError, ValueError):
-        return
-    if hasattr(disp, "compile"):
-        disp.compile(sig)
+        return True
+    return False
+
+
+def _stale_mark(path: Path) -> bool:
+    """The claim file at ``path`` says its task could not be compiled (a stale entry)."""
+    try:
+        return path.read_text(encoding="utf-8") == _STALE
+    except OSError:
+        return False
+
+
+def _compile(task: Task) -> bool:
+    """Compile (or load) one task in this process; False for a stale entry: its kernel gone,
+    or its recorded signature no longer the kernel's (e.g. an argument added). Such a kernel
+    is compiled at its first call instead, as without the list."""
+    if _gone(task):
+        return False
+    disp = task.dispatcher()
+    if not hasattr(disp, "compile"):
+        return False
+    try:
+        disp.compile(task.signature())
+    except Exception:  # noqa: BLE001 - numba's typing errors have no one base class
+        return False
+    return True
 
 
 # ------------------------------------------------------------------------ recording

@@ -1,7 +1,8 @@
 """Named layouts of flat float64 buffers: one declaration gives sizes, offsets and views.
 
 The compiled kernels keep their state in a few flat float64 buffers, because numba's dispatch
-costs ~55 ns per array argument (40 arrays would cost 2 µs per 1 kHz step). A :class:`Layout`
+costs 55–130 ns per array argument (40 arrays would cost 2–5 µs per 1 kHz step; arrays of
+many owners go as one table of addresses instead, :mod:`ropewind.array_table`). A :class:`Layout`
 declares such a buffer once, as named fields with shapes; the shapes may depend on named
 dimensions (:class:`Dim`, e.g. the number of joints n), polynomially up to degree 2 (m·n, m²)::
 
@@ -47,7 +48,7 @@ from numba.np.arrayobj import make_array, populate_array
 
 from ropewind.exceptions import InvalidInputError
 
-__all__ = ["Dim", "Layout", "field_view", "field_offset"]
+__all__ = ["Dim", "Layout", "field_view", "field_offset", "camel_identifier"]
 
 _MAX_DEGREE = 2  # the compiled evaluation (field_view) knows monomials up to degree 2
 
@@ -191,8 +192,9 @@ class Layout:
             o = o + size
         self.size_expr: Dim = o
         basis = _monomials(self.dims)
-        spec_type = namedtuple(f"{_camel(name)}Spec", list(self._fields))  # type: ignore[misc]
-        self._views_type = namedtuple(f"{_camel(name)}Views", list(self._fields))  # type: ignore[misc]
+        type_name = camel_identifier(name)
+        spec_type = namedtuple(f"{type_name}Spec", list(self._fields))  # type: ignore[misc]
+        self._views_type = namedtuple(f"{type_name}Views", list(self._fields))  # type: ignore[misc]
         self.spec = spec_type(
             *(
                 tuple(p.terms.get(b, 0) for p in (self._offsets[f], *sh) for b in basis)
@@ -289,7 +291,9 @@ class Layout:
         return f"Layout({self.name!r}, dims={self.dims}, {body})"
 
 
-def _camel(name: str) -> str:
+def camel_identifier(name: str) -> str:
+    """``"path follower buffer"`` → ``"PathFollowerBuffer"``: a name's words as a Python
+    identifier (for the NamedTuple types of a declaration)."""
     out = "".join(w.capitalize() for w in "".join(c if c.isalnum() else " " for c in name).split())
     return out if out.isidentifier() else "Layout" + out
 

@@ -4,8 +4,8 @@ closed-loop convergence to the path."""
 import numpy as np
 import pytest
 
+from helpers import spline_path_controller, state_near_path
 from ropewind.control.path_following import PathFollowingController, PathFollowingGains
-from ropewind.path import QuarticSpline
 from ropewind.robot import lwr4
 from ropewind.winding.spool import SpoolOrientation
 
@@ -13,30 +13,8 @@ TOL_LINEARISATION = 1e-8  # ŷ̈ = v through the forward dynamics, relative to |
 TOL_DRIFT_FD = 1e-5  # relative agreement of Ĵ̇q̇ with a central difference (h = 1e-5 s)
 
 
-def _setup(frame="pt", spool_rotation="free"):
-    robot = lwr4()
-    th = np.linspace(0.0, 1.5 * np.pi, 12)
-    pts = np.c_[0.5 + 0.1 * np.cos(th), 0.1 * np.sin(th), -0.15 + 0.03 * th]
-    curve = QuarticSpline(pts)
-    spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0)
-    q_ref = np.radians([0.0, 40.0, 0.0, -70.0, 0.0, 60.0, 0.0])
-    ctrl = PathFollowingController(
-        robot, curve, spool, PathFollowingGains(), q_ref=q_ref, spool_rotation=spool_rotation
-    )
-    return robot, curve, ctrl, q_ref
-
-
-def _state_near_path(robot, curve, q_ref, rng):
-    # A configuration whose TCP lies close to the path: pull q_ref's TCP onto σ(0.3) by a few
-    # damped least-squares iterations (test set-up only).
-    q = q_ref.copy()
-    target = curve(0.3) + np.array([0.004, -0.003, 0.002])
-    for _ in range(50):
-        e = target - robot.fk(q)[:3, 3]
-        Jv = robot.jacobian(q)[:3]
-        q += Jv.T @ np.linalg.solve(Jv @ Jv.T + 1e-6 * np.eye(3), e)
-    dq = 0.2 * rng.normal(size=7)
-    return q, dq
+_setup = spline_path_controller
+_state_near_path = state_near_path
 
 
 @pytest.mark.parametrize("frame", ["pt", "fs"])

@@ -104,5 +104,7 @@ def test_the_compiled_period_allocates_nothing():
     res = subprocess.run([sys.executable, "-c", ALLOC_SNIPPET], env=env, capture_output=True,
                          text=True, timeout=600, check=True)  # fmt: skip
     per_call, n_arrays = res.stdout.split()
-    assert float(n_arrays) == 10  # 16 before: the rope tracker passed its seven arrays
+    # 16, then 10 before: the rope tracker passed its seven arrays, then the cell its eight
+    # (now one table of their addresses, sim/cell.py: CELL_ARRAYS)
+    assert float(n_arrays) == 3
     assert float(per_call) == float(n_arrays), f"{per_call} allocations per call > {n_arrays}"

@@ -1,12 +1,14 @@
-"""The path follower's step after the Pinocchio update, in one compiled call.
+"""The path follower's step after Pinocchio's ``computeAllTerms``, in one compiled call.
 
 After ``RobotWorkspace.update`` the step used to be six Python-level calls of compiled kernels
 (projection, parallel transport frame, spool axis, axis error, the law) with ~25 array
 arguments, plus the ω_d feed-forward and the copies in Python. Each call is cheap alone, but in
-the 1 kHz simulation loop the dispatch (~55 ns per array argument) and the glue cost more than
-the arithmetic. :func:`pf_step` makes the same calls of the same kernels in the same order
+the 1 kHz simulation loop the dispatch (~130 ns per array argument) and the glue cost more
+than the arithmetic. :func:`pf_step` makes the same calls of the same kernels in the same order
 (numba-to-numba calls cost nothing and share the arrays without copies), so the numbers are
 those of the separate calls, bit for bit; each formula still exists once, in its own module.
+Its ~21 arrays come as one argument, the addresses of :data:`PF_ARRAYS`
+(:mod:`ropewind.array_table`), which alone saved ~2.5 µs per step.
 
 The controller keeps its state and outputs in one float64 buffer, declared by
 :data:`PF_BUFFER`; its public attributes are views into it.
@@ -16,14 +18,16 @@ from __future__ import annotations
 
 from numba import njit
 
+from ropewind.array_table import ArrayTable, table_c1, table_c2, table_c3, table_f2
 from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law_kernel
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.layout import Dim, Layout, field_offset, field_view
 from ropewind.path.projection import projection_derivs, projection_step_kernel
+from ropewind.robot.frame_terms import frame_terms_kernel
 from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
 
-__all__ = ["pf_step", "PF_BUFFER", "STEP_RESULT"]
+__all__ = ["pf_step", "PF_ARRAYS", "PF_BUFFER", "STEP_RESULT"]
 
 #: The step's scalar results, in this order: ϑ*, α (3.23), feasible (1.0 or 0.0: α < 1,
 #: (3.24)) and the distance ‖y − σ(ϑ*)‖ [m].
@@ -40,6 +44,18 @@ PF_BUFFER = Layout(
     result=(STEP_RESULT.size(),), inv_dt=(1,), feedforward=(1,),
     gains=(TFL_GAINS.size_expr,), out=(TFL_OUT.size_expr,),
 )  # fmt: skip
+#: The arrays of :func:`pf_step`, from their owners: the workspace (``RobotWorkspace``: M,
+#: nle; the views of Pinocchio's Data and the frame constants of ``frame_views``; J, J̇q̇, T),
+#: the projector (``Projector.kernel_arrays``), the controller's parallel transport frame
+#: (``kernel_table``), the spool law (``SpoolOrientation.kernel_state``), the null-space
+#: reference table of ``tfl_law_kernel`` and the controller buffer (:data:`PF_BUFFER`).
+PF_ARRAYS = ArrayTable(
+    "path follower arrays", M="F2", nle="C1", Jw="F2", R_j="F2", p_j="C1", v_j="C1", a_j="C1",
+    frame_const="C1", J="C2", dJdq="C1", T="C2", spline_table="C2", projection_work="C1",
+    pt_table="C2", fs_state="C1", spool_pt_table="C2", spool_state="C1",
+    rope_plane_state="C1", rope_plane_arena="C1", q_ref_table="C3", buf="C1",
+)  # fmt: skip
+_A = PF_ARRAYS.index
 _P = PF_BUFFER.spec
 _F = PATH_FRAME.spec
 _O = TFL_OUT.spec
@@ -62,21 +78,7 @@ def _cross_rate(b_prev, b, inv_dt, out):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def pf_step(
-    M,
-    nle,
-    J,
-    dJdq,
-    T,  # RobotWorkspace terms after update(q, dq)
-    spline_table,
-    projection_work,  # Projector.kernel_arrays
-    pt_table,  # the controller's ParallelTransportFrame.kernel_table
-    fs_state,
-    spool_pt_table,
-    spool_state,
-    rope_plane_state,
-    rope_plane_arena,  # SpoolOrientation.kernel_state
-    q_ref_table,  # null-space reference table of tfl_law_kernel
-    buf,  # controller buffer (PF_BUFFER)
+    tab,  # PF_ARRAYS bound (its addresses)
     m,  # task rows (5 or 6)
     q,
     dq,
@@ -86,13 +88,35 @@ def pf_step(
     eta2_d,
     eta1_dd,
 ):  # pragma: no cover - compiled
-    """One path-following step after the Pinocchio update: τ and the step's signals in ``buf``.
+    """One path-following step after ``RobotWorkspace.update_dynamics``: the TCP terms
+    (:func:`ropewind.robot.frame_terms.frame_terms_kernel`), then τ and the step's signals in
+    the controller buffer.
 
-    The arrays that stay the same for the controller's lifetime come first, so that the
-    caller passes them as one prebuilt tuple. Returns False, with the law not evaluated, if
-    σ(ϑ*) lies on the base z axis (the spool axis is undefined there, Eq. 4.13; the caller
-    raises the spool's error).
+    ``tab``: the addresses of the arrays of :data:`PF_ARRAYS` (one argument instead of 21).
+    Returns False, with the law not evaluated, if σ(ϑ*) lies on the base z axis (the spool
+    axis is undefined there, Eq. 4.13; the caller raises the spool's error).
     """
+    M = table_f2(tab, _A.M)
+    nle = table_c1(tab, _A.nle)
+    J = table_c2(tab, _A.J)
+    dJdq = table_c1(tab, _A.dJdq)
+    T = table_c2(tab, _A.T)
+    spline_table = table_c2(tab, _A.spline_table)
+    projection_work = table_c1(tab, _A.projection_work)
+    pt_table = table_c2(tab, _A.pt_table)
+    fs_state = table_c1(tab, _A.fs_state)
+    spool_pt_table = table_c2(tab, _A.spool_pt_table)
+    spool_state = table_c1(tab, _A.spool_state)
+    rope_plane_state = table_c1(tab, _A.rope_plane_state)
+    rope_plane_arena = table_c1(tab, _A.rope_plane_arena)
+    q_ref_table = table_c3(tab, _A.q_ref_table)
+    buf = table_c1(tab, _A.buf)
+    # The TCP pose, Jacobian and drift from Pinocchio's Data (RobotWorkspace.update's second
+    # half, here to save a call from Python).
+    frame_terms_kernel(
+        table_f2(tab, _A.Jw), table_f2(tab, _A.R_j), table_c1(tab, _A.p_j),
+        table_c1(tab, _A.v_j), table_c1(tab, _A.a_j), table_c1(tab, _A.frame_const), J, dJdq, T,
+    )  # fmt: skip
     n = q.shape[0]
     dims = (m, n)
     path_frame = field_view(buf, _P.path_frame, dims)

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ropewind.control._pf_step import PF_BUFFER, STEP_RESULT, pf_step
+from ropewind.control._pf_step import PF_ARRAYS, PF_BUFFER, STEP_RESULT, pf_step
 from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT
 from ropewind.control.config import ControllerConfig
 from ropewind.control.poles import pd_gains
@@ -166,14 +166,23 @@ class PathFollowingController:
         self.alpha = 0.0
         self.feasible = True
         self.distance = 0.0
-        # The arrays of pf_step that stay the same for the controller's lifetime (the
-        # workspace's arrays are overwritten in place by every update), in its order.
+        # The arrays of pf_step, the same for the controller's lifetime (their owners overwrite
+        # them in place), as one table of addresses (control/_pf_step.py: PF_ARRAYS).
         ws = self.ws
         spline_table, self._proj_work = self.projector.kernel_arrays
-        self._kernel_args = (
-            ws.M, ws.nle, ws.J, ws.dJdq, ws.T, spline_table, self._proj_work,
-            self.pt.kernel_table, *spool.kernel_state, self._ref, buf, m,
+        fv = ws.frame_views
+        fs_state, spool_pt_table, spool_state, rope_plane_state, rope_plane_arena = (
+            spool.kernel_state
+        )
+        self._arrays = PF_ARRAYS.bind(
+            M=ws.M, nle=ws.nle, Jw=fv.Jw, R_j=fv.R_j, p_j=fv.p_j, v_j=fv.v_j, a_j=fv.a_j,
+            frame_const=fv.const, J=ws.J, dJdq=ws.dJdq, T=ws.T, spline_table=spline_table,
+            projection_work=self._proj_work, pt_table=self.pt.kernel_table, fs_state=fs_state,
+            spool_pt_table=spool_pt_table, spool_state=spool_state,
+            rope_plane_state=rope_plane_state, rope_plane_arena=rope_plane_arena,
+            q_ref_table=self._ref, buf=buf,
         )  # fmt: skip
+        self._kernel_args = (self._arrays.addresses, m)
         # Another Curve than a QuarticSpline: Projector.step drives the iteration from Python
         # (one curve evaluation per Newton step) and pf_step reads its result.
         self._project_in_python = spline_table.shape[0] == 0
@@ -238,14 +247,30 @@ class PathFollowingController:
             The torque command [N m], shape (7,), a buffer owned by the controller.
         """
         ws = self.ws
-        ws.update(q, dq)  # one Pinocchio pass: M, n, J, J̇q̇, pose
         if self._project_in_python:
+            ws.update(q, dq)  # one Pinocchio pass (M, n), the TCP terms (J, J̇q̇, pose)
             self.projector.step(ws.p, self.theta_star)
+        else:
+            ws.update_dynamics(q, dq)  # M, n; pf_step computes the TCP terms
         # Projection (4.23), PT frame, B_d and e_r (4.20), ω_d, the law (3.49)-(3.59): one
         # compiled call (control/_pf_step.py), results in the views of self._buf.
-        if not pf_step(*self._kernel_args, q, dq, tau_ext, self.theta_star, eta1_d, eta2_d,
-                       eta1_dd):  # fmt: skip
+        ok = pf_step(*self._kernel_args, q, dq, tau_ext, self.theta_star, eta1_d, eta2_d, eta1_dd)
+        self.finish_step(ok)
+        return self.tau
+
+    @property
+    def step_kernel_args(self) -> tuple | None:
+        """The arguments of ``control._pf_step.pf_step`` before the measured state, for a
+        compiled caller that runs the step inside its own call (``control.pf_cycle``) after
+        ``self.ws.update_dynamics(q, dq)``, then :meth:`finish_step`; None when the step
+        cannot be one compiled call (a curve other than a quartic spline: its projection
+        runs in Python)."""
+        return None if self._project_in_python else self._kernel_args
+
+    def finish_step(self, ok: bool) -> None:
+        """Read the step's scalar results into the attributes, after ``pf_step`` returned
+        ``ok``; raises the spool's error (σ(ϑ*) on the base z axis, Eq. 4.13) if not ``ok``."""
+        if not ok:
             raise self.spool.on_axis_error(projection_derivs(self._proj_work))
         self.theta_star, self.alpha, feasible, self.distance = self._result.tolist()
         self.feasible = feasible != 0.0
-        return self.tau

@@ -45,6 +45,7 @@ from ropewind.validation import finite_float
 __all__ = [
     "DEFAULT_FILTER_POLE",
     "SetpointFilter",
+    "step_kernel",
     "triple_pole_coefficients",
     "velocity_bound_factor",
 ]
@@ -181,6 +182,13 @@ class SetpointFilter:
         self._x_flat = self._x.reshape(-1)  # view: y, ẏ, ÿ of a one-channel filter
         self._kernel_args = (self.A_d, self.b_d, self._du_max, self._r, self._x, self._u)
 
+    @property
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The arrays of :func:`step_kernel` (A_d, b_d, u̇_max·dt, r, x, u), for a compiled caller
+        that steps the filter inside its own call: it sets u (the last array) to the target
+        first, and reads y, ẏ, ÿ from x (the fifth, shape (3, n_channels)) after."""
+        return self._kernel_args
+
     # ------------------------------------------------------------------ state
     @property
     def y(self) -> np.ndarray:
@@ -230,7 +238,7 @@ class SetpointFilter:
             :meth:`step` or :meth:`reset`; copy them to keep them.
         """
         self._u[:] = u_target
-        _step_kernel(*self._kernel_args)
+        step_kernel(*self._kernel_args)
         x = self._x
         return x[0], x[1], x[2]
 
@@ -250,7 +258,7 @@ class SetpointFilter:
         if self.n_channels != 1:
             raise InvalidInputError("step_scalar is for a one-channel filter; use step()")
         self._u[0] = u_target
-        _step_kernel(*self._kernel_args)
+        step_kernel(*self._kernel_args)
         return self._x_flat.tolist()
 
     def trajectory(
@@ -292,14 +300,14 @@ class SetpointFilter:
         u1c = np.ascontiguousarray(u1a, dtype=float)
         out[0] = x
         for i in range(n_steps):
-            _step_kernel(self.A_d, self.b_d, self._du_max, r, x, u1c)
+            step_kernel(self.A_d, self.b_d, self._du_max, r, x, u1c)
             out[i + 1] = x
         sel = out[k]
         return sel[:, 0, :].copy(), sel[:, 1, :].copy(), sel[:, 2, :].copy()
 
 
 @njit(cache=True, nogil=True)
-def _step_kernel(A_d, b_d, du_max, r, x, u):  # pragma: no cover - compiled
+def step_kernel(A_d, b_d, du_max, r, x, u):  # pragma: no cover - compiled
     """One step of every channel: rate limiter |ṙ| ≤ u̇_max, then x ← A_d x + b_d r (ZOH)."""
     for c in range(r.shape[0]):
         du = u[c] - r[c]

@@ -22,7 +22,7 @@ from numba import njit
 
 from ropewind.control.config import SafetyConfig
 
-__all__ = ["SafetySupervisor", "SafeStop", "StopReason"]
+__all__ = ["SafetySupervisor", "SafeStop", "StopReason", "clip_and_joint_state"]
 
 
 class StopReason(IntEnum):
@@ -70,8 +70,8 @@ class SafetySupervisor:
         limits = SafetyConfig() if limits is None else limits
         self.limits = limits
         # One array of limits (rows τ_max, |q̇| bound, q_lo, q_hi), so that the compiled check
-        # of clip_and_check takes one argument for them.
-        self._joint_limits = np.array(
+        # (clip_and_joint_state) takes one argument for them.
+        self.joint_limits = np.array(
             [
                 np.array(robot.tau_max, dtype=float),
                 limits.joint_velocity_ratio * np.array(robot.dq_max, dtype=float),
@@ -79,7 +79,7 @@ class SafetySupervisor:
                 np.array(robot.q_max, dtype=float) - limits.joint_position_margin_rad,
             ]
         )
-        self._tau_max, self._dq_lim, self._q_lo, self._q_hi = self._joint_limits
+        self._tau_max, self._dq_lim, self._q_lo, self._q_hi = self.joint_limits
         self.saturated_steps = 0  # consecutive cycles with a clipped torque
         self.saturation_count = 0  # all clipped cycles of the run
         self.code = StopReason.OK
@@ -129,10 +129,32 @@ class SafetySupervisor:
                 joint checks (the 1 kHz step: one call instead of two).
         """
         if clip:
-            clipped, state = _clip_and_joint_state(q, dq, tau, self._joint_limits)
-            self._count_clipped(clipped)
+            clipped, state = clip_and_joint_state(q, dq, tau, self.joint_limits)
         else:
+            clipped = None
             state = _joint_state_code(q, dq, tau, self._dq_lim, self._q_lo, self._q_hi)
+        return self.judge(
+            clipped, state, q, dq, path_active, distance, feasible, tension_ratio, motor_saturated
+        )  # fmt: skip
+
+    def judge(
+        self,
+        clipped: bool | None,
+        state: int,
+        q: np.ndarray,
+        dq: np.ndarray,
+        path_active: bool,
+        distance: float,
+        feasible: bool,
+        tension_ratio: float | None,
+        motor_saturated: bool,
+    ) -> StopReason:
+        """The decision of :meth:`check` after its compiled part, for a caller that ran
+        :func:`clip_and_joint_state` (with :attr:`joint_limits`) in its own compiled call:
+        ``clipped`` (None: τ was not clipped here) and the joint ``state`` code it returned;
+        the other arguments as in :meth:`check`."""
+        if clipped is not None:
+            self._count_clipped(clipped)
         code = StopReason.OK
         if state == 1:
             code, self.detail = StopReason.NON_FINITE, ""
@@ -199,7 +221,7 @@ def _joint_state_code(q, dq, tau, dq_lim, q_lo, q_hi):  # pragma: no cover - com
 
 
 @njit(cache=True, nogil=True)
-def _clip_and_joint_state(q, dq, tau, joint_limits):  # pragma: no cover - compiled
+def clip_and_joint_state(q, dq, tau, joint_limits):  # pragma: no cover - compiled
     """:func:`_clip` of τ, then :func:`_joint_state_code` of the clipped τ: (clipped, code).
     ``joint_limits`` rows: τ_max, |q̇| bound, q_lo, q_hi."""
     clipped = _clip(tau, joint_limits[0])

@@ -41,6 +41,7 @@ from ropewind.robot.ik_path import (
     NEAR_TIE,
     NO_BRANCH,
     ik_params,
+    plain_pose,
     pose_branches,
     pose_ik,
 )
@@ -59,21 +60,6 @@ _TOL_LIMIT = 1e-12  # joint limit tolerance [rad]; values within it are clipped
 _PSI_GRID_STEP = math.radians(0.5)
 _TOL_ROT = 1e-6  # max |R^T R - I| of a pose's rotation
 _F64 = np.dtype(np.float64)
-
-
-def _rotation_error(t: list[float]) -> float:
-    """max |R^T R - I| of the rotation in a row-major (4, 4) list, or inf if det R <= 0."""
-    a, b, c, d, e, f, g, h, i = t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]
-    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) <= 0.0:
-        return math.inf
-    return max(
-        abs(a * a + d * d + g * g - 1.0),
-        abs(b * b + e * e + h * h - 1.0),
-        abs(c * c + f * f + i * i - 1.0),
-        abs(a * b + d * e + g * h),
-        abs(a * c + d * f + g * i),
-        abs(b * c + e * f + h * i),
-    )
 
 
 def _wrap_np(a: np.ndarray) -> np.ndarray:
@@ -150,14 +136,15 @@ class AnalyticIK:
     # ------------------------------------------------------------------ validation
     @staticmethod
     def _check_pose(T: object) -> np.ndarray:
-        # Fast path (~2 us instead of ~10 us) for a float64 (4, 4) ndarray: the same checks in
-        # scalar Python, accepting only clear cases (orthonormality error <= half the
-        # tolerance, exact last row); anything else gets the full numpy check and its message.
-        if type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4):
-            t = T.ravel().tolist()
-            if math.isfinite(sum(t)) and t[12] == 0.0 and t[13] == 0.0 and t[14] == 0.0:
-                if t[15] == 1.0 and _rotation_error(t) <= 0.5 * _TOL_ROT:
-                    return T
+        # Fast path for a C-contiguous float64 (4, 4) ndarray: the compiled check of the IK
+        # itself (ik_path.plain_pose), which accepts only clear cases (orthonormality error
+        # <= half the tolerance, exact last row); anything else gets the full numpy check and
+        # its message.
+        if (
+            type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4)
+            and T.flags.c_contiguous and plain_pose(T)
+        ):  # fmt: skip
+            return T
         return AnalyticIK._check_pose_full(T)
 
     @staticmethod

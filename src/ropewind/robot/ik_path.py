@@ -33,6 +33,7 @@ __all__ = [
     "follow_branch",
     "pose_ik",
     "pose_branches",
+    "plain_pose",
     "N_AUX",
 ]
 
@@ -342,6 +343,16 @@ def start_branches(
 
 
 @njit(cache=True, nogil=True)
+def _squared_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Σ (a_j − b_j)² over the 7 joints, summed in joint order (the branch choice's measure)."""
+    d = 0.0
+    for j in range(7):
+        e = a[j] - b[j]
+        d += e * e
+    return d
+
+
+@njit(cache=True, nogil=True)
 def follow_branch(
     Ts: np.ndarray,
     base: np.ndarray,
@@ -390,10 +401,7 @@ def follow_branch(
         for i in range(8):
             _flip(q, _ORDER[i], qb)
             if _within(qb, prm):
-                d = 0.0
-                for j in range(7):
-                    e = qb[j] - qs[k - 1, j]
-                    d += e * e
+                d = _squared_distance(qb, qs[k - 1])
                 if d < best_d:
                     best_d = d
                     found = True
@@ -419,7 +427,7 @@ CHECK_POSE = 6  # not a clear rotation: the caller's full pose check decides
 
 
 @njit(cache=True, nogil=True)
-def _plain_pose(T: np.ndarray) -> bool:
+def plain_pose(T: np.ndarray) -> bool:
     """A finite T with last row exactly (0, 0, 0, 1) and a rotation clearly within the pose
     check's tolerance (det > 0, max |R^T R - I| <= TOL_ROT_FAST), else False (not an error)."""
     for i in range(4):
@@ -472,7 +480,7 @@ def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
         psi: arm angle [rad], finite.
         prm: :func:`ik_params`.
         q_ref: reference configuration [rad], shape (7,), or None.
-        check: test T first (:func:`_plain_pose`); False for a pose already checked.
+        check: test T first (:func:`plain_pose`); False for a pose already checked.
 
     Returns:
         (code, q): code 0 with q (7,) the chosen branch, clipped; 1-3 the failures of the base
@@ -482,7 +490,7 @@ def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
         closer than that the caller decides with the scalar formula (NEAR_TIE).
     """
     out = np.empty(7)
-    if check and not _plain_pose(T):
+    if check and not plain_pose(T):
         return CHECK_POSE, out
     w = np.empty(35 + N_AUX)  # scratch: base, branch, best, and the repair sequence's two
     q, qb, best = w[0:7], w[7:14], w[14:21]
@@ -505,10 +513,7 @@ def pose_ik(T: np.ndarray, psi: float, prm: np.ndarray, q_ref, check: bool):
     for i in range(8):
         _flip(q, _ORDER[i], qb)
         if _within(qb, prm):
-            d = 0.0
-            for j in range(7):
-                e = qb[j] - q_ref[j]
-                d += e * e
+            d = _squared_distance(qb, q_ref)
             if d < best_d:
                 second_d = best_d
                 best_d = d
@@ -532,7 +537,7 @@ def pose_branches(T: np.ndarray, psi: float, prm: np.ndarray, check: bool, clip:
         (code, branches): code as :func:`pose_ik` (0, 1-3 or CHECK_POSE), branches (K, 7).
     """
     out = np.empty((8, 7))
-    if check and not _plain_pose(T):
+    if check and not plain_pose(T):
         return CHECK_POSE, out[:0].copy()
     w = np.empty(7 + N_AUX)
     q = w[0:7]

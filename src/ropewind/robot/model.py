@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from ropewind.exceptions import InvalidInputError
+from ropewind.robot.frame_terms import FrameTermsViews, frame_terms_kernel
 from ropewind.robot.iiwa import IiwaVariant, load_iiwa
 from ropewind.robot.ik import AnalyticIK
 from ropewind.robot.params import THESIS_REDUCED_INERTIA_KGM2, RobotParams, load_lwr4p
@@ -44,7 +45,6 @@ __all__ = [
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _compute_all_terms = pin.computeAllTerms
 _frame_jacobian = pin.getFrameJacobian
-_frame_classical_acc = pin.getFrameClassicalAcceleration
 _compute_joint_jacobians = pin.computeJointJacobians
 
 
@@ -520,26 +520,33 @@ class RobotWorkspace:
         self.T = np.eye(4)
         self.p = self.T[:3, 3]
         self.R = self.T[:3, :3]
-        # Live reference to data.oMf[tcp] (updated by getFrameJacobian in update()).
+        # Live reference to data.oMf[tcp] (updated by getFrameJacobian in update_kinematics()).
         self._oMf = self._data.oMf[self._fid]
+        # The TCP terms from computeAllTerms' Data in one compiled call (robot/frame_terms.py):
+        # two Pinocchio frame calls from Python cost more than computeAllTerms itself.
+        self.frame_views = FrameTermsViews(self._model, self._data, self._fid)
+        self._frame_args = (*self.frame_views.args, self.J, self.dJdq, self.T)
 
     def update(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Compute M, nle, J, dJdq and the TCP pose at (q, dq).
 
         One ``computeAllTerms`` pass (CRBA with both triangles of M, NLE, joint Jacobians,
-        velocities and ddq = 0 accelerations), then the TCP frame Jacobian and classical
-        acceleration from it. ~5 us, of which ~2.8 us is computeAllTerms (docs/robot.md).
+        velocities and ddq = 0 accelerations), then the TCP pose, frame Jacobian and classical
+        acceleration from it in one compiled call (:mod:`ropewind.robot.frame_terms`, the
+        same terms as ``pin.getFrameJacobian`` and ``pin.getFrameClassicalAcceleration``).
 
         Args:
             q: joint angles [rad], float64 shape (7,) (not validated).
             dq: joint velocities [rad/s], float64 shape (7,) (not validated).
         """
-        model, data, fid = self._model, self._data, self._fid
-        _compute_all_terms(model, data, q, dq)  # fills self.M and self.nle in place
-        # getFrameJacobian also updates data.oMf[tcp] (read through the cached views).
-        np.copyto(self.J, _frame_jacobian(model, data, fid, _LWA))
-        np.copyto(self.dJdq, _frame_classical_acc(model, data, fid, _LWA).vector)
-        np.copyto(self.T, self._oMf.homogeneous)  # one copy instead of R and p (-0.1 us)
+        _compute_all_terms(self._model, self._data, q, dq)  # fills self.M and self.nle in place
+        frame_terms_kernel(*self._frame_args)
+
+    def update_dynamics(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """Only the ``computeAllTerms`` pass of :meth:`update` (M and nle): for a compiled
+        caller that runs ``frame_terms_kernel`` on :attr:`frame_views` and J, dJdq, T itself
+        (the path follower's step, one compiled call). J, dJdq and T are not updated here."""
+        _compute_all_terms(self._model, self._data, q, dq)
 
     def update_kinematics(self, q: np.ndarray) -> None:
         """Only the TCP pose (T, p, R) and Jacobian J at q, for a caller that needs no dynamics

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ropewind.array_table import ArrayTable, table_c1
 from ropewind.layout import Dim, Layout, field_view
 from ropewind.robot.chain import rk4_aba, serial_chain, tcp_kinematics, tcp_placement
 from ropewind.robot.interface import RobotState
@@ -34,14 +35,14 @@ from ropewind.sim.plant import RK4_ABA, FlexiblePlant, RigidPlant
 from ropewind.winding.rope import RopeTracker, rope_step_kernel, tracker_views
 from ropewind.winding.tension import SpoolMotor, tension_from_motor_torque
 
-__all__ = ["SimulatedRobot", "warm_up_cell", "CELL_CONSTANTS", "CELL_SCRATCH", "CELL_MEASURED",
-           "CELL_TRUTH"]  # fmt: skip
+__all__ = ["SimulatedRobot", "warm_up_cell", "CELL_ARRAYS", "CELL_CONSTANTS", "CELL_SCRATCH",
+           "CELL_MEASURED", "CELL_TRUTH"]  # fmt: skip
 
 _n = Dim("n")  # joints
 _k = Dim("k")  # rods
 
-# The compiled period's arrays live in four buffers (a compiled call costs ~55 ns per array
-# argument; 40 of them would cost 2 µs per period), declared here once.
+# The compiled period's arrays live in four buffers (a compiled call costs ~130 ns per array
+# argument; 40 of them would cost 5 µs per period), declared here once.
 
 #: The plant chain's constants (``robot.chain.serial_chain``: joint rotations E, offsets p,
 #: spatial inertias, armature, base acceleration a0) and the TCP placement
@@ -70,6 +71,14 @@ CELL_TRUTH = Layout(
     "cell truth", dims=(_n, _k), q=(_n,), dq=(_n,), tau_ext=(_n,), p=(3,), rope_force=(3,),
     wrap_deg=(_k,),
 )  # fmt: skip
+#: The arrays of the compiled period, from their owners (one argument: a compiled call costs
+#: ~130 ns per array argument): the plant's q, q̇, the four buffers above, the rope tracker's
+#: leave point and arena.
+CELL_ARRAYS = ArrayTable(
+    "cell arrays", q="C1", dq="C1", const="C1", scr="C1", meas="C1", truth="C1", leave="C1",
+    rope_arena="C1",
+)  # fmt: skip
+_A = CELL_ARRAYS.index
 _C = CELL_CONSTANTS.spec
 _S = CELL_SCRATCH.spec
 _M = CELL_MEASURED.spec
@@ -151,12 +160,14 @@ class SimulatedRobot:
         self._tau_plant = np.zeros(n)
         self.state = RobotState(q=meas.q, dq=meas.dq, tau_ext=meas.tau_ext)
         self._fresh = False
-        # The arguments of the compiled calls after (t, tension, moment), gathered once; the
-        # rope tracker's state is its one arena (winding.rope.tracker_views unpacks it).
-        self._sense_args = (
-            self._lag, self._est_gain, self.plant.q, self.plant.dq, self._const, self._scr,
-            self._meas, self.truth, self.rope.leave_point, self.rope.arena,
+        # The arguments of the compiled calls after (t, tension, moment), gathered once: the
+        # arrays as one table of addresses (CELL_ARRAYS); the rope tracker's state is its one
+        # arena (winding.rope.tracker_views unpacks it).
+        self._arrays = CELL_ARRAYS.bind(
+            q=self.plant.q, dq=self.plant.dq, const=self._const, scr=self._scr, meas=self._meas,
+            truth=self.truth, leave=self.rope.leave_point, rope_arena=self.rope.arena,
         )  # fmt: skip
+        self._sense_args = (self._lag, self._est_gain, self._arrays.addresses)
         pl = self.plant
         self._h = pl.dt / pl.substeps if self._fused else 0.0
         self._substeps = pl.substeps if self._fused else 0
@@ -322,17 +333,20 @@ def _rope_torque(
 
 
 @njit(cache=True, nogil=True)
-def _sense_kernel(
-    t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, rope_arena,
-):  # pragma: no cover - compiled  # fmt: skip
+def _sense_kernel(t, tension, moment, lag, gain, tab):  # pragma: no cover - compiled
     """TCP kinematics, the rope tracker, the rope torque and its estimate, the measured state
     (before the faults) and the truth block (rope force and τ_ext are views of it); returns
     the rope tracker's number of events.
 
-    ``const``, ``scr``, ``meas``, ``truth``: the cell's buffers (:data:`CELL_CONSTANTS`,
-    :data:`CELL_SCRATCH`, :data:`CELL_MEASURED`, :data:`CELL_TRUTH`); ``leave``: the rope's
-    leave point (a view of the tracker's state); ``rope_arena``: ``RopeTracker.arena``.
+    ``tab``: the addresses of :data:`CELL_ARRAYS`: the plant's q, q̇, the cell's buffers
+    (:data:`CELL_CONSTANTS`, :data:`CELL_SCRATCH`, :data:`CELL_MEASURED`,
+    :data:`CELL_TRUTH`), the rope's leave point (a view of the tracker's state) and
+    ``RopeTracker.arena``.
     """
+    q, dq = table_c1(tab, _A.q), table_c1(tab, _A.dq)
+    const, scr, meas = table_c1(tab, _A.const), table_c1(tab, _A.scr), table_c1(tab, _A.meas)
+    truth = table_c1(tab, _A.truth)
+    leave, rope_arena = table_c1(tab, _A.leave), table_c1(tab, _A.rope_arena)
     n = q.shape[0]
     nk = (n,)
     E = field_view(const, _C.E, nk)
@@ -382,11 +396,13 @@ def _sense_kernel(
 
 @njit(cache=True, nogil=True)
 def _rigid_period(
-    tau, extra, h, substeps, t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave,
-    rope_arena,
-):  # pragma: no cover - compiled  # fmt: skip
+    tau, extra, h, substeps, t, tension, moment, lag, gain, tab
+):  # pragma: no cover - compiled
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),
-    then :func:`_sense_kernel` at the new state."""
+    then :func:`_sense_kernel` at the new state (``tab``: its table)."""
+    q, dq = table_c1(tab, _A.q), table_c1(tab, _A.dq)
+    const, scr = table_c1(tab, _A.const), table_c1(tab, _A.scr)
+    truth, rope_arena = table_c1(tab, _A.truth), table_c1(tab, _A.rope_arena)
     n = q.shape[0]
     nk = (n,)
     rk4 = field_view(scr, _S.rk4, nk)
@@ -402,6 +418,4 @@ def _rigid_period(
         field_view(rk4, _RK.work, nk), field_view(rk4, _RK.aba, nk),
         field_view(rk4, _RK.stages, nk),
     )  # fmt: skip
-    return _sense_kernel(
-        t, tension, moment, lag, gain, q, dq, const, scr, meas, truth, leave, rope_arena
-    )
+    return _sense_kernel(t, tension, moment, lag, gain, tab)

@@ -23,6 +23,7 @@ from numba import njit
 
 from ropewind.control.computed_torque import ComputedTorqueController
 from ropewind.control.path_following import PathFollowingController
+from ropewind.control.pf_cycle import PathFollowingCycle
 from ropewind.control.setpoint_filter import SetpointFilter
 from ropewind.control.supervisor import SafeStop, SafetySupervisor, StopReason
 from ropewind.robot.interface import RobotState
@@ -138,6 +139,7 @@ class WindingTask:
         self._sa = sa
         self.supervisor = SafetySupervisor(robot, sa)
         self.safe_stop = SafeStop(robot, sa.stop_ramp_s, sa.stop_damping_1_s, dt)
+        self._cycle = PathFollowingCycle(self.eta_filter, self.pf, self.supervisor)
         self._tau_m_d = sc.rope.motor_torque_Nm  # Eq. (4.1)
         self._tension_set = sc.rope.tension_N
         self._t_tension_check = mo.t_spool_on_s + TENSION_SETTLE_S
@@ -232,12 +234,18 @@ class WindingTask:
         if self._stop_steps_left >= 0:
             self.phase = Phase.SAFE_STOP
             tau = self.safe_stop.step(q_m, dq_m, tau_ext)
+            code = StopReason.OK  # the stop is not checked: it is what a check leads to
         elif t < mo.t_controller_on_s:
             self.phase = Phase.APPROACH
             for _ in range(behind):
                 self.joint_filter.step(self.setup.q_start)
             qd, dqd, ddqd = self.joint_filter.step(self.setup.q_start)
             tau = self.ct.step(q_m, dq_m, qd, dqd, ddqd, tau_ext)
+            code = self.supervisor.check(
+                q_m, dq_m, tau, False, 0.0, True,
+                (state.tension / self._tension_set) if t >= self._t_tension_check else None,
+                spool_on and state.motor_saturated, clip=True,
+            )  # fmt: skip
             cycles_left = int(round((mo.t_controller_on_s - t) / self.dt))
             if 1 <= cycles_left <= _PREWARM_CYCLES:
                 self._prewarm(_PREWARM_CYCLES - cycles_left, q_m, dq_m, tau_ext)
@@ -250,20 +258,19 @@ class WindingTask:
             traverse = t >= mo.t_traversal_s
             self.phase = Phase.TRAVERSAL if traverse else Phase.HOLD
             target = self.length if traverse else self._hold
-            for _ in range(behind):
-                self.eta_filter.step_scalar(target)
-            self.eta1_d, self.eta2_d, self.eta1_dd = self.eta_filter.step_scalar(target)
-            tau = pf.step(q_m, dq_m, tau_ext, self.eta1_d, self.eta2_d, self.eta1_dd)
+            # η₁ᵈ filter, path follower, clip and joint checks: one compiled call (pf_cycle)
+            cyc = self._cycle
+            code = cyc.step(
+                q_m, dq_m, tau_ext, target, behind + 1,
+                (state.tension / self._tension_set) if t >= self._t_tension_check else None,
+                spool_on and state.motor_saturated,
+            )  # fmt: skip
+            self.eta1_d, self.eta2_d, self.eta1_dd = cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd
+            tau = pf.tau
         tau_finite = False  # known to be finite (no test needed below)
         if self._stop_steps_left < 0:
-            sup = self.supervisor
-            code = sup.check(
-                q_m, dq_m, tau, self.pf_started, pf.distance, pf.feasible,
-                (state.tension / self._tension_set) if t >= self._t_tension_check else None,
-                spool_on and state.motor_saturated, clip=True,
-            )  # fmt: skip
             if code:
-                self._stop(sup.reason, t)
+                self._stop(self.supervisor.reason, t)
                 self.safe_stop.start(tau, q_m)
             tau_finite = code == 0  # code 1 is the first check: any non-finite q, dq or τ
         self.tau[:] = tau
