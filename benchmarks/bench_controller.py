@@ -131,32 +131,36 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5, help="simulations per frame (default 5)")
     args = ap.parse_args()
-    ref0 = compute_all_terms_us()
-    print(f"reference: one pin.computeAllTerms (LWR) {ref0:.2f} µs")
+    compute_all_terms_us()  # once unreported: the first blocks of a process run cold
+    refs = [compute_all_terms_us()]
+    print(f"reference: one pin.computeAllTerms (LWR) {refs[0]:.2f} µs")
     alone: dict[str, list[float]] = {"fs": [], "pt": []}
     for fr in ("fs", "pt"):
         for rope_plane in (True, False, True, False):  # alternating: the machine drifts
             us = bench_step(fr, rope_plane)
             if rope_plane:
-                alone[fr].append(us)
+                alone[fr].append(us / refs[0])
     rtf: dict[str, list[float]] = {"fs": [], "pt": [], "plain": []}
-    cycle: dict[str, list[float]] = {"fs": [], "pt": []}
+    cycle: dict[str, list[float]] = {"fs": [], "pt": []}  # ratios to the run's reference
     for _ in range(args.runs):
+        refs.append(compute_all_terms_us())
         for fr in ("fs", "pt"):
             r, c, duration = bench_simulation(fr)
             rtf[fr].append(r)
-            cycle[fr].append(c)
+            cycle[fr].append(c / refs[-1])
         rtf["plain"].append(plain_loop(duration))
-        print(f"plain Pinocchio RK4/ABA + PD loop: real-time factor {rtf['plain'][-1]:.1f}")
-    ref1 = compute_all_terms_us()
-    ref = 0.5 * (ref0 + ref1)
-    print(f"\nreference again: one pin.computeAllTerms {ref1:.2f} µs (mean {ref:.2f} µs)")
+        print(
+            f"plain Pinocchio RK4/ABA + PD loop: real-time factor {rtf['plain'][-1]:.1f}; "
+            f"reference {refs[-1]:.2f} µs"
+        )
+    print(f"\nreference, {len(refs)} times: {min(refs):.2f}-{max(refs):.2f} µs")
     plain = float(np.median(rtf["plain"]))
     for fr in ("fs", "pt"):
         a, c, r = np.median(alone[fr]), np.median(cycle[fr]), np.median(rtf[fr])
+        ratios = [x / p for x, p in zip(rtf[fr], rtf["plain"], strict=True)]  # run by run
         print(
-            f"{fr}: step alone {a:.2f} µs = {a / ref:.1f}x computeAllTerms; cycle in the loop "
-            f"{c:.2f} µs = {c / ref:.1f}x (goal <= 4x); real-time factor {r:.1f} "
-            f"(min {min(rtf[fr]):.1f}, max {max(rtf[fr]):.1f}) = {r / plain:.2f}x the plain "
-            f"loop's {plain:.1f} (goal >= 3x)"
+            f"{fr}: step alone {a:.1f}x computeAllTerms; cycle in the loop {c:.1f}x "
+            f"({min(cycle[fr]):.1f}-{max(cycle[fr]):.1f}; goal <= 4x); real-time factor {r:.1f} "
+            f"({min(rtf[fr]):.1f}-{max(rtf[fr]):.1f}), the plain loop's {plain:.1f}: "
+            f"{np.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f}; goal >= 3x)"
         )
