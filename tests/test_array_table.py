@@ -7,11 +7,22 @@ import numpy as np
 import pytest
 from numba import njit
 
-from ropewind.array_table import ArrayTable, table_c1, table_c2, table_c3, table_f2
+from ropewind.array_table import (
+    ArrayTable,
+    table_c1,
+    table_c1r,
+    table_c2,
+    table_c2r,
+    table_c3,
+    table_f2,
+    table_f2r,
+)
 from ropewind.exceptions import InvalidInputError
 
 TABLE = ArrayTable("test arrays", v="C1", A="C2", K="C3", M="F2")
 _I = TABLE.index
+READ_ONLY = ArrayTable("read-only arrays", a="C1r", B="C2r", M="F2r")
+_R = READ_ONLY.index
 
 
 @njit(cache=True)
@@ -84,3 +95,40 @@ def test_a_declaration_with_an_unknown_kind_is_refused():
         ArrayTable("bad", q="C4")
     with pytest.raises(InvalidInputError, match="no entries"):
         ArrayTable("empty")
+
+
+def test_a_bound_table_is_not_pickled():
+    """Its addresses mean nothing in another process: pickling is refused with a reason."""
+    import pickle
+
+    with pytest.raises(TypeError, match="memory addresses of this process"):
+        pickle.dumps(TABLE.bind(**_arrays()))
+
+
+@njit(cache=True)
+def _read(tab):
+    a, B, M = table_c1r(tab, _R.a), table_c2r(tab, _R.B), table_f2r(tab, _R.M)
+    return a[1] + B[1, 0] + M[0, 1]
+
+
+@njit
+def _b10(x):
+    return x[1, 0]
+
+
+@njit
+def _b10_via_table(tab):
+    return _b10(table_c2r(tab, _R.B))
+
+
+def test_read_only_views_have_the_read_only_type():
+    """The "r" kinds give read-only views: a kernel called from Python with a read-only array
+    and from a table's view gets one type (compiled once), and reads the same values."""
+    a = np.arange(3.0)
+    B = np.arange(6.0).reshape(3, 2)
+    B.setflags(write=False)
+    M = np.asfortranarray(np.arange(6.0).reshape(2, 3))
+    bound = READ_ONLY.bind(a=a, B=B, M=M)
+    assert _read(bound.addresses) == a[1] + B[1, 0] + M[0, 1]
+    assert _b10(B) == _b10_via_table(bound.addresses) == B[1, 0]
+    assert len(_b10.signatures) == 1  # a writable view would have compiled a second one

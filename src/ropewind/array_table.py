@@ -7,8 +7,8 @@ table, the frames, the spool law, the filter, the supervisor) and runs 1000 time
 its arguments cost more than its arithmetic. :class:`ArrayTable` declares such a set once, by
 name, ndim and memory order; :meth:`ArrayTable.bind` checks the arrays and gives a
 :class:`BoundTable` whose ``addresses`` (one int64 array: address and shape per entry) is the
-one argument; in compiled code :func:`table_c1`, :func:`table_c2`, :func:`table_c3` and
-:func:`table_f2` give the views back, at the cost of a load::
+one argument; in compiled code :func:`table_c1`, :func:`table_c2`, :func:`table_c3`,
+:func:`table_f2` and their read-only forms give the views back, at the cost of a load::
 
     ARRAYS = ArrayTable("plant arrays", q="C1", inertia="C3", M="F2")
     _A = ARRAYS.index                       # a NamedTuple of ints, module level
@@ -24,8 +24,9 @@ one argument; in compiled code :func:`table_c1`, :func:`table_c2`, :func:`table_
 The arrays stay where they are, owned by their objects, and are updated in place as before
 (the owners already keep them for their lifetime: every kernel call passed the same objects).
 A :class:`BoundTable` holds a reference to each array, so that none is freed while its address
-is in use. The compiled views own nothing and are not bounds-checked; they must not leave the
-kernel (returned to Python they would outlive nothing, but say nothing of their owner either).
+is in use, and refuses to be pickled (its addresses are this process's). The compiled views
+own nothing and are not bounds-checked; they must not leave the kernel (returned to Python
+they would say nothing of their owner).
 
 This module is the bottom layer: it imports nothing of ropewind but the exceptions and the
 layouts' name helper.
@@ -37,17 +38,33 @@ from collections import namedtuple
 from typing import Any
 
 import numpy as np
-from numba import carray, farray, njit, types
+from numba import types
+from numba.core import cgutils
 from numba.core.errors import TypingError
+from numba.core.imputils import impl_ret_untracked
 from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.layout import camel_identifier
 
-__all__ = ["ArrayTable", "BoundTable", "table_c1", "table_c2", "table_c3", "table_f2"]
+__all__ = [
+    "ArrayTable",
+    "BoundTable",
+    "KINDS",
+    "table_c1",
+    "table_c1r",
+    "table_c2",
+    "table_c2r",
+    "table_c3",
+    "table_f2",
+    "table_f2r",
+]
 
-#: The kinds of entry: memory order ("C" row-major, "F" column-major) and ndim.
-KINDS = ("C1", "C2", "C3", "F2")
+#: The kinds of entry: memory order ("C" row-major, "F" column-major), ndim, and "r" for a
+#: read-only view (what a kernel must not write; the type numba sees for a read-only array,
+#: so that the kernels it calls are compiled once for both callers).
+KINDS = ("C1", "C1r", "C2", "C2r", "C3", "F2", "F2r")
 _COLUMNS = 4  # address, then up to three extents
 
 
@@ -69,10 +86,20 @@ class BoundTable:
             self.addresses[i, 0] = a.ctypes.data
             self.addresses[i, 1 : 1 + a.ndim] = a.shape
 
+    def __reduce__(self):
+        # Addresses are this process's: a copy elsewhere (another process, a file) would point
+        # into foreign memory. Refused, so that the mistake is an error, not a crash.
+        raise TypeError(
+            f"a BoundTable of {self.table.name!r} holds memory addresses of this process and "
+            "cannot be pickled; bind the arrays again where they are used"
+        )
+
 
 class ArrayTable:
     """A declaration of named float64 arrays by kind: ``"C1"``, ``"C2"``, ``"C3"`` (C order, 1
-    to 3 dimensions) or ``"F2"`` (Fortran order, 2 dimensions: Eigen's matrices in Pinocchio).
+    to 3 dimensions) or ``"F2"`` (Fortran order, 2 dimensions: Eigen's matrices in Pinocchio);
+    with ``"r"`` (``"C1r"``, ``"C2r"``, ``"F2r"``) the compiled view is read-only. A kernel
+    takes each entry with the accessor of its kind (``table_c2r`` for ``"C2r"``).
 
     Args:
         name: what the table is for (in error messages).
@@ -111,7 +138,7 @@ class ArrayTable:
         out = []
         for key, kind in self.entries.items():
             a = arrays[key]
-            order, ndim = kind[0], int(kind[1])
+            order, ndim = kind[0], int(kind[1])  # "r" (read-only) is the view's, not checked
             contiguous = isinstance(a, np.ndarray) and (
                 a.flags.c_contiguous if order == "C" else a.flags.f_contiguous
             )
@@ -133,39 +160,66 @@ class ArrayTable:
         return f"ArrayTable({self.name!r}, {self.entries})"
 
 
-@intrinsic
-def _float64_ptr(typingctx, address):  # pragma: no cover - compiled
-    """The int64 ``address`` as a float64 pointer (for numba.carray / farray)."""
-    if not isinstance(address, types.Integer):
-        raise TypingError("_float64_ptr: the address must be an integer")
-    ptr = types.CPointer(types.float64)
-    sig = ptr(address)
+def _table_view(layout: str, ndim: int, readonly: bool):
+    """The compiled accessor ``(tab, i) -> view`` of entries of one kind: it reads row ``i``
+    of the bound table's addresses (address, extents) and makes the array view there.
 
-    def codegen(context, builder, sig, args):
-        return builder.inttoptr(args[0], context.get_value_type(ptr))
+    An intrinsic, not an ``njit`` function: it is generated into each kernel that uses it, so
+    the accessors add nothing to the kernels compiled on a first run. Why not
+    ``numba.carray``: its views are always writable, and a kernel also called from Python with
+    a read-only array (Pinocchio's M, a spline table, a filter's matrices) would then be
+    compiled twice, once per type."""
+    view_type = types.Array(types.float64, ndim, layout, readonly=readonly)
 
-    return sig, codegen
+    @intrinsic
+    def view(typingctx, tab, i):  # pragma: no cover - compiled
+        if not (
+            isinstance(tab, types.Array) and tab.dtype == types.int64 and tab.ndim == 2
+            and tab.layout == "C" and isinstance(i, types.Integer)
+        ):  # fmt: skip
+            raise TypingError("table view: (the int64 addresses of a BoundTable, int) expected")
+        sig = view_type(tab, i)
+
+        def codegen(context, builder, sig, args):
+            tab_v, i_v = args
+            row = make_array(sig.args[0])(context, builder, tab_v).data
+            start = builder.mul(context.cast(builder, i_v, sig.args[1], types.intp),
+                                context.get_constant(types.intp, _COLUMNS))  # fmt: skip
+
+            def cell(k):
+                at = builder.add(start, context.get_constant(types.intp, k))
+                return builder.load(cgutils.gep_inbounds(builder, row, at))
+
+            dims = [cell(1 + k) for k in range(ndim)]
+            item = context.get_constant(types.intp, 8)
+            strides, off = [], item
+            for d in dims if layout == "F" else reversed(dims):
+                strides.append(off)
+                off = builder.mul(off, d)
+            if layout == "C":
+                strides.reverse()
+            data = builder.inttoptr(cell(0), context.get_data_type(types.float64).as_pointer())
+            ary = make_array(view_type)(context, builder)
+            populate_array(ary, data=data, shape=dims, strides=strides, itemsize=item,
+                           meminfo=None)  # fmt: skip
+            return impl_ret_untracked(context, builder, view_type, ary._getvalue())
+
+        return sig, codegen
+
+    return view
 
 
-@njit(cache=True, nogil=True)
-def table_c1(tab, i):  # pragma: no cover - compiled
-    """Entry ``i`` of a bound table's ``addresses``: a 1-D C array view."""
-    return carray(_float64_ptr(tab[i, 0]), (tab[i, 1],))
-
-
-@njit(cache=True, nogil=True)
-def table_c2(tab, i):  # pragma: no cover - compiled
-    """Entry ``i``: a 2-D C-order array view."""
-    return carray(_float64_ptr(tab[i, 0]), (tab[i, 1], tab[i, 2]))
-
-
-@njit(cache=True, nogil=True)
-def table_c3(tab, i):  # pragma: no cover - compiled
-    """Entry ``i``: a 3-D C-order array view."""
-    return carray(_float64_ptr(tab[i, 0]), (tab[i, 1], tab[i, 2], tab[i, 3]))
-
-
-@njit(cache=True, nogil=True)
-def table_f2(tab, i):  # pragma: no cover - compiled
-    """Entry ``i``: a 2-D Fortran-order array view."""
-    return farray(_float64_ptr(tab[i, 0]), (tab[i, 1], tab[i, 2]))
+#: Entry ``i`` (kind ``"C1"``) of a bound table's ``addresses``: a 1-D array view.
+table_c1 = _table_view("C", 1, False)
+#: Entry ``i`` (kind ``"C1r"``): a read-only 1-D array view.
+table_c1r = _table_view("C", 1, True)
+#: Entry ``i`` (kind ``"C2"``): a 2-D C-order array view.
+table_c2 = _table_view("C", 2, False)
+#: Entry ``i`` (kind ``"C2r"``): a read-only 2-D C-order array view.
+table_c2r = _table_view("C", 2, True)
+#: Entry ``i`` (kind ``"C3"``): a 3-D C-order array view.
+table_c3 = _table_view("C", 3, False)
+#: Entry ``i`` (kind ``"F2"``): a 2-D Fortran-order array view.
+table_f2 = _table_view("F", 2, False)
+#: Entry ``i`` (kind ``"F2r"``): a read-only 2-D Fortran-order array view.
+table_f2r = _table_view("F", 2, True)

@@ -18,7 +18,16 @@ from __future__ import annotations
 
 from numba import njit
 
-from ropewind.array_table import ArrayTable, table_c1, table_c2, table_c3, table_f2
+from ropewind.array_table import (
+    ArrayTable,
+    table_c1,
+    table_c1r,
+    table_c2,
+    table_c2r,
+    table_c3,
+    table_f2,
+    table_f2r,
+)
 from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law_kernel
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.layout import Dim, Layout, field_offset, field_view
@@ -50,8 +59,8 @@ PF_BUFFER = Layout(
 #: (``kernel_table``), the spool law (``SpoolOrientation.kernel_state``), the null-space
 #: reference table of ``tfl_law_kernel`` and the controller buffer (:data:`PF_BUFFER`).
 PF_ARRAYS = ArrayTable(
-    "path follower arrays", M="F2", nle="C1", Jw="F2", R_j="F2", p_j="C1", v_j="C1", a_j="C1",
-    frame_const="C1", J="C2", dJdq="C1", T="C2", spline_table="C2", projection_work="C1",
+    "path follower arrays", M="F2r", nle="C1r", Jw="F2", R_j="F2", p_j="C1", v_j="C1", a_j="C1",
+    frame_const="C1", J="C2", dJdq="C1", T="C2", spline_table="C2r", projection_work="C1",
     pt_table="C2", fs_state="C1", spool_pt_table="C2", spool_state="C1",
     rope_plane_state="C1", rope_plane_arena="C1", q_ref_table="C3", buf="C1",
 )  # fmt: skip
@@ -96,12 +105,12 @@ def pf_step(
     Returns False, with the law not evaluated, if σ(ϑ*) lies on the base z axis (the spool
     axis is undefined there, Eq. 4.13; the caller raises the spool's error).
     """
-    M = table_f2(tab, _A.M)
-    nle = table_c1(tab, _A.nle)
+    M = table_f2r(tab, _A.M)  # read-only: Pinocchio's, as ws.M is
+    nle = table_c1r(tab, _A.nle)
     J = table_c2(tab, _A.J)
     dJdq = table_c1(tab, _A.dJdq)
     T = table_c2(tab, _A.T)
-    spline_table = table_c2(tab, _A.spline_table)
+    spline_table = table_c2r(tab, _A.spline_table)
     projection_work = table_c1(tab, _A.projection_work)
     pt_table = table_c2(tab, _A.pt_table)
     fs_state = table_c1(tab, _A.fs_state)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ropewind.array_table import ArrayTable, table_c1, table_c2
+from ropewind.array_table import ArrayTable, table_c1, table_c1r, table_c2, table_c2r
 from ropewind.control._pf_step import pf_step
 from ropewind.control.path_following import PathFollowingController
 from ropewind.control.setpoint_filter import SetpointFilter, step_kernel
@@ -25,7 +25,7 @@ __all__ = ["CYCLE_ARRAYS", "ON_AXIS", "PathFollowingCycle", "pf_cycle_kernel"]
 #: The arrays of the cycle besides the path follower's (``PF_ARRAYS``): the η₁ᵈ filter's
 #: (``SetpointFilter.kernel_args``), the supervisor's joint limits and the path follower's τ.
 CYCLE_ARRAYS = ArrayTable(
-    "path-following cycle arrays", A_d="C2", b_d="C1", du_max="C1", r="C1", x="C2", u="C1",
+    "path-following cycle arrays", A_d="C2r", b_d="C1r", du_max="C1", r="C1", x="C2", u="C1",
     joint_limits="C2", tau="C1",
 )  # fmt: skip
 _A = CYCLE_ARRAYS.index
@@ -110,8 +110,8 @@ def pf_cycle_kernel(
     the clip and the joint checks of τ: ``clipped + 2·state`` (state: the joint code of
     ``clip_and_joint_state``), or :data:`ON_AXIS` (nothing after the path follower's failed
     step). ``ctab``: :data:`CYCLE_ARRAYS` bound; ``ptab``, ``m``: ``pf_step``'s."""
-    A_d = table_c2(ctab, _A.A_d)
-    b_d = table_c1(ctab, _A.b_d)
+    A_d = table_c2r(ctab, _A.A_d)  # read-only, as the filter's own
+    b_d = table_c1r(ctab, _A.b_d)
     du_max = table_c1(ctab, _A.du_max)
     r = table_c1(ctab, _A.r)
     x = table_c2(ctab, _A.x)
