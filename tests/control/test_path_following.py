@@ -13,16 +13,12 @@ TOL_LINEARISATION = 1e-8  # ŷ̈ = v through the forward dynamics, relative to |
 TOL_DRIFT_FD = 1e-5  # relative agreement of Ĵ̇q̇ with a central difference (h = 1e-5 s)
 
 
-_setup = spline_path_controller
-_state_near_path = state_near_path
-
-
 @pytest.mark.parametrize("frame", ["pt", "fs"])
 @pytest.mark.parametrize("spool_rotation", ["free", "damped"])
 def test_linearisation_is_exact_with_nullspace(frame, spool_rotation, rng):
-    robot, curve, ctrl, q_ref = _setup(frame, spool_rotation)
+    robot, curve, ctrl, q_ref = spline_path_controller(frame, spool_rotation)
     assert ctrl.task_jacobian.shape == ((5, 7) if spool_rotation == "free" else (6, 7))
-    q, dq = _state_near_path(robot, curve, q_ref, rng)
+    q, dq = state_near_path(robot, curve, q_ref, rng)
     ctrl.reset(q, dq)
     tau_ext = 0.3 * rng.normal(size=7)
     tau = ctrl.step(q, dq, tau_ext, 0.2, 0.05, 0.01).copy()
@@ -36,8 +32,8 @@ def test_linearisation_is_exact_with_nullspace(frame, spool_rotation, rng):
 @pytest.mark.parametrize("spool_rotation", ["free", "damped"])
 def test_drift_term_matches_finite_difference(spool_rotation, rng):
     """Ĵ̇q̇ against d/dt (Ĵ q̇) − Ĵ q̈ along a smooth joint trajectory q(t)."""
-    robot, curve, ctrl, q_ref = _setup("pt", spool_rotation)
-    q0, _ = _state_near_path(robot, curve, q_ref, rng)
+    robot, curve, ctrl, q_ref = spline_path_controller("pt", spool_rotation)
+    q0, _ = state_near_path(robot, curve, q_ref, rng)
     a = 0.05 * rng.normal(size=7)
     w = 2.0 + rng.random(7)
 
@@ -62,15 +58,15 @@ def test_drift_term_matches_finite_difference(spool_rotation, rng):
 
 def test_free_spool_rotation_leaves_joint7_in_the_null_space(rng):
     """Joint 7 turns about the spool axis, on which the TCP lies: its column of Ĵ is zero."""
-    robot, curve, ctrl, q_ref = _setup("pt", "free")
-    q, dq = _state_near_path(robot, curve, q_ref, rng)
+    robot, curve, ctrl, q_ref = spline_path_controller("pt", "free")
+    q, dq = state_near_path(robot, curve, q_ref, rng)
     ctrl.reset(q, dq)
     ctrl.step(q, dq, np.zeros(7), 0.0, 0.0, 0.0)
     np.testing.assert_allclose(ctrl.task_jacobian[:, 6], 0.0, atol=1e-12)
 
 
 def test_invalid_arguments():
-    robot, curve, ctrl, q_ref = _setup()
+    robot, curve, ctrl, q_ref = spline_path_controller()
     with pytest.raises(ValueError, match="spool_rotation"):
         PathFollowingController(
             robot, curve, ctrl.spool, PathFollowingGains(), q_ref, spool_rotation="stiff"
@@ -114,8 +110,8 @@ def test_orientation_feedforward_removes_the_lag(rng):
 
 
 def test_feedforward_angular_velocity_is_finite_difference_of_B_d(rng):
-    robot, curve, ctrl, q_ref = _setup("pt", "free")
-    q, dq = _state_near_path(robot, curve, q_ref, rng)
+    robot, curve, ctrl, q_ref = spline_path_controller("pt", "free")
+    q, dq = state_near_path(robot, curve, q_ref, rng)
     ctrl.reset(q, dq)
     ctrl.step(q, dq, np.zeros(7), 0.0, 0.0, 0.0)
     B0 = ctrl.spool_axis_desired.copy()
@@ -212,8 +208,8 @@ def test_fused_step_matches_the_separate_pieces(frame, spool_rotation, curve_kin
     QuarticSpline: its projection is driven from Python before the fused call."""
     from ropewind.path import Helix
 
-    robot, curve, ctrl, q_ref = _setup(frame, spool_rotation)
-    q0, _ = _state_near_path(robot, curve, q_ref, rng)
+    robot, curve, ctrl, q_ref = spline_path_controller(frame, spool_rotation)
+    q0, _ = state_near_path(robot, curve, q_ref, rng)
     if curve_kind == "helix":
         # a helix through the set-up's TCP region (TCP of q0 about 4 mm off the path)
         p = robot.fk(q0)[:3, 3]
@@ -253,13 +249,13 @@ def _assert_matches_pieces(ctrl, ref_reset, ref_step, q0, rng, steps):
 def test_fused_step_with_the_rope_plane_matches_the_pieces(frame, rng):
     """The rope-plane law in the fused step (rope model, prior, projection, Ḃ_d for ω_d) gives
     the numbers of SpoolOrientation.step_at with the spool on the path, one by one."""
-    robot, curve, _, q_ref = _setup(frame)
+    robot, curve, _, q_ref = spline_path_controller(frame)
     rp_ctrl = _rope_plane()
     spool = SpoolOrientation(curve, frame=frame, inclination_deg=10.0, rope_plane=rp_ctrl)
     ctrl = PathFollowingController(robot, curve, spool, PathFollowingGains(), q_ref=q_ref)
     rp_ref = _rope_plane()
     ref_reset, ref_step = _reference_controller(curve, frame, "free", q_ref, rope_plane=rp_ref)
-    q0, _ = _state_near_path(robot, curve, q_ref, rng)
+    q0, _ = state_near_path(robot, curve, q_ref, rng)
     _assert_matches_pieces(ctrl, ref_reset, ref_step, q0, rng, 300)
     assert rp_ctrl.tracker.n_wraps == 1  # the rope model really wraps the rod
     assert np.linalg.norm(ctrl.omega_d) > 0.0

@@ -56,11 +56,13 @@ class PathFollowingCycle:
         A_d, b_d, du_max, r, x, u = eta_filter.kernel_args
         self._y = x.reshape(-1)  # y, ẏ, ÿ of the one channel (a view)
         pa = pf.step_kernel_args
-        self._arrays = CYCLE_ARRAYS.bind(
-            A_d=A_d, b_d=b_d, du_max=du_max, r=r, x=x, u=u,
-            joint_limits=supervisor.joint_limits, tau=pf.tau,
-        )  # fmt: skip
-        self._args = None if pa is None else (self._arrays.addresses, *pa)
+        self._args = None  # no compiled cycle: the path follower's projection runs in Python
+        if pa is not None:
+            self._arrays = CYCLE_ARRAYS.bind(
+                A_d=A_d, b_d=b_d, du_max=du_max, r=r, x=x, u=u,
+                joint_limits=supervisor.joint_limits, tau=pf.tau,
+            )  # fmt: skip
+            self._args = (self._arrays.addresses, *pa)
 
     def step(
         self,
@@ -84,18 +86,20 @@ class PathFollowingCycle:
         """
         pf = self.pf
         args = self._args
-        if args is None:  # the same steps from Python
+        if args is None:  # the same steps from Python, and the supervisor's own check
             f = self.eta_filter
             for _ in range(steps):
                 self.eta1_d, self.eta2_d, self.eta1_dd = f.step_scalar(target)
             pf.step(q, dq, tau_ext, self.eta1_d, self.eta2_d, self.eta1_dd)
-            clipped, state = clip_and_joint_state(q, dq, pf.tau, self.supervisor.joint_limits)
-        else:
-            pf.ws.update_dynamics(q, dq)
-            r = pf_cycle_kernel(*args, q, dq, tau_ext, pf.theta_star, target, steps)
-            pf.finish_step(r != ON_AXIS)
-            self.eta1_d, self.eta2_d, self.eta1_dd = self._y.tolist()
-            clipped, state = bool(r & 1), r >> 1
+            return self.supervisor.check(
+                q, dq, pf.tau, True, pf.distance, pf.feasible, tension_ratio, motor_saturated,
+                clip=True,
+            )  # fmt: skip
+        pf.ws.update_dynamics(q, dq)
+        r = pf_cycle_kernel(*args, q, dq, tau_ext, pf.theta_star, target, steps)
+        pf.finish_step(r != ON_AXIS)
+        self.eta1_d, self.eta2_d, self.eta1_dd = self._y.tolist()
+        clipped, state = bool(r & 1), r >> 1
         return self.supervisor.judge(
             clipped, state, q, dq, True, pf.distance, pf.feasible, tension_ratio,
             motor_saturated,
