@@ -13,6 +13,14 @@ Run: python benchmarks/bench_controller.py [--runs N]
    median over the path-following phase) against the reference (issue 18: <= 4x), and each
    simulation's real-time factor against the plain loop's (issue 18: >= 3x).
 
+4. The floor of one period: the compiled arithmetic of a traversal period (the cycle's kernel
+   and the rigid plant's period: RK4 of the ABA, TCP kinematics, rope) called in one compiled
+   loop at a fixed state, without Python between, plus one ``computeAllTerms`` (the
+   reference); N times, each beside 10 s of the plain loop. No loop built from these pieces can
+   be faster (at a fixed state the projection converges at once: a moving one costs a little
+   more), so its ratio to the plain loop bounds what removing the Python between them could
+   reach (issue 18's >= 3x).
+
 The plain loop is what one writes without ropewind to simulate the same arm for the same time:
 per 1 ms period a joint PD law with gravity compensation (``pin.computeGeneralizedGravity``),
 one classical RK4 step of ``pin.aba`` (the rigid plant's integrator and step), and q, q̇, τ
@@ -31,9 +39,13 @@ import time
 import numpy as np
 import pinocchio as pin
 from machine_reference import compute_all_terms_us
+from numba import njit
 
 from ropewind.control.path_following import PathFollowingController, PathFollowingGains
+from ropewind.control.pf_cycle import pf_cycle_kernel
+from ropewind.sim.cell import SimulatedRobot, _rigid_period
 from ropewind.sim.closed_loop import simulate
+from ropewind.sim.lifecycle import WindingRun
 from ropewind.sim.scenario import default_scenario
 from ropewind.sim.setup import build_setup
 from ropewind.sim.states import Phase
@@ -95,6 +107,58 @@ def bench_simulation(frame: str) -> tuple[float, float, float]:
     return float(s["realtime_factor"]), cycle, float(s["duration_s"])
 
 
+@njit(cache=False)
+def _floor_loop(n, cycle_args, q, dq, tau_ext, theta, target, tau, extra, h, substeps, t, lag,
+                gain, cell_tab, q0, dq0, q_plant, dq_plant):  # fmt: skip
+    """n periods of the compiled arithmetic alone, the plant put back to (q0, dq0) each time."""
+    ctab, ptab, m = cycle_args
+    for _ in range(n):
+        pf_cycle_kernel(ctab, ptab, m, q, dq, tau_ext, theta, target, 1)
+        for j in range(q0.shape[0]):
+            q_plant[j] = q0[j]
+            dq_plant[j] = dq0[j]
+        _rigid_period(tau, extra, h, substeps, t, 10.0, -0.1, lag, gain, cell_tab)
+
+
+def floor_call(frame: str) -> tuple:
+    """The arguments of :func:`_floor_loop` at the state 20 s into the default run (the
+    kernels' own arguments, taken from the task and the cell: this reads their internals)."""
+    setup = build_setup(default_scenario().with_frame(frame))
+    wr = WindingRun(setup)
+    task, cell = wr.task, SimulatedRobot(setup)
+    wr.warm_up()
+    state = cell.reset()
+    task.start(state)
+    for _ in range(20000):  # 20 s: the traversal
+        tau = task.step(state)
+        cell.send(tau, task.motor_cmd)
+    wr.writer.close()
+    wr.log_path.unlink()
+    args = task._cycle._args
+    if args is None:
+        raise RuntimeError("the cycle is not compiled for this curve")
+    lag, gain, cell_tab = cell._sense_args
+    q, dq, te = state.q.copy(), state.dq.copy(), state.tau_ext.copy()
+    q0, dq0 = cell.plant.q.copy(), cell.plant.dq.copy()
+    call = (args, q, dq, te, task.pf.theta_star, task.length, tau.copy(), np.zeros(q.size),
+            cell._h, cell._substeps, state.t, lag, gain, cell_tab, q0, dq0, cell.plant.q,
+            cell.plant.dq)  # fmt: skip
+    _floor_loop(10, *call)
+    return (call, task, cell)  # the task and cell own the arrays of the call
+
+
+def period_floor_us(prepared: tuple, n: int = 20000) -> float:
+    """The floor of one period [µs] (item 4 above): the median of 5 blocks of n/5 periods of
+    the compiled arithmetic (``prepared``: :func:`floor_call`'s)."""
+    call = prepared[0]
+    ts = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        _floor_loop(n // 5, *call)
+        ts.append((time.perf_counter() - t0) / (n // 5))
+    return float(np.median(ts)) * 1e6
+
+
 def plain_loop(duration_s: float) -> float:
     """The plain Pinocchio loop of the module's docstring over ``duration_s``: its real-time
     factor."""
@@ -153,6 +217,21 @@ if __name__ == "__main__":
             f"plain Pinocchio RK4/ABA + PD loop: real-time factor {rtf['plain'][-1]:.1f}; "
             f"reference {refs[-1]:.2f} µs"
         )
+    # The floor, alternated with 10 s of the plain loop: the ratio of each pair.
+    floor_ratio: dict[str, list[float]] = {"fs": [], "pt": []}
+    prepared = {fr: floor_call(fr) for fr in ("fs", "pt")}
+    for _ in range(args.runs):
+        for fr in ("fs", "pt"):
+            ref = compute_all_terms_us()
+            refs.append(ref)
+            fl = period_floor_us(prepared[fr]) + ref
+            pl = plain_loop(10.0)
+            floor_ratio[fr].append(1e3 / fl / pl)
+            print(
+                f"floor of one period ({fr}): compiled arithmetic {fl - ref:.2f} µs + "
+                f"computeAllTerms {ref:.2f} µs = {fl:.2f} µs (real-time factor {1e3 / fl:.0f}); "
+                f"plain loop beside it: real-time factor {pl:.1f}; ratio {1e3 / fl / pl:.2f}x"
+            )
     print(f"\nreference, {len(refs)} times: {min(refs):.2f}-{max(refs):.2f} µs")
     plain = float(np.median(rtf["plain"]))
     for fr in ("fs", "pt"):
@@ -162,5 +241,7 @@ if __name__ == "__main__":
             f"{fr}: step alone {a:.1f}x computeAllTerms; cycle in the loop {c:.1f}x "
             f"({min(cycle[fr]):.1f}-{max(cycle[fr]):.1f}; goal <= 4x); real-time factor {r:.1f} "
             f"({min(rtf[fr]):.1f}-{max(rtf[fr]):.1f}), the plain loop's {plain:.1f}: "
-            f"{np.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f}; goal >= 3x)"
+            f"{np.median(ratios):.2f}x ({min(ratios):.2f}-{max(ratios):.2f}; goal >= 3x); "
+            f"the floor: {np.median(floor_ratio[fr]):.2f}x the plain loop "
+            f"({min(floor_ratio[fr]):.2f}-{max(floor_ratio[fr]):.2f})"
         )

@@ -3,18 +3,24 @@
 import numpy as np
 
 from ropewind.sim.cell import SimulatedRobot
+from ropewind.sim.lifecycle import log_cell
 from ropewind.sim.scenario import default_scenario
 from ropewind.sim.setup import build_setup
 from ropewind.sim.task import SIGNALS, WindingTask, signal_offsets
 
 
-def test_fill_row_holds_the_signals_of_the_step():
+def _started(t_end_s: float):
+    """A task and a cell of the default scenario, started: (cell, task, offsets, width, state)."""
     setup = build_setup(default_scenario())
-    cell, task = SimulatedRobot(setup), WindingTask(setup, t_end_s=5.3)
-    offs = signal_offsets(dict(SIGNALS, wrap_deg=3))
-    width = offs["wrap_deg"].stop
+    cell, task = SimulatedRobot(setup), WindingTask(setup, t_end_s=t_end_s)
+    offs = signal_offsets(dict(SIGNALS, wrap_deg=len(setup.scenario.rods)))
     state = cell.reset()
     task.start(state)
+    return cell, task, offs, offs["wrap_deg"].stop, state
+
+
+def test_fill_row_holds_the_signals_of_the_step():
+    cell, task, offs, width, state = _started(5.3)
     checked = 0
     while not task.finished:
         tau = task.step(state)
@@ -55,3 +61,23 @@ def test_prewarm_of_the_switch_on_leaves_the_run_unchanged(monkeypatch):
         if name != "step_us":  # the wall-clock time of the steps
             np.testing.assert_array_equal(warm[name], cold[name], err_msg=name)
     assert np.isfinite(warm["xi"][-1]).all()  # the path follower ran
+
+
+def test_fill_row_with_the_cells_truth_writes_the_row_of_fill_row_and_log_cell():
+    # The simulation passes the cell's truth block, copied in the same compiled call: the row
+    # must be the one the task's signals and the robot side's own columns make.
+    cell, task, offs, width, state = _started(2.5)
+    fused = 0
+    while not task.finished:
+        tau = task.step(state)
+        apart, joint = np.full(width, -7.0), np.full(width, -7.0)
+        assert task.fill_row(apart, offs, state) is False
+        log_cell(apart, offs, cell, task.pf_started)
+        if task.fill_row(joint, offs, state, cell.truth):
+            fused += 1
+        else:  # before the path follower: the robot side is the caller's
+            log_cell(joint, offs, cell, task.pf_started)
+        np.testing.assert_array_equal(joint, apart)
+        assert not np.any(joint == -7.0)  # every column written
+        cell.send(tau, task.motor_cmd)
+    assert fused > 400  # the path follower is on from 2 s

@@ -115,8 +115,10 @@ class WindingRun:
         side ``cell`` knows (:func:`log_cell`); the caller may add its own columns, then
         ``writer.commit()``."""
         row = self.writer.row
-        self.task.fill_row(row, self.offsets, state)
-        log_cell(row, self.offsets, cell, self.task.pf_started)
+        task = self.task
+        # a simulated cell's robot side is one block: copied with the task's signals
+        if not task.fill_row(row, self.offsets, state, getattr(cell, "truth", None)):
+            log_cell(row, self.offsets, cell, task.pf_started)
         return row
 
     def finish(

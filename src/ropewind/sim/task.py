@@ -314,10 +314,18 @@ class WindingTask:
         else:
             pf.step(q, dq, tau_ext, float(pf.eta[0]), 0.0, 0.0)
 
-    def fill_row(self, row: np.ndarray, offs: dict[str, slice], state: RobotState) -> None:
+    def fill_row(
+        self,
+        row: np.ndarray,
+        offs: dict[str, slice],
+        state: RobotState,
+        truth: np.ndarray | None = None,
+    ) -> bool:
         """Write the controller's signals of the last step into a log row. The robot side
-        (``q, dq, tau_ext, y_t, rope_force``, and ``B`` before the path follower is on) is
-        written by the caller."""
+        (``q, dq, tau_ext, y_t, rope_force, wrap_deg``, and ``B`` before the path follower is
+        on) is written by the caller, unless the robot side's values come as one ``truth``
+        block in the log's order (``SimulatedRobot.truth``) and the path follower is on: then
+        it is copied in the same compiled call, and the return value is True."""
         pf = self.pf
         if self.pf_started:
             if offs is not self._row_offs:
@@ -326,10 +334,11 @@ class WindingTask:
             # step): the controller's signals are gathered from its buffer by index.
             _fill_pf_row(
                 row, pf.buffer, self._row_cols, self._row_src, self.tau, state.tau_ext,
-                self._row_fixed, state.t, float(self.phase), self.eta1_d, self.eta2_d, self.eta1_dd,
-                state.tau_m, self.motor_cmd, self.step_us,
+                self._row_fixed, _NO_TRUTH if truth is None else truth, state.t,
+                float(self.phase), self.eta1_d, self.eta2_d, self.eta1_dd, state.tau_m,
+                self.motor_cmd, self.step_us,
             )  # fmt: skip
-            return
+            return truth is not None
         # Before the path follower is on (the first seconds): its signals are NaN.
         row[:_N_SCALARS] = self._nan_scalars
         row[0] = state.t
@@ -342,6 +351,7 @@ class WindingTask:
         row[offs["e_r"]] = np.nan
         row[offs["tau"]] = self.tau
         row[offs["tau_ext_hat"]] = state.tau_ext
+        return False
 
     def bind_row(self, offs: dict[str, slice]) -> None:
         """The gather indices of :meth:`fill_row` for the row layout ``offs``: log columns and
@@ -362,7 +372,7 @@ class WindingTask:
         self._row_src = np.array(src, dtype=np.int64)
         self._row_fixed = np.array(
             [offs[k].start for k in ("t", "phase", "eta1_d", "eta2_d", "eta1_dd", "tau_m",
-                                     "tau_m_d", "step_us", "tau", "tau_ext_hat")],
+                                     "tau_m_d", "step_us", "tau", "tau_ext_hat", "q")],
             dtype=np.int64,
         )  # fmt: skip
         self._row_offs = offs
@@ -404,12 +414,17 @@ def _index_in(buf: np.ndarray, view: np.ndarray) -> np.ndarray:
     return np.arange(off, off + view.size)
 
 
+_NO_TRUTH = np.zeros(0)  # fill_row's truth block when the robot side writes its own columns
+
+
 @njit(cache=True, nogil=True)
 def _fill_pf_row(
-    row, buf, cols, src, tau, tau_hat, fixed, t, phase, e1d, e2d, e1dd, tau_m, tau_m_d, step_us
-):  # pragma: no cover - compiled
+    row, buf, cols, src, tau, tau_hat, fixed, truth, t, phase, e1d, e2d, e1dd, tau_m, tau_m_d,
+    step_us,
+):  # pragma: no cover - compiled  # fmt: skip
     """row[cols] = buf[src]; the scalars and τ, τ̂_ext at the columns ``fixed`` (order of
-    WindingTask.bind_row)."""
+    WindingTask.bind_row); the robot side's ``truth`` block (may be empty) from column
+    ``fixed[10]`` (``q``, the first of the robot side's signals) on."""
     for i in range(cols.shape[0]):
         row[cols[i]] = buf[src[i]]
     row[fixed[0]] = t
@@ -423,3 +438,5 @@ def _fill_pf_row(
     for j in range(tau.shape[0]):
         row[fixed[8] + j] = tau[j]
         row[fixed[9] + j] = tau_hat[j]
+    for i in range(truth.shape[0]):
+        row[fixed[10] + i] = truth[i]
