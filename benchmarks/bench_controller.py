@@ -7,7 +7,9 @@ Run: python benchmarks/bench_controller.py [--runs N]
    measured before and after.
 2. ``PathFollowingController.step`` alone along the default scenario's path (FS and PT; with the
    rope-plane spool law, the default, and with the thesis' law, ``rope_plane = false``), and the
-   ``computeAllTerms`` pass inside it (``RobotWorkspace.update_dynamics``).
+   dynamics pass inside it (``RobotWorkspace.update_dynamics``, here called from Python: the
+   compiled chain's ``dynamics_terms``, or Pinocchio's ``computeAllTerms`` for a model that is
+   not a serial chain).
 3. N full default simulations per frame, alternated with N runs of a plain loop (below): the
    controller's cycle inside the closed loop (``WindingTask.step``, the logged ``step_us``,
    median over the path-following phase) against the reference (issue 18: <= 4x), and each
@@ -15,8 +17,9 @@ Run: python benchmarks/bench_controller.py [--runs N]
 
 4. The floor of one period: the compiled arithmetic of a traversal period (the cycle's kernel
    and the rigid plant's period: RK4 of the ABA, TCP kinematics, rope) called in one compiled
-   loop at a fixed state, without Python between, plus one ``computeAllTerms`` (the
-   reference); N times, each beside 10 s of the plain loop. No loop built from these pieces can
+   loop at a fixed state, without Python between (the controller's dynamics included: they
+   run inside the cycle's kernel; with Pinocchio's dynamics one ``computeAllTerms`` is added);
+   N times, each beside 10 s of the plain loop. No loop built from these pieces can
    be faster (at a fixed state the projection converges at once: a moving one costs a little
    more), so its ratio to the plain loop bounds what removing the Python between them could
    reach (issue 18's >= 3x).
@@ -85,7 +88,7 @@ def bench_step(frame: str, rope_plane: bool = True, n: int = 5000) -> float:
         t0 = time.perf_counter()
         ws.update_dynamics(qs[k], dqs[k])
         tw.append(time.perf_counter() - t0)
-    print(f"  of which computeAllTerms (update_dynamics): {_stats(tw[100:])}")
+    print(f"  the dynamics pass from Python (update_dynamics, {ws.dynamics}): {_stats(tw[100:])}")
     return float(np.median(ts[100:]) * 1e6)
 
 
@@ -145,6 +148,12 @@ def floor_call(frame: str) -> tuple:
             cell.plant.dq)  # fmt: skip
     _floor_loop(10, *call)
     return (call, task, cell)  # the task and cell own the arrays of the call
+
+
+def floor_outside_us(prepared: tuple, ref_us: float) -> float:
+    """What a period spends outside the compiled arithmetic [µs]: one ``computeAllTerms``
+    (``ref_us``) when the controller's dynamics are Pinocchio's, else nothing."""
+    return 0.0 if prepared[1].pf.ws.dynamics == "compiled" else ref_us
 
 
 def period_floor_us(prepared: tuple, n: int = 20000) -> float:
@@ -224,13 +233,16 @@ if __name__ == "__main__":
         for fr in ("fs", "pt"):
             ref = compute_all_terms_us()
             refs.append(ref)
-            fl = period_floor_us(prepared[fr]) + ref
+            arith = period_floor_us(prepared[fr])
+            outside = floor_outside_us(prepared[fr], ref)
+            fl = arith + outside
             pl = plain_loop(10.0)
             floor_ratio[fr].append(1e3 / fl / pl)
             print(
-                f"floor of one period ({fr}): compiled arithmetic {fl - ref:.2f} µs + "
-                f"computeAllTerms {ref:.2f} µs = {fl:.2f} µs (real-time factor {1e3 / fl:.0f}); "
-                f"plain loop beside it: real-time factor {pl:.1f}; ratio {1e3 / fl / pl:.2f}x"
+                f"floor of one period ({fr}): compiled arithmetic {arith:.2f} µs + "
+                f"computeAllTerms {outside:.2f} µs = {fl:.2f} µs (real-time factor "
+                f"{1e3 / fl:.0f}); plain loop beside it: real-time factor {pl:.1f}; ratio "
+                f"{1e3 / fl / pl:.2f}x; reference {ref:.2f} µs"
             )
     print(f"\nreference, {len(refs)} times: {min(refs):.2f}-{max(refs):.2f} µs")
     plain = float(np.median(rtf["plain"]))

@@ -1,16 +1,18 @@
-"""The compiled serial chain (ropewind.robot.chain) against Pinocchio: ABA, CRBA and TCP
-kinematics; the Cholesky factorisation and solve against numpy."""
+"""The compiled serial chain (ropewind.robot.chain) against Pinocchio: ABA, CRBA, the
+controller's dynamics terms and TCP kinematics; the Cholesky factorisation and solve against
+numpy."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from ropewind.robot import Payload, lwr4
+from ropewind.robot import Payload, iiwa7, iiwa14, lwr4
 from ropewind.robot.chain import (
     aba,
     cho_inverse,
     cholesky,
     crba,
+    dynamics_terms,
     serial_chain,
     tcp_kinematics,
     tcp_placement,
@@ -19,6 +21,7 @@ from ropewind.robot.chain import (
 TOL_ABA_REL = 1e-12  # the compiled ABA against Pinocchio's (both exact; rounding only)
 TOL_CRBA_REL = 1e-13  # the compiled CRBA against Pinocchio's (both exact; rounding only)
 TOL_SOLVE_REL = 1e-12  # M⁻¹ b by the compiled Cholesky against numpy's solve (cond(M) ~ 1e4)
+TOL_TERMS_REL = 1e-13  # dynamics_terms against computeAllTerms (both exact; rounding only)
 TOL_KIN = 1e-13  # pose [m, -] and Jacobian [m, -] against Pinocchio (rounding only)
 
 
@@ -31,6 +34,8 @@ def _models():
         "flange base": lwr4(base="flange", tool_offset=0.05),
         "armature": lwr4(armature=np.array([0.4, 0.4, 0.2, 0.2, 0.1, 0.05, 0.05])),
         "payload": lwr4(tool_offset=0.08, payload=heavy),
+        "iiwa7": iiwa7(),
+        "iiwa14 payload": iiwa14(tool_offset=0.1, payload=heavy),
     }
 
 
@@ -86,6 +91,34 @@ def test_cholesky_refuses_an_indefinite_matrix():
     assert cholesky(np.diag([1.0, 2.0, 3.0]), L)
     assert not cholesky(np.diag([1.0, -2.0, 3.0]), L)
     assert not cholesky(np.array([[1.0, 2.0], [2.0, 1.0]]), np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize("name", list(_models()))
+def test_dynamics_terms_match_compute_all_terms(rng, name):
+    """What the controller reads of computeAllTerms, from the compiled chain: M (both
+    triangles, armature), nle, the WORLD joint Jacobians, the last joint's placement, spatial
+    velocity and q̈ = 0 acceleration, to rounding (relative to each term's scale)."""
+    robot = _models()[name]
+    m = robot.pin_model
+    d = m.createData()
+    E, p, inertia, arm, a0 = serial_chain(m)
+    n = m.nv
+    M, Jw, R_j = (np.zeros(s, order="F") for s in ((n, n), (6, n), (3, 3)))
+    nle, p_j, v_j, a_j = np.zeros(n), np.zeros(3), np.zeros(6), np.zeros(6)
+    work, scr = np.full((4, n, 6, 6), np.nan), np.full((3, 6, 6), np.nan)  # no reads before writes
+    for _ in range(100):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        dq = 2.0 * rng.normal(size=n)
+        dynamics_terms(q, dq, E, p, inertia, arm, a0, M, nle, Jw, R_j, p_j, v_j, a_j, work, scr)
+        pin.computeAllTerms(m, d, q, dq)
+        j = m.njoints - 1
+        for got, ref in (
+            (M, d.M), (nle, d.nle), (Jw, d.J), (R_j, d.oMi[j].rotation),
+            (p_j, d.oMi[j].translation), (v_j, d.v[j].vector), (a_j, d.a[j].vector),
+        ):  # fmt: skip
+            err = np.abs(got - ref).max() / max(1.0, np.abs(ref).max())
+            assert err < TOL_TERMS_REL, err
+        np.testing.assert_array_equal(M, M.T)
 
 
 @pytest.mark.parametrize("name", list(_models()))

@@ -8,6 +8,7 @@ from unittest import mock
 import numpy as np
 import pytest
 
+from ropewind.robot import RobotModel, RobotWorkspace
 from ropewind.sim import cell
 from ropewind.sim.closed_loop import SIGNALS, load_result, simulate
 from ropewind.sim.plant import FlexiblePlant
@@ -20,6 +21,11 @@ CONVERGED_MM = 0.5  # the path follower has pulled the TCP onto the path 1 s aft
 T_FLEX_S = 3.5
 TOL_FLEX_Q_RAD = 5e-8  # measured 1.5e-8 rad (the reference's own against 25 µs: 9.3e-8 over 6 s)
 TOL_FLEX_D_M = 5e-9  # measured 1.3e-9 m
+# The controller's dynamics compiled against Pinocchio's in the closed loop (the first 6 s of
+# the default PT run; the terms agree to ~1e-14): torque, joint angles, path distance.
+TOL_DYN_TAU_NM = 1e-9  # measured 1.3e-12 N m (FS: 1.5e-11)
+TOL_DYN_Q_RAD = 1e-12  # measured 8.9e-16 rad
+TOL_DYN_D_M = 1e-12  # measured 5.6e-16 m
 
 
 @pytest.fixture(scope="module")
@@ -100,3 +106,27 @@ def test_flexible_plant_follows_the_path():
     assert on.sum() >= 1400  # the path follower was on for 1.4 s or more
     np.testing.assert_array_equal(np.isnan(res["d"]), ~on)
     assert np.abs(res["d"][on] - ref["d"][on]).max() < TOL_FLEX_D_M
+
+
+def test_controller_on_pinocchio_gives_the_same_run(short_run):
+    """The controller's dynamics come from the compiled chain (``robot.chain.dynamics_terms``,
+    as the plant's ABA does); the same run with the controller on Pinocchio's
+    ``computeAllTerms`` is the same to rounding. A slip shared by the plant and the controller
+    (both on ``robot/chain.py``) would cancel out of the simulation: this run against an
+    independent implementation is what catches it."""
+    res, _ = short_run
+    assert res.summary["status"] == "completed"
+
+    def on_pinocchio(self, dynamics=None):
+        return RobotWorkspace(self, "pinocchio")
+
+    with mock.patch.object(RobotModel, "workspace", on_pinocchio):
+        ref = simulate(default_scenario(), frame="pt", t_end_s=6.0)
+    assert ref.summary["status"] == "completed"
+    np.testing.assert_array_equal(res["t"], ref["t"])
+    assert np.abs(res["tau"] - ref["tau"]).max() < TOL_DYN_TAU_NM
+    assert np.abs(res["q"] - ref["q"]).max() < TOL_DYN_Q_RAD
+    on = ~np.isnan(ref["d"])
+    assert on.sum() >= 3000  # the path follower was on for 3 s or more
+    np.testing.assert_array_equal(np.isnan(res["d"]), ~on)
+    assert np.abs(res["d"][on] - ref["d"][on]).max() < TOL_DYN_D_M

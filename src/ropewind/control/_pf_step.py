@@ -1,4 +1,4 @@
-"""The path follower's step after Pinocchio's ``computeAllTerms``, in one compiled call.
+"""The path follower's step, the robot's dynamics included, in one compiled call.
 
 After ``RobotWorkspace.update`` the step used to be six Python-level calls of compiled kernels
 (projection, parallel transport frame, spool axis, axis error, the law) with ~25 array
@@ -32,6 +32,7 @@ from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.layout import Dim, Layout, field_offset, field_view
 from ropewind.path.projection import projection_derivs, projection_step_kernel
+from ropewind.robot.chain import dynamics_terms_packed
 from ropewind.robot.frame_terms import frame_terms_kernel
 from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
@@ -54,7 +55,8 @@ PF_BUFFER = Layout(
     gains=(TFL_GAINS.size_expr,), out=(TFL_OUT.size_expr,),
 )  # fmt: skip
 #: The arrays of :func:`pf_step`, from their owners: the workspace (``RobotWorkspace``: M,
-#: nle; the views of Pinocchio's Data and the frame constants of ``frame_views``; J, J̇q̇, T),
+#: nle; the joint terms and the frame constants of ``frame_views``; J, J̇q̇, T; its compiled
+#: dynamics' ``dynamics_buffer``, empty when Pinocchio computes them),
 #: the projector (``Projector.kernel_arrays``), the controller's parallel transport frame
 #: (``kernel_table``), the spool law (``SpoolOrientation.kernel_state``), the null-space
 #: reference table of ``tfl_law_kernel`` and the controller buffer (:data:`PF_BUFFER`).
@@ -62,7 +64,7 @@ PF_ARRAYS = ArrayTable(
     "path follower arrays", M="F2r", nle="C1r", Jw="F2", R_j="F2", p_j="C1", v_j="C1", a_j="C1",
     frame_const="C1", J="C2", dJdq="C1", T="C2", spline_table="C2r", projection_work="C1",
     pt_table="C2", fs_state="C1", spool_pt_table="C2", spool_state="C1",
-    rope_plane_state="C1", rope_plane_arena="C1", q_ref_table="C3", buf="C1",
+    rope_plane_state="C1", rope_plane_arena="C1", q_ref_table="C3", buf="C1", dynamics="C1",
 )  # fmt: skip
 _A = PF_ARRAYS.index
 _P = PF_BUFFER.spec
@@ -97,7 +99,9 @@ def pf_step(
     eta2_d,
     eta1_dd,
 ):  # pragma: no cover - compiled
-    """One path-following step after ``RobotWorkspace.update_dynamics``: the TCP terms
+    """One path-following step: the workspace's dynamics (``robot.chain.dynamics_terms``
+    when its ``dynamics_buffer`` is not empty; else the caller ran
+    ``RobotWorkspace.update_dynamics`` before), the TCP terms
     (:func:`ropewind.robot.frame_terms.frame_terms_kernel`), then τ and the step's signals in
     the controller buffer.
 
@@ -105,7 +109,7 @@ def pf_step(
     Returns False, with the law not evaluated, if σ(ϑ*) lies on the base z axis (the spool
     axis is undefined there, Eq. 4.13; the caller raises the spool's error).
     """
-    M = table_f2r(tab, _A.M)  # read-only: Pinocchio's, as ws.M is
+    M = table_f2r(tab, _A.M)  # read-only, as ws.M is
     nle = table_c1r(tab, _A.nle)
     J = table_c2(tab, _A.J)
     dJdq = table_c1(tab, _A.dJdq)
@@ -120,7 +124,15 @@ def pf_step(
     rope_plane_arena = table_c1(tab, _A.rope_plane_arena)
     q_ref_table = table_c3(tab, _A.q_ref_table)
     buf = table_c1(tab, _A.buf)
-    # The TCP pose, Jacobian and drift from Pinocchio's Data (RobotWorkspace.update's second
+    dyn = table_c1(tab, _A.dynamics)
+    if dyn.shape[0] > 0:  # RobotWorkspace.update_dynamics, here to save a call from Python;
+        # M and nle are read-only for the law below, written here by their owner's kernel
+        dynamics_terms_packed(
+            dyn, q, dq, table_f2(tab, _A.M), table_c1(tab, _A.nle), table_f2(tab, _A.Jw),
+            table_f2(tab, _A.R_j), table_c1(tab, _A.p_j), table_c1(tab, _A.v_j),
+            table_c1(tab, _A.a_j),
+        )  # fmt: skip
+    # The TCP pose, Jacobian and drift from the joint terms (RobotWorkspace.update's second
     # half, here to save a call from Python).
     frame_terms_kernel(
         table_f2(tab, _A.Jw), table_f2(tab, _A.R_j), table_c1(tab, _A.p_j),

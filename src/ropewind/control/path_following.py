@@ -180,7 +180,7 @@ class PathFollowingController:
             projection_work=self._proj_work, pt_table=self.pt.kernel_table, fs_state=fs_state,
             spool_pt_table=spool_pt_table, spool_state=spool_state,
             rope_plane_state=rope_plane_state, rope_plane_arena=rope_plane_arena,
-            q_ref_table=self._ref, buf=buf,
+            q_ref_table=self._ref, buf=buf, dynamics=ws.dynamics_buffer,
         )  # fmt: skip
         self._kernel_args = (self._arrays.addresses, m)
         # Another Curve than a QuarticSpline: Projector.step drives the iteration from Python
@@ -250,7 +250,7 @@ class PathFollowingController:
         if self._project_in_python:
             ws.update(q, dq)  # one Pinocchio pass (M, n), the TCP terms (J, J̇q̇, pose)
             self.projector.step(ws.p, self.theta_star)
-        else:
+        elif ws.dynamics != "compiled":  # compiled: pf_step computes them
             ws.update_dynamics(q, dq)  # M, n; pf_step computes the TCP terms
         # Projection (4.23), PT frame, B_d and e_r (4.20), ω_d, the law (3.49)-(3.59): one
         # compiled call (control/_pf_step.py), results in the views of self._buf.
@@ -262,7 +262,8 @@ class PathFollowingController:
     def step_kernel_args(self) -> tuple | None:
         """The arguments of ``control._pf_step.pf_step`` before the measured state, for a
         compiled caller that runs the step inside its own call (``control.pf_cycle``) after
-        ``self.ws.update_dynamics(q, dq)``, then :meth:`finish_step`; None when the step
+        ``self.ws.update_dynamics(q, dq)`` (not needed when ``self.ws.dynamics`` is
+        ``"compiled"``: the step computes them), then :meth:`finish_step`; None when the step
         cannot be one compiled call (a curve other than a quartic spline: its projection
         runs in Python)."""
         return None if self._project_in_python else self._kernel_args

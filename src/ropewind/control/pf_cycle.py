@@ -1,8 +1,9 @@
 """One control cycle of the path-following phase in one compiled call.
 
 Each 1 ms cycle of the winding (``sim.task.WindingTask``) steps three things after the
-measurement: the setpoint filter of η₁ᵈ (Eq. 4.21), the path follower (Eq. 3.25–3.63, after
-Pinocchio's ``computeAllTerms``) and the supervisor's torque clip and joint checks. Called from
+measurement: the setpoint filter of η₁ᵈ (Eq. 4.21), the path follower (Eq. 3.25–3.63, with
+the robot's dynamics: ``robot.chain.dynamics_terms`` inside the call, or Pinocchio's
+``computeAllTerms`` before it) and the supervisor's torque clip and joint checks. Called from
 Python one after the other they cost three dispatches and their glue; measured in the closed
 loop, the filter and the supervisor took 2 µs each for a few dozen flops. :func:`pf_cycle_kernel`
 makes the same calls of the same kernels in the same order, so the numbers are bit for bit
@@ -56,6 +57,7 @@ class PathFollowingCycle:
         A_d, b_d, du_max, r, x, u = eta_filter.kernel_args
         self._y = x.reshape(-1)  # y, ẏ, ÿ of the one channel (a view)
         pa = pf.step_kernel_args
+        self._pin_dynamics = pf.ws.dynamics != "compiled"
         self._args = None  # no compiled cycle: the path follower's projection runs in Python
         if pa is not None:
             self._arrays = CYCLE_ARRAYS.bind(
@@ -95,7 +97,8 @@ class PathFollowingCycle:
                 q, dq, pf.tau, True, pf.distance, pf.feasible, tension_ratio, motor_saturated,
                 clip=True,
             )  # fmt: skip
-        pf.ws.update_dynamics(q, dq)
+        if self._pin_dynamics:  # else pf_step computes them (robot.chain.dynamics_terms)
+            pf.ws.update_dynamics(q, dq)
         r = pf_cycle_kernel(*args, q, dq, tau_ext, pf.theta_star, target, steps)
         pf.finish_step(r != ON_AXIS)
         self.eta1_d, self.eta2_d, self.eta1_dd = self._y.tolist()

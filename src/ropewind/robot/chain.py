@@ -1,13 +1,18 @@
 """Compiled dynamics and kinematics of a serial chain of revolute joints (every SRS model).
 
-Pinocchio is the robot model of ropewind; this module repeats three of its algorithms in numba
-for the simulated plants only, because the simulation calls them thousands of times per second
-and each call of Pinocchio from Python costs more than its arithmetic (~2 µs for ABA, ~1.6 µs
-for a frame Jacobian, measured): the articulated-body algorithm with a classical RK4 step around
-it (the rigid plant), the composite-rigid-body algorithm M(q) with a Cholesky factorisation and
-inverse (the flexible plant, ``sim.plant.flexible_period``), and the TCP pose and Jacobian. All
-are tested against Pinocchio (or numpy) to rounding (tests/robot/test_chain.py). The controller
-keeps using Pinocchio, so that plant and controller do not share an implementation.
+Pinocchio is the robot model of ropewind; this module repeats some of its algorithms in numba,
+because the 1 kHz loops call them thousands of times per second and each call of Pinocchio from
+Python costs more than its arithmetic (~2 µs for ABA, ~1.6 µs for a frame Jacobian, measured),
+and a compiled caller cannot call Pinocchio at all: the articulated-body algorithm with a
+classical RK4 step around it (the rigid plant), the composite-rigid-body algorithm M(q) with a
+Cholesky factorisation and inverse (the flexible plant, ``sim.plant.flexible_period``), the TCP
+pose and Jacobian, and what the controller reads of ``computeAllTerms`` (:func:`dynamics_terms`:
+M, C q̇ + g, the joint Jacobians and the last joint's motion; ``RobotWorkspace``). All are
+tested against Pinocchio (or numpy) to rounding (tests/robot/test_chain.py), and the closed
+loop with the controller on Pinocchio's ``computeAllTerms`` against the same loop on
+:func:`dynamics_terms` (tests/sim/test_closed_loop.py): the plant and the controller now
+share this module, so that test, not separate implementations, keeps a slip in it from
+cancelling out of a simulation.
 """
 
 from __future__ import annotations
@@ -15,12 +20,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ropewind.layout import Dim, Layout, field_view
+
 __all__ = [
     "serial_chain",
     "tcp_placement",
     "aba",
     "rk4_aba",
     "crba",
+    "dynamics_terms",
+    "CHAIN_DYNAMICS",
+    "chain_dynamics_buffer",
+    "dynamics_terms_packed",
     "cholesky",
     "cho_inverse",
     "tcp_kinematics",
@@ -343,10 +354,18 @@ def crba(q, E, p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
     work[0], composite inertias in work[1], forces in work[2, :, 0]); scr: (3, 6, 6) scratch.
     """
     n = q.shape[0]
+    for i in range(n):
+        _joint_rotation(E, i, q[i], work[0, i])
+    _crba_rotated(p, inertia, arm, M, work, scr)
+
+
+@njit(cache=True, nogil=True)
+def _crba_rotated(p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
+    """:func:`crba` after the joint rotations are in work[0]."""
+    n = p.shape[0]
     Rs = work[0]
     Ic = work[1]
     for i in range(n):
-        _joint_rotation(E, i, q[i], Rs[i])
         for r in range(6):
             for c in range(6):
                 Ic[i, r, c] = inertia[i, r, c]
@@ -366,6 +385,124 @@ def crba(q, E, p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
                 f[r] = g[r]
             M[i, j - 1] = f[2]
             M[j - 1, i] = f[2]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _motion_from_parent(m, R, pi, out):  # pragma: no cover - compiled
+    """out = X m: a spatial motion [ω; v] of the parent in the child's axes,
+    ω = Rᵀ ω_p, v = Rᵀ (v_p + ω_p × p)."""
+    px, py, pz = pi[0], pi[1], pi[2]
+    lx = m[3] + m[1] * pz - m[2] * py
+    ly = m[4] + m[2] * px - m[0] * pz
+    lz = m[5] + m[0] * py - m[1] * px
+    for r in range(3):
+        out[r] = R[0, r] * m[0] + R[1, r] * m[1] + R[2, r] * m[2]
+        out[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz
+
+
+@njit(cache=True, nogil=True)
+def dynamics_terms(
+    q, dq, E, p, inertia, arm, a0, M, nle, Jw, R_j, p_j, v_j, a_j, work, scr
+):  # pragma: no cover - compiled
+    """What the controller reads of Pinocchio's ``computeAllTerms`` (``RobotWorkspace``), for
+    the same chain as :func:`aba`, in one pass:
+
+    - M (n, n): :func:`crba`, both triangles, armature on the diagonal (Eq. 2.46);
+    - nle (n,) = C(q, q̇) q̇ + g(q) (Eq. 2.46): the recursive Newton–Euler algorithm
+      (Featherstone, RBDA Table 5.1) at q̈ = 0;
+    - Jw (6, n): each joint's twist at the world origin, base axes, rows [v; ω] (Pinocchio's
+      ``data.J``, WORLD): [o_i × z_i; z_i] for joint i at o_i with axis z_i;
+    - R_j, p_j: the last joint's placement in the base (``data.oMi[n]``);
+    - v_j, a_j: its spatial velocity and its acceleration at q̈ = 0 without gravity, in its
+      own axes, [v; ω] (Pinocchio's order, ``data.v[n]``, ``data.a[n]``).
+
+    Internally spatial vectors are [ω; v] (as :func:`aba`); gravity enters the forces as the
+    base acceleration a0 = −g (RNEA's trick), not the accelerations a_j reports: in frame i
+    it is a_g,i = [0; oR_iᵀ a0_v] (no angular part, so no transport term).
+    work: (4, n, 6, 6) scratch (rotations work[0], composite inertias work[1], rows work[2]
+    as :func:`crba`, base placements in work[3, i, :3, :3] and work[3, i, 3, :3], v, a, f in
+    work[3, i, 4..5] and work[2, i, 2..]); scr: (3, 6, 6) scratch.
+    """
+    n = q.shape[0]
+    Rs = work[0]
+    g0, g1, g2 = a0[3], a0[4], a0[5]
+    for i in range(n):
+        R = Rs[i]
+        _joint_rotation(E, i, q[i], R)
+        W = work[3, i]  # oR_i in W[:3, :3], o_i in W[3, :3]
+        v = work[3, i, 4]
+        a = work[3, i, 5]
+        f = work[2, i, 2]
+        if i == 0:
+            for r in range(3):
+                for c in range(3):
+                    W[r, c] = R[r, c]
+                W[3, r] = p[0, r]
+            for r in range(6):
+                v[r] = 0.0
+                a[r] = 0.0
+        else:
+            P = work[3, i - 1]
+            for r in range(3):
+                e0, e1, e2 = P[r, 0], P[r, 1], P[r, 2]
+                for c in range(3):
+                    W[r, c] = e0 * R[0, c] + e1 * R[1, c] + e2 * R[2, c]
+                W[3, r] = P[3, r] + e0 * p[i, 0] + e1 * p[i, 1] + e2 * p[i, 2]
+            _motion_from_parent(P[4], R, p[i], v)
+            _motion_from_parent(P[5], R, p[i], a)
+        # gravity in frame i: oR_iᵀ a0_v
+        ag0 = W[0, 0] * g0 + W[1, 0] * g1 + W[2, 0] * g2
+        ag1 = W[0, 1] * g0 + W[1, 1] * g1 + W[2, 1] * g2
+        ag2 = W[0, 2] * g0 + W[1, 2] * g1 + W[2, 2] * g2
+        d = dq[i]
+        v[2] += d
+        # a += v × (S q̇) (q̈ = 0; the joint's own velocity is in v already: ω × e_z d)
+        a[0] += v[1] * d
+        a[1] -= v[0] * d
+        a[3] += v[4] * d
+        a[4] -= v[3] * d
+        # f = I (a + a_g) + v ×* (I v)
+        w0, w1, w2, l0, l1, l2 = v[0], v[1], v[2], v[3], v[4], v[5]
+        b0, b1, b2, b3, b4, b5 = a[0], a[1], a[2], a[3] + ag0, a[4] + ag1, a[5] + ag2
+        Y = inertia[i]
+        h = scr[1, 0]
+        for r in range(6):
+            h[r] = (Y[r, 0] * w0 + Y[r, 1] * w1 + Y[r, 2] * w2 + Y[r, 3] * l0 + Y[r, 4] * l1
+                    + Y[r, 5] * l2)  # fmt: skip
+            f[r] = (Y[r, 0] * b0 + Y[r, 1] * b1 + Y[r, 2] * b2 + Y[r, 3] * b3 + Y[r, 4] * b4
+                    + Y[r, 5] * b5)  # fmt: skip
+        h0, h1, h2, k0, k1, k2 = h[0], h[1], h[2], h[3], h[4], h[5]
+        f[0] += w1 * h2 - w2 * h1 + l1 * k2 - l2 * k1
+        f[1] += w2 * h0 - w0 * h2 + l2 * k0 - l0 * k2
+        f[2] += w0 * h1 - w1 * h0 + l0 * k1 - l1 * k0
+        f[3] += w1 * k2 - w2 * k1
+        f[4] += w2 * k0 - w0 * k2
+        f[5] += w0 * k1 - w1 * k0
+        # Jw column i: [o_i × z_i; z_i]
+        zx, zy, zz = W[0, 2], W[1, 2], W[2, 2]
+        ox, oy, oz = W[3, 0], W[3, 1], W[3, 2]
+        Jw[0, i] = oy * zz - oz * zy
+        Jw[1, i] = oz * zx - ox * zz
+        Jw[2, i] = ox * zy - oy * zx
+        Jw[3, i] = zx
+        Jw[4, i] = zy
+        Jw[5, i] = zz
+    for i in range(n - 1, -1, -1):
+        f = work[2, i, 2]
+        nle[i] = f[2]
+        if i > 0:
+            _add_force_to_parent(f, Rs[i], p[i], work[2, i - 1, 2])
+    last = work[3, n - 1]
+    for r in range(3):
+        for c in range(3):
+            R_j[r, c] = last[r, c]
+        p_j[r] = last[3, r]
+        v_j[r] = last[4, r + 3]
+        v_j[r + 3] = last[4, r]
+        a_j[r] = last[5, r + 3]
+        a_j[r + 3] = last[5, r]
+    # M last: CRBA overwrites work[1] and work[2, 0, 0..1] (not the rows used above)
+    _crba_rotated(p, inertia, arm, M, work, scr)
 
 
 @njit(cache=True, nogil=True)
@@ -468,3 +605,42 @@ def tcp_kinematics(q, E, p, tcp, T, J, scr):  # pragma: no cover - compiled
         J[3, j] = zx
         J[4, j] = zy
         J[5, j] = zz
+
+
+_n = Dim("n")
+
+#: :func:`dynamics_terms`' constants (:func:`serial_chain`) and scratch in one buffer, so that a
+#: compiled caller passes one array (a call costs ~130 ns per array argument).
+CHAIN_DYNAMICS = Layout(
+    "chain dynamics", dims=(_n,), E=(_n, 3, 3), p=(_n, 3), inertia=(_n, 6, 6), armature=(_n,),
+    a0=(6,), work=(4, _n, 6, 6), scr=(3, 6, 6),
+)  # fmt: skip
+_D = CHAIN_DYNAMICS.spec
+
+
+def chain_dynamics_buffer(model) -> np.ndarray | None:
+    """The :data:`CHAIN_DYNAMICS` buffer of a Pinocchio model for
+    :func:`dynamics_terms_packed`, or None if the model is not a chain :func:`serial_chain`
+    takes."""
+    chain = serial_chain(model)
+    if chain is None:
+        return None
+    n = model.nv
+    buf = CHAIN_DYNAMICS.zeros(n=n)
+    v = CHAIN_DYNAMICS.views(buf, n=n)
+    for name, src in zip(("E", "p", "inertia", "armature", "a0"), chain, strict=True):
+        getattr(v, name)[...] = src
+    return buf
+
+
+@njit(cache=True, nogil=True)
+def dynamics_terms_packed(buf, q, dq, M, nle, Jw, R_j, p_j, v_j, a_j):  # pragma: no cover
+    """:func:`dynamics_terms` with its constants and scratch in one :data:`CHAIN_DYNAMICS`
+    buffer."""
+    nk = (q.shape[0],)
+    dynamics_terms(
+        q, dq, field_view(buf, _D.E, nk), field_view(buf, _D.p, nk),
+        field_view(buf, _D.inertia, nk), field_view(buf, _D.armature, nk),
+        field_view(buf, _D.a0, nk), M, nle, Jw, R_j, p_j, v_j, a_j,
+        field_view(buf, _D.work, nk), field_view(buf, _D.scr, nk),
+    )  # fmt: skip

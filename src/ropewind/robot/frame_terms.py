@@ -26,6 +26,7 @@ Algorithms*, 2008, §2.9–2.11):
 
 from __future__ import annotations
 
+import numpy as np
 import pinocchio as pin
 from numba import njit
 
@@ -49,11 +50,13 @@ class FrameTermsViews:
     Args:
         model: the Pinocchio model.
         data: its ``Data`` (the views stay valid while ``data`` lives: its buffers are never
-            reallocated; the caller keeps ``data``).
+            reallocated; the caller keeps ``data``), or None: arrays of the same shapes and
+            memory orders owned by this object, for a workspace whose compiled dynamics write
+            them (``robot.chain.dynamics_terms``).
         frame_id: the frame (the TCP).
     """
 
-    def __init__(self, model: pin.Model, data: pin.Data, frame_id: int) -> None:
+    def __init__(self, model: pin.Model, data: pin.Data | None, frame_id: int) -> None:
         frame = model.frames[frame_id]
         j = frame.parentJoint
         nv = model.nv
@@ -64,10 +67,15 @@ class FrameTermsViews:
             if i > 0:  # the universe (0) has no velocity index
                 jm = model.joints[i]
                 k.moves[jm.idx_v : jm.idx_v + jm.nv] = 1.0
-        oMi, v, a = data.oMi[j], data.v[j], data.a[j]
-        # Views into Data, not copies (tests/robot/test_frame_terms.py checks they follow it).
-        self.Jw, self.R_j, self.p_j = data.J, oMi.rotation, oMi.translation
-        self.v_j, self.a_j = v.vector, a.vector
+        if data is None:
+            self.Jw, self.R_j = np.zeros((6, nv), order="F"), np.zeros((3, 3), order="F")
+            self.p_j, self.v_j, self.a_j = np.zeros(3), np.zeros(6), np.zeros(6)
+        else:
+            oMi, v, a = data.oMi[j], data.v[j], data.a[j]
+            # Views into Data, not copies (tests/robot/test_frame_terms.py checks they follow
+            # it).
+            self.Jw, self.R_j, self.p_j = data.J, oMi.rotation, oMi.translation
+            self.v_j, self.a_j = v.vector, a.vector
         self.args = (self.Jw, self.R_j, self.p_j, self.v_j, self.a_j, self.const)
 
 

@@ -25,11 +25,11 @@ import numpy as np
 import pinocchio as pin
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.robot.frame_terms import FrameTermsViews, frame_terms_kernel
 from ropewind.robot.iiwa import IiwaVariant, load_iiwa
 from ropewind.robot.ik import AnalyticIK
 from ropewind.robot.params import THESIS_REDUCED_INERTIA_KGM2, RobotParams, load_lwr4p
 from ropewind.robot.validation import Q_NAME, check_q_dq, check_vec
+from ropewind.robot.workspace import RobotWorkspace
 
 __all__ = [
     "Payload",
@@ -43,9 +43,6 @@ __all__ = [
 ]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_compute_all_terms = pin.computeAllTerms
-_frame_jacobian = pin.getFrameJacobian
-_compute_joint_jacobians = pin.computeJointJacobians
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -470,96 +467,15 @@ class RobotModel:
         return self._ik.arm_angle(self._q(q))
 
     # ------------------------------------------------------------------ hot path
-    def workspace(self) -> RobotWorkspace:
-        """A preallocated hot-path workspace (own Pinocchio Data)."""
-        return RobotWorkspace(self)
+    def workspace(self, dynamics: Literal["compiled", "pinocchio"] | None = None) -> RobotWorkspace:
+        """A preallocated hot-path workspace (own buffers; see :class:`RobotWorkspace`)."""
+        return RobotWorkspace(self, dynamics)
 
     def __repr__(self) -> str:
         return (
             f"RobotModel({self.params.name}, base={self.base!r}, tool_offset={self.tool_offset}, "
             f"payload={self.payload})"
         )
-
-
-class RobotWorkspace:
-    """Hot-path kinematics and dynamics: one Pinocchio pass per :meth:`update`.
-
-    After ``update(q, dq)`` these arrays hold the results (the same array objects on every
-    call, overwritten in place):
-
-    Attributes:
-        M: mass matrix, shape (7, 7), full symmetric [kg m^2]. Read-only view of Pinocchio's
-            ``data.M``.
-        nle: C(q, dq) dq + g(q), shape (7,) [N m]. Read-only view of ``data.nle``.
-        J: TCP Jacobian [v; omega], base axes (LOCAL_WORLD_ALIGNED), shape (6, 7).
-        dJdq: Jdot dq = classical TCP acceleration at ddq = 0 (linear; angular), shape (6,).
-        T: T_base_tcp, shape (4, 4); p: TCP position [m], view T[:3, 3]; R: R_base_tcp,
-            view T[:3, :3].
-
-    Copy an array (``ws.M.copy()``) to keep it beyond the next ``update``. ``update`` does not
-    validate its inputs (validate once in the caller's setup): q and dq must be float64
-    arrays of shape (7,).
-    """
-
-    def __init__(self, robot: RobotModel) -> None:
-        """Allocate Pinocchio Data and the output arrays for ``robot``."""
-        self.robot = robot
-        self._model = robot.pin_model
-        self._data = self._model.createData()
-        self._fid = robot.tcp_frame_id
-        # M and nle are views of Pinocchio's own buffers (Eigen storage of fixed size, never
-        # reallocated; computeAllTerms overwrites every entry, both triangles of M): no copy
-        # in update(). Read-only, so a caller cannot corrupt Data. Verified in
-        # tests/robot/test_robot_workspace.py.
-        self.M = self._data.M
-        self.M.setflags(write=False)
-        self.nle = self._data.nle
-        self.nle.setflags(write=False)
-        self.J = np.zeros((6, 7))
-        self.dJdq = np.zeros(6)
-        self.T = np.eye(4)
-        self.p = self.T[:3, 3]
-        self.R = self.T[:3, :3]
-        # Live reference to data.oMf[tcp] (updated by getFrameJacobian in update_kinematics()).
-        self._oMf = self._data.oMf[self._fid]
-        # The TCP terms from computeAllTerms' Data in one compiled call (robot/frame_terms.py):
-        # two Pinocchio frame calls from Python cost more than computeAllTerms itself.
-        self.frame_views = FrameTermsViews(self._model, self._data, self._fid)
-        self._frame_args = (*self.frame_views.args, self.J, self.dJdq, self.T)
-
-    def update(self, q: np.ndarray, dq: np.ndarray) -> None:
-        """Compute M, nle, J, dJdq and the TCP pose at (q, dq).
-
-        One ``computeAllTerms`` pass (CRBA with both triangles of M, NLE, joint Jacobians,
-        velocities and ddq = 0 accelerations), then the TCP pose, frame Jacobian and classical
-        acceleration from it in one compiled call (:mod:`ropewind.robot.frame_terms`, the
-        same terms as ``pin.getFrameJacobian`` and ``pin.getFrameClassicalAcceleration``).
-
-        Args:
-            q: joint angles [rad], float64 shape (7,) (not validated).
-            dq: joint velocities [rad/s], float64 shape (7,) (not validated).
-        """
-        _compute_all_terms(self._model, self._data, q, dq)  # fills self.M and self.nle in place
-        frame_terms_kernel(*self._frame_args)
-
-    def update_dynamics(self, q: np.ndarray, dq: np.ndarray) -> None:
-        """Only the ``computeAllTerms`` pass of :meth:`update` (M and nle): for a compiled
-        caller that runs ``frame_terms_kernel`` on :attr:`frame_views` and J, dJdq, T itself
-        (the path follower's step, one compiled call). J, dJdq and T are not updated here."""
-        _compute_all_terms(self._model, self._data, q, dq)
-
-    def update_kinematics(self, q: np.ndarray) -> None:
-        """Only the TCP pose (T, p, R) and Jacobian J at q, for a caller that needs no dynamics
-        (e.g. mapping a TCP force to joint torques, τ = Jᵀ F). M, nle and dJdq are not
-        updated. Not validated (hot path).
-
-        Args:
-            q: joint angles [rad], float64 shape (7,).
-        """
-        model, data, fid = self._model, self._data, self._fid
-        _compute_joint_jacobians(model, data, q)  # also the joint placements
-        np.copyto(self.J, _frame_jacobian(model, data, fid, _LWA))  # updates oMf[tcp]
-        np.copyto(self.T, self._oMf.homogeneous)
 
 
 def lwr4(
