@@ -10,10 +10,11 @@ Run: python benchmarks/bench_controller.py [--runs N]
    dynamics pass inside it (``RobotWorkspace.update_dynamics``, here called from Python: the
    compiled chain's ``dynamics_terms``, or Pinocchio's ``computeAllTerms`` for a model that is
    not a serial chain).
-3. N full default simulations per frame, alternated with N runs of a plain loop (below): the
-   controller's cycle inside the closed loop (``WindingTask.step``, the logged ``step_us``,
-   median over the path-following phase) against the reference (issue 18: <= 4x), and each
-   simulation's real-time factor against the plain loop's (issue 18: >= 3x).
+3. N full default simulations per frame, alternated with N runs of a plain loop (below) and
+   one PT simulation stepped every period from Python (``run(..., compiled=False)``): the
+   controller's cycle inside the closed loop (the logged ``step_us``, median over the
+   path-following phase) against the reference (issue 18: <= 4x), and each simulation's
+   real-time factor against the plain loop's (issue 18: >= 3x).
 
 4. The floor of one period: the compiled arithmetic of a traversal period (the cycle's kernel
    and the rigid plant's period: RK4 of the ABA, TCP kinematics, rope) called in one compiled
@@ -46,8 +47,8 @@ from numba import njit
 
 from ropewind.control.path_following import PathFollowingController, PathFollowingGains
 from ropewind.control.pf_cycle import pf_cycle_kernel
-from ropewind.sim.cell import SimulatedRobot, _rigid_period
-from ropewind.sim.closed_loop import simulate
+from ropewind.sim.cell import SimulatedRobot, rigid_period
+from ropewind.sim.closed_loop import run
 from ropewind.sim.lifecycle import WindingRun
 from ropewind.sim.scenario import default_scenario
 from ropewind.sim.setup import build_setup
@@ -92,18 +93,20 @@ def bench_step(frame: str, rope_plane: bool = True, n: int = 5000) -> float:
     return float(np.median(ts[100:]) * 1e6)
 
 
-def bench_simulation(frame: str) -> tuple[float, float, float]:
-    """(real-time factor of the loop, median µs of WindingTask.step in the path-following
-    phase, simulated time [s]) of one default simulation."""
+def bench_simulation(frame: str, compiled: bool = True) -> tuple[float, float, float]:
+    """(real-time factor of the loop, median µs of the controller's cycle in the
+    path-following phase, simulated time [s]) of one default simulation; ``compiled``: with
+    the loop's compiled stretches (the default), else every period from Python."""
     t0 = time.perf_counter()
-    res = simulate(default_scenario(), frame=frame)
+    res = run(build_setup(default_scenario().with_frame(frame)), compiled=compiled)
     wall = time.perf_counter() - t0
     s = res.summary
     phase = res.signals["phase"].ravel()
     step_us = res.signals["step_us"].ravel()[(phase >= Phase.HOLD) & (phase < Phase.SAFE_STOP)]
     cycle = float(np.median(step_us))
+    loop = "" if compiled else ", every period from Python"
     print(
-        f"simulation ({frame}): {s['duration_s']:.1f} s simulated in {wall:.1f} s wall "
+        f"simulation ({frame}{loop}): {s['duration_s']:.1f} s simulated in {wall:.1f} s wall "
         f"(incl. setup) -> real-time factor {s['realtime_factor']:.1f} (loop only), "
         f"cycle in the loop {cycle:.2f} µs, max d {s['max_path_distance_mm']:.4f} mm"
     )
@@ -120,7 +123,7 @@ def _floor_loop(n, cycle_args, q, dq, tau_ext, theta, target, tau, extra, h, sub
         for j in range(q0.shape[0]):
             q_plant[j] = q0[j]
             dq_plant[j] = dq0[j]
-        _rigid_period(tau, extra, h, substeps, t, 10.0, -0.1, lag, gain, cell_tab)
+        rigid_period(tau, extra, h, substeps, t, 10.0, -0.1, lag, gain, cell_tab)
 
 
 def floor_call(frame: str) -> tuple:
@@ -213,7 +216,7 @@ if __name__ == "__main__":
             us = bench_step(fr, rope_plane)
             if rope_plane:
                 alone[fr].append(us / refs[0])
-    rtf: dict[str, list[float]] = {"fs": [], "pt": [], "plain": []}
+    rtf: dict[str, list[float]] = {"fs": [], "pt": [], "plain": [], "python": []}
     cycle: dict[str, list[float]] = {"fs": [], "pt": []}  # ratios to the run's reference
     for _ in range(args.runs):
         refs.append(compute_all_terms_us())
@@ -221,6 +224,7 @@ if __name__ == "__main__":
             r, c, duration = bench_simulation(fr)
             rtf[fr].append(r)
             cycle[fr].append(c / refs[-1])
+        rtf["python"].append(bench_simulation("pt", compiled=False)[0])
         rtf["plain"].append(plain_loop(duration))
         print(
             f"plain Pinocchio RK4/ABA + PD loop: real-time factor {rtf['plain'][-1]:.1f}; "
@@ -245,6 +249,11 @@ if __name__ == "__main__":
                 f"{1e3 / fl / pl:.2f}x; reference {ref:.2f} µs"
             )
     print(f"\nreference, {len(refs)} times: {min(refs):.2f}-{max(refs):.2f} µs")
+    py = [x / p for x, p in zip(rtf["python"], rtf["plain"], strict=True)]
+    print(
+        f"pt, every period from Python: real-time factor {np.median(rtf['python']):.1f}, "
+        f"{np.median(py):.2f}x the plain loop ({min(py):.2f}-{max(py):.2f})"
+    )
     plain = float(np.median(rtf["plain"]))
     for fr in ("fs", "pt"):
         a, c, r = np.median(alone[fr]), np.median(cycle[fr]), np.median(rtf[fr])

@@ -35,3 +35,29 @@ def test_check_with_clip_is_clip_torque_then_check(rng):
         )  # fmt: skip
         seen.add(c1)
     assert seen >= {0, 1, 2, 3, 4, 5, 6, 7, 8}  # every stop reason of the step was exercised
+
+
+def test_path_and_rope_rules_compiled_are_the_python_ones():
+    """judge's checks after the joints' and their compiled twin (the lockstep loop's) agree on
+    every combination, in judge's order of precedence."""
+    import itertools
+
+    from ropewind.control.supervisor import (
+        StopReason,
+        path_and_rope_code,
+        path_and_rope_code_kernel,
+    )
+
+    for active, feasible, far, motor, checked, low in itertools.product((False, True), repeat=6):
+        args = (active, feasible, 0.03 if far else 0.01, 0.02, motor, checked,
+                0.2 if low else 0.9, 0.5)  # fmt: skip
+        code = path_and_rope_code(*args)
+        assert path_and_rope_code_kernel(*args) == code
+        want = (
+            StopReason.PROJECTION_INFEASIBLE if active and not feasible
+            else StopReason.PATH_DISTANCE if active and far
+            else StopReason.SPOOL_MOTOR_SATURATED if motor
+            else StopReason.ROPE_TENSION_LOST if checked and low
+            else StopReason.OK
+        )  # fmt: skip
+        assert code == want

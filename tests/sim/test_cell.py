@@ -84,10 +84,10 @@ tau = setup.robot.gravity(cell.q)
 extra = np.zeros(7)
 args = (tau, extra, cell._h, cell._substeps, 0.001, 1.0, -0.01, *cell._sense_args)
 n_arrays = sum(isinstance(a, np.ndarray) for a in args)
-cell_mod._rigid_period(*args)
+cell_mod.rigid_period(*args)
 before = rtsys.get_allocation_stats().alloc
 for _ in range(200):
-    cell_mod._rigid_period(*args)
+    cell_mod.rigid_period(*args)
 print((rtsys.get_allocation_stats().alloc - before) / 200, n_arrays)
 """
 

@@ -72,3 +72,24 @@ def test_not_a_log(tmp_path):
         read_log(p)
     with pytest.raises(LogFormatError, match="cannot read"):
         read_log(tmp_path / "missing.rwlog")
+
+
+def test_rows_committed_in_blocks_are_the_rows_committed_one_by_one(tmp_path, rng):
+    """free_rows / commit_rows (the lockstep loop's compiled stretches) write what row /
+    commit write, across chunk boundaries; more rows than are free is refused."""
+    rows = rng.normal(size=(40, 12))
+    _write(tmp_path / "one.rwlog", rows)
+    w = LogWriter(tmp_path / "block.rwlog", SIGNALS, {"scenario": "x", "seed": 3}, chunk_rows=7)
+    i = 0
+    for k in (3, 4, 0, 7, 5, 2, 7, 7, 5):  # 40 rows; blocks end on and off the chunk's end
+        free = w.free_rows
+        assert free.shape[0] >= max(k, 1)
+        free[:k] = rows[i : i + k]
+        w.commit_rows(k)
+        i += k
+    with pytest.raises(ValueError, match="free"):
+        w.commit_rows(w.free_rows.shape[0] + 1)
+    w.close({"summary": {"status": "completed"}})
+    a, b = read_log(tmp_path / "one.rwlog"), read_log(tmp_path / "block.rwlog")
+    for name in SIGNALS:
+        np.testing.assert_array_equal(b[name], a[name])

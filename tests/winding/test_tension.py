@@ -119,3 +119,17 @@ def test_rope_force_zero_length_and_shape() -> None:
         rope_force_on_tcp(np.zeros(2), np.ones(2), 6.0)
     with pytest.raises(InvalidInputError):
         rope_force_on_tcp(np.zeros(3), np.array([np.nan, 0.0, 0.0]), 6.0)
+
+
+def test_compiled_motor_step_is_the_python_one():
+    """SpoolMotor.step and the lockstep loop's compiled motor step are one rule, bit for bit."""
+    from ropewind.winding.tension import motor_step, motor_step_kernel
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        torque, cmd = rng.uniform(-1.0, 1.0, 2)
+        limit, phi = rng.uniform(0.1, 0.8), rng.uniform(0.0, 1.0)
+        assert motor_step_kernel(torque, cmd, limit, phi) == motor_step(torque, cmd, limit, phi)
+    assert motor_step(0.0, 2.0, 0.5, 0.0) == (0.5, True)
+    assert motor_step(0.0, -2.0, 0.5, 0.0) == (-0.5, True)
+    assert motor_step(0.2, 0.1, 0.5, 0.5) == (0.5 * 0.2 + 0.5 * 0.1, False)

@@ -100,6 +100,15 @@ class PathFollowingCycle:
         if self._pin_dynamics:  # else pf_step computes them (robot.chain.dynamics_terms)
             pf.ws.update_dynamics(q, dq)
         r = pf_cycle_kernel(*args, q, dq, tau_ext, pf.theta_star, target, steps)
+        return self.complete(r, q, dq, tension_ratio, motor_saturated)
+
+    def complete(
+        self, r: int, q, dq, tension_ratio: float | None, motor_saturated: bool
+    ) -> StopReason:
+        """The cycle after :func:`pf_cycle_kernel` returned ``r`` (here, or in a compiled
+        caller's loop: ``sim.lockstep``): the path follower's attributes, the filter's output
+        and the supervisor's decision, as :meth:`step` returns it."""
+        pf = self.pf
         pf.finish_step(r != ON_AXIS)
         self.eta1_d, self.eta2_d, self.eta1_dd = self._y.tolist()
         clipped, state = bool(r & 1), r >> 1

@@ -22,7 +22,14 @@ from numba import njit
 
 from ropewind.control.config import SafetyConfig
 
-__all__ = ["SafetySupervisor", "SafeStop", "StopReason", "clip_and_joint_state"]
+__all__ = [
+    "SafetySupervisor",
+    "SafeStop",
+    "StopReason",
+    "clip_and_joint_state",
+    "path_and_rope_code",
+    "path_and_rope_code_kernel",
+]
 
 
 class StopReason(IntEnum):
@@ -169,18 +176,20 @@ class SafetySupervisor:
             j = int(np.argmax(np.maximum(self._q_lo - q, q - self._q_hi)))
             code = StopReason.JOINT_POSITION_LIMIT
             self.detail = f"joint {j + 1}: q = {math.degrees(q[j]):.2f} deg"
-        elif path_active and not feasible:
-            code, self.detail = StopReason.PROJECTION_INFEASIBLE, ""
-        elif path_active and distance > self.limits.max_path_distance_m:
-            code, self.detail = (
-                StopReason.PATH_DISTANCE,
-                (f"{distance * 1e3:.1f} mm > {self.limits.max_path_distance_m * 1e3:.1f} mm"),
-            )
-        elif motor_saturated:
-            code, self.detail = StopReason.SPOOL_MOTOR_SATURATED, ""
-        elif tension_ratio is not None and tension_ratio < self.limits.min_tension_ratio:
-            code = StopReason.ROPE_TENSION_LOST
-            self.detail = f"tension at {100 * tension_ratio:.0f} % of the set value"
+        else:
+            lim = self.limits
+            code = StopReason(
+                path_and_rope_code(
+                    path_active, feasible, distance, lim.max_path_distance_m, motor_saturated,
+                    tension_ratio is not None, tension_ratio or 0.0, lim.min_tension_ratio,
+                )
+            )  # fmt: skip
+            if code is StopReason.PATH_DISTANCE:
+                self.detail = f"{distance * 1e3:.1f} mm > {lim.max_path_distance_m * 1e3:.1f} mm"
+            elif code is StopReason.ROPE_TENSION_LOST:
+                self.detail = f"tension at {100 * tension_ratio:.0f} % of the set value"
+            elif code:
+                self.detail = ""
         self.code = code
         return code
 
@@ -188,6 +197,36 @@ class SafetySupervisor:
     def reason(self) -> str:
         """Machine-readable reason of the last non-zero code, with its detail."""
         return self.code.describe(self.detail)
+
+
+def path_and_rope_code(
+    path_active: bool,
+    feasible: bool,
+    distance: float,
+    max_distance: float,
+    motor_saturated: bool,
+    tension_checked: bool,
+    tension_ratio: float,
+    min_tension_ratio: float,
+) -> int:
+    """The supervisor's checks after the joints', in :meth:`SafetySupervisor.judge`'s order:
+    the :class:`StopReason` code (an int; 0: go on) of the projection's feasibility, the path
+    distance [m], the spool motor's saturation and, when ``tension_checked``, the tension
+    ratio. Plain Python, compiled once more as :data:`path_and_rope_code_kernel` for the
+    lockstep loop's compiled stretch (``sim.lockstep``): one declaration of the rules."""
+    if path_active and not feasible:
+        return 6  # StopReason.PROJECTION_INFEASIBLE
+    if path_active and distance > max_distance:
+        return 5  # StopReason.PATH_DISTANCE
+    if motor_saturated:
+        return 8  # StopReason.SPOOL_MOTOR_SATURATED
+    if tension_checked and tension_ratio < min_tension_ratio:
+        return 7  # StopReason.ROPE_TENSION_LOST
+    return 0
+
+
+#: :func:`path_and_rope_code` compiled (the same source).
+path_and_rope_code_kernel = njit(cache=True, nogil=True)(path_and_rope_code)
 
 
 @njit(cache=True, nogil=True)

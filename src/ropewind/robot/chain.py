@@ -206,6 +206,19 @@ def _add_force_to_parent(f, R, pi, out):  # pragma: no cover - compiled
     out[5] += fz
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _motion_from_parent(m, R, pi, out):  # pragma: no cover - compiled
+    """out = X m: a spatial motion [ω; v] of the parent in the child's axes,
+    ω = Rᵀ ω_p, v = Rᵀ (v_p + ω_p × p)."""
+    px, py, pz = pi[0], pi[1], pi[2]
+    lx = m[3] + m[1] * pz - m[2] * py
+    ly = m[4] + m[2] * px - m[0] * pz
+    lz = m[5] + m[0] * py - m[1] * px
+    for r in range(3):
+        out[r] = R[0, r] * m[0] + R[1, r] * m[1] + R[2, r] * m[2]
+        out[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz
+
+
 @njit(cache=True, nogil=True)
 def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover - compiled
     """Articulated-body algorithm (Featherstone, RBDA Table 7.1) for a serial chain of
@@ -237,15 +250,7 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
             for r in range(6):
                 v[r] = 0.0
         else:
-            # ω = Rᵀ ω_p; v = Rᵀ (v_p + ω_p × p)
-            vp = vec[i - 1, 0]
-            px, py, pz = p[i, 0], p[i, 1], p[i, 2]
-            lx = vp[3] + vp[1] * pz - vp[2] * py
-            ly = vp[4] + vp[2] * px - vp[0] * pz
-            lz = vp[5] + vp[0] * py - vp[1] * px
-            for r in range(3):
-                v[r] = R[0, r] * vp[0] + R[1, r] * vp[1] + R[2, r] * vp[2]
-                v[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz
+            _motion_from_parent(vec[i - 1, 0], R, p[i], v)
         v[2] += dq[i]
         # c = v × (S dq): motion cross product with S dq = dq e_ωz.
         cvec = vec[i, 1]
@@ -296,15 +301,9 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
         a = vec[i, 4]
         cvec = vec[i, 1]
         ap = a0 if i == 0 else vec[i - 1, 4]
-        # a = X a_p + c: α = Rᵀ α_p; lin = Rᵀ (a_p + α_p × p)
-        R = Rs[i]
-        px, py, pz = p[i, 0], p[i, 1], p[i, 2]
-        lx = ap[3] + ap[1] * pz - ap[2] * py
-        ly = ap[4] + ap[2] * px - ap[0] * pz
-        lz = ap[5] + ap[0] * py - ap[1] * px
-        for r in range(3):
-            a[r] = R[0, r] * ap[0] + R[1, r] * ap[1] + R[2, r] * ap[2] + cvec[r]
-            a[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz + cvec[r + 3]
+        _motion_from_parent(ap, Rs[i], p[i], a)  # a = X a_p + c
+        for r in range(6):
+            a[r] += cvec[r]
         U = vec[i, 3]
         ua = 0.0
         for r in range(6):
@@ -387,19 +386,6 @@ def _crba_rotated(p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
             M[j - 1, i] = f[2]
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _motion_from_parent(m, R, pi, out):  # pragma: no cover - compiled
-    """out = X m: a spatial motion [ω; v] of the parent in the child's axes,
-    ω = Rᵀ ω_p, v = Rᵀ (v_p + ω_p × p)."""
-    px, py, pz = pi[0], pi[1], pi[2]
-    lx = m[3] + m[1] * pz - m[2] * py
-    ly = m[4] + m[2] * px - m[0] * pz
-    lz = m[5] + m[0] * py - m[1] * px
-    for r in range(3):
-        out[r] = R[0, r] * m[0] + R[1, r] * m[1] + R[2, r] * m[2]
-        out[r + 3] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz
-
-
 @njit(cache=True, nogil=True)
 def dynamics_terms(
     q, dq, E, p, inertia, arm, a0, M, nle, Jw, R_j, p_j, v_j, a_j, work, scr
@@ -478,15 +464,8 @@ def dynamics_terms(
         f[3] += w1 * k2 - w2 * k1
         f[4] += w2 * k0 - w0 * k2
         f[5] += w0 * k1 - w1 * k0
-        # Jw column i: [o_i × z_i; z_i]
-        zx, zy, zz = W[0, 2], W[1, 2], W[2, 2]
-        ox, oy, oz = W[3, 0], W[3, 1], W[3, 2]
-        Jw[0, i] = oy * zz - oz * zy
-        Jw[1, i] = oz * zx - ox * zz
-        Jw[2, i] = ox * zy - oy * zx
-        Jw[3, i] = zx
-        Jw[4, i] = zy
-        Jw[5, i] = zz
+        # Jw column i: [o_i × z_i; z_i] = [z_i × (0 − o_i); z_i]
+        _twist_column(Jw, i, W[0, 2], W[1, 2], W[2, 2], -W[3, 0], -W[3, 1], -W[3, 2])
     for i in range(n - 1, -1, -1):
         f = work[2, i, 2]
         nle[i] = f[2]
@@ -597,14 +576,21 @@ def tcp_kinematics(q, E, p, tcp, T, J, scr):  # pragma: no cover - compiled
     T[3, 3] = 1.0
     for j in range(n):
         F = scr[j + 1]
-        zx, zy, zz = F[0, 2], F[1, 2], F[2, 2]
-        dx, dy, dz = T[0, 3] - F[3, 0], T[1, 3] - F[3, 1], T[2, 3] - F[3, 2]
-        J[0, j] = zy * dz - zz * dy
-        J[1, j] = zz * dx - zx * dz
-        J[2, j] = zx * dy - zy * dx
-        J[3, j] = zx
-        J[4, j] = zy
-        J[5, j] = zz
+        _twist_column(
+            J, j, F[0, 2], F[1, 2], F[2, 2], T[0, 3] - F[3, 0], T[1, 3] - F[3, 1], T[2, 3] - F[3, 2]
+        )
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _twist_column(J, j, zx, zy, zz, dx, dy, dz):  # pragma: no cover - compiled
+    """Column j of a Jacobian for a revolute joint with axis z: [z × d; z], d from the joint's
+    origin to the point whose velocity the rows give."""
+    J[0, j] = zy * dz - zz * dy
+    J[1, j] = zz * dx - zx * dz
+    J[2, j] = zx * dy - zy * dx
+    J[3, j] = zx
+    J[4, j] = zy
+    J[5, j] = zz
 
 
 _n = Dim("n")

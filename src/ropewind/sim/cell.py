@@ -13,7 +13,7 @@ of it lags (``robot.tau_ext_estimate_lag_s``); the faults corrupt what is measur
 
 A period of the rigid plant of a serial chain (every SRS model) is one compiled call: RK4 of the
 forward dynamics, the TCP kinematics, the rope tracker and the rope torque
-(:func:`_rigid_period`); each call from Python costs about as much as the arithmetic it
+(:func:`rigid_period`); each call from Python costs about as much as the arithmetic it
 starts, and the simulation makes 1000 periods per simulated second. The flexible-joint plant
 steps in its own compiled call (``sim.plant.flexible_period``) and senses in another
 (:func:`_sense_kernel`).
@@ -35,8 +35,8 @@ from ropewind.sim.plant import RK4_ABA, FlexiblePlant, RigidPlant
 from ropewind.winding.rope import RopeTracker, rope_step_kernel, tracker_views
 from ropewind.winding.tension import SpoolMotor, tension_from_motor_torque
 
-__all__ = ["SimulatedRobot", "warm_up_cell", "CELL_ARRAYS", "CELL_CONSTANTS", "CELL_SCRATCH",
-           "CELL_MEASURED", "CELL_TRUTH"]  # fmt: skip
+__all__ = ["SimulatedRobot", "warm_up_cell", "rigid_period", "CELL_ARRAYS", "CELL_CONSTANTS",
+           "CELL_SCRATCH", "CELL_MEASURED", "CELL_TRUTH"]  # fmt: skip
 
 _n = Dim("n")  # joints
 _k = Dim("k")  # rods
@@ -239,7 +239,7 @@ class SimulatedRobot:
             self._sense()
             return
         tension, moment = self._rope_load(ideal or f.rope_intact(t), tau_m)
-        ne = _rigid_period(
+        ne = rigid_period(
             tau, extra, self._h, self._substeps, t, tension, moment, *self._sense_args
         )  # fmt: skip
         if ne:
@@ -248,6 +248,29 @@ class SimulatedRobot:
 
     def close(self) -> None:
         pass
+
+    # ------------------------------------------------------------ the compiled stretches
+    def lockstep_args(self) -> dict | None:
+        """What ``sim.lockstep`` needs of the cell, or None when a period needs Python (a
+        flexible plant, kinematics from Pinocchio, faults other than the plant's model)."""
+        if not (self._fused and self.faults.ideal):
+            return None
+        lag, gain, table = self._sense_args
+        limit, phi = self.motor.kernel_constants
+        return {
+            "constants": {
+                "motor_limit": limit, "motor_phi": phi, "spool_radius": self._r_a,
+                "h": self._h, "substeps": float(self._substeps), "lag": lag, "gain": gain,
+            },
+            "table": table, "sq_norm": self._state_sq_norm, "extra": self.faults.friction,
+        }  # fmt: skip
+
+    def after_lockstep(self, state: RobotState) -> None:
+        """Take over after a compiled stretch left ``state`` (its time, motor torque, tension
+        and saturation) where :meth:`send` would have: the spool motor follows it."""
+        self.motor.torque = state.tau_m
+        self.motor.saturated = state.motor_saturated
+        self._fresh = True
 
     def _sense(self) -> None:
         """Rope force, external torque and its estimate, the measured state at this instant."""
@@ -395,7 +418,7 @@ def _sense_kernel(t, tension, moment, lag, gain, tab):  # pragma: no cover - com
 
 
 @njit(cache=True, nogil=True)
-def _rigid_period(
+def rigid_period(
     tau, extra, h, substeps, t, tension, moment, lag, gain, tab
 ):  # pragma: no cover - compiled
     """One period of the rigid plant: RK4 with τ + τ_ext + friction held (zero-order hold),

@@ -19,6 +19,7 @@ import os
 from ropewind.control.supervisor import StopReason
 from ropewind.sim.cell import SimulatedRobot
 from ropewind.sim.lifecycle import PROGRESS_EVERY, WindingRun
+from ropewind.sim.lockstep import EXIT_PENDING, LockstepStretch
 from ropewind.sim.planner import resolve_plan
 from ropewind.sim.progress import ProgressCallback
 from ropewind.sim.result import SimulationResult, load_result
@@ -61,30 +62,53 @@ def run(
     log_path: str | os.PathLike | None = None,
     progress: bool | ProgressCallback = False,
     t_end_s: float | None = None,
+    compiled: bool = True,
 ) -> SimulationResult:
     """Run the closed loop of a prepared :class:`WindingSetup` in lockstep.
 
     Each 1 ms step the :class:`~ropewind.sim.task.WindingTask` computes τ and the spool motor
     command from the measured state of the :class:`~ropewind.sim.cell.SimulatedRobot`, the
-    row is logged, and the cell advances by one period.
+    row is logged, and the cell advances by one period. With ``compiled`` (default) the quiet
+    periods of the path-following phase run in compiled stretches
+    (:mod:`ropewind.sim.lockstep`: the same kernels in the same order, the same log but for
+    the cycle times); False steps every period from Python.
     """
     wr = WindingRun(setup, t_end_s=t_end_s, log_path=log_path)
     task = wr.task
     dt = setup.scenario.sim.dt_s
     cell = SimulatedRobot(setup)
     t_end = task.t_limit_s
+    stretch = LockstepStretch.for_run(task, cell, wr) if compiled else None
     wr.warm_up()
+    if stretch is not None:
+        stretch.warm_up()
     wr.start_clock(progress, "simulate", "s sim")
     state = cell.reset()
     task.start(state)
     commit = wr.writer.commit
+    n_steps = int(math.ceil(t_end / dt))
     k = 0
     try:
-        for k in range(int(math.ceil(t_end / dt))):
+        while k < n_steps:
             if cell.diverged:  # the simulated arm itself diverged: nothing to stop
                 task.abort(StopReason.NON_FINITE.describe("plant state"), state.t)
                 break
-            tau = task.step(state)
+            resumed = False
+            if stretch is not None and stretch.ready():
+                # up to the next progress report (a period k % PROGRESS_EVERY == 0), which
+                # Python makes after that period as below
+                tick = -(-k // PROGRESS_EVERY) * PROGRESS_EVERY
+                how, done = stretch.run_periods(state, min(n_steps - 1, tick) - k + 1)
+                if done and (k + done - 1) % PROGRESS_EVERY == 0:
+                    wr.show_progress(state.t)
+                k += done
+                if how == EXIT_PENDING:
+                    tau = task.resume_cycle(state, stretch.r, stretch.t0)
+                    resumed = True
+                elif done:
+                    continue  # the loop's checks, then the next stretch or a Python step
+            if not resumed:
+                tau = task.step(state)
             wr.log_row(state, cell)
             commit()
             if task.finished:
@@ -92,6 +116,7 @@ def run(
             cell.send(tau, task.motor_cmd)
             if k % PROGRESS_EVERY == 0:
                 wr.show_progress(state.t)
+            k += 1
         else:
             task.timed_out(t_end)
     except KeyboardInterrupt:

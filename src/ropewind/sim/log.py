@@ -81,6 +81,20 @@ class LogWriter:
         if self._n == self._buf.shape[0]:
             self.flush()
 
+    @property
+    def free_rows(self) -> np.ndarray:
+        """The rows that can be filled before the buffer is full, (k, width), k ≥ 1, for a
+        writer of many rows at once; commit them with :meth:`commit_rows`."""
+        return self._buf[self._n :]
+
+    def commit_rows(self, k: int) -> None:
+        """Append the first ``k`` rows of :attr:`free_rows`, filled."""
+        if not 0 <= k <= self._buf.shape[0] - self._n:
+            raise ValueError(f"commit_rows: {k} rows, {self._buf.shape[0] - self._n} free")
+        self._n += k
+        if self._n == self._buf.shape[0]:
+            self.flush()
+
     def flush(self) -> None:
         """Write buffered rows to disk now."""
         if self._n:

@@ -21,6 +21,7 @@ from time import perf_counter as _clock
 import numpy as np
 from numba import njit
 
+from ropewind.clock import monotonic
 from ropewind.control.computed_torque import ComputedTorqueController
 from ropewind.control.path_following import PathFollowingController
 from ropewind.control.pf_cycle import PathFollowingCycle
@@ -38,6 +39,7 @@ __all__ = [
     "TENSION_SETTLE_S",
     "run_signals",
     "warm_up_task",
+    "fill_pf_row",
 ]
 
 #: Logged signals and their widths (one row per control step). Units: SI (s, rad, N m, m).
@@ -165,6 +167,11 @@ class WindingTask:
         self._q_last = setup.q_init
         self._t_prev = -self.dt
         self._row_offs: dict[str, slice] | None = None  # the layout bind_row was made for
+        pf = self.pf
+        self._result_idx = np.array(
+            [_index_in(pf.buffer, pf.signal_view(k))[0] for k in ("theta_star", "feasible",
+                                                                   "distance")]
+        )  # fmt: skip
         self._warm_theta = 0.0
 
     def start(self, state: RobotState) -> None:
@@ -242,8 +249,7 @@ class WindingTask:
             qd, dqd, ddqd = self.joint_filter.step(self.setup.q_start)
             tau = self.ct.step(q_m, dq_m, qd, dqd, ddqd, tau_ext)
             code = self.supervisor.check(
-                q_m, dq_m, tau, False, 0.0, True,
-                (state.tension / self._tension_set) if t >= self._t_tension_check else None,
+                q_m, dq_m, tau, False, 0.0, True, self._tension_ratio(state),
                 spool_on and state.motor_saturated, clip=True,
             )  # fmt: skip
             cycles_left = int(round((mo.t_controller_on_s - t) / self.dt))
@@ -261,12 +267,34 @@ class WindingTask:
             # η₁ᵈ filter, path follower, clip and joint checks: one compiled call (pf_cycle)
             cyc = self._cycle
             code = cyc.step(
-                q_m, dq_m, tau_ext, target, behind + 1,
-                (state.tension / self._tension_set) if t >= self._t_tension_check else None,
+                q_m, dq_m, tau_ext, target, behind + 1, self._tension_ratio(state),
                 spool_on and state.motor_saturated,
             )  # fmt: skip
             self.eta1_d, self.eta2_d, self.eta1_dd = cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd
             tau = pf.tau
+        return self._end_step(code, tau, t, q_m, _clock, t0)
+
+    def _tension_ratio(self, state: RobotState) -> float | None:
+        """The measured tension over the set one, once it is checked (None before)."""
+        return (state.tension / self._tension_set) if state.t >= self._t_tension_check else None
+
+    def resume_cycle(self, state: RobotState, r: int, t0: float) -> np.ndarray:
+        """Finish a path-following cycle whose compiled part ran in a compiled loop
+        (``sim.lockstep``: its pre-cycle work done there as :meth:`step` does it, then
+        ``pf_cycle_kernel``, which returned ``r``), begun at ``t0`` (``ropewind.clock``): the
+        supervisor's decision and the rest of :meth:`step`. Returns τ as :meth:`step` does."""
+        t = state.t
+        cyc = self._cycle
+        spool_on = t >= self._mo.t_spool_on_s
+        code = cyc.complete(
+            r, state.q, state.dq, self._tension_ratio(state), spool_on and state.motor_saturated
+        )
+        self.eta1_d, self.eta2_d, self.eta1_dd = cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd
+        return self._end_step(code, self.pf.tau, t, state.q, monotonic, t0)
+
+    def _end_step(self, code, tau, t: float, q_m, clock, t0: float) -> np.ndarray:
+        """The end of :meth:`step` after the controller's command ``tau`` and the supervisor's
+        ``code``: a stop, the logged command and cycle time, and whether the task is over."""
         tau_finite = False  # known to be finite (no test needed below)
         if self._stop_steps_left < 0:
             if code:
@@ -274,7 +302,7 @@ class WindingTask:
                 self.safe_stop.start(tau, q_m)
             tau_finite = code == 0  # code 1 is the first check: any non-finite q, dq or τ
         self.tau[:] = tau
-        self.step_us = (_clock() - t0) * 1e6
+        self.step_us = (clock() - t0) * 1e6
 
         # When is the task over?
         if self._stop_steps_left == 0 or not (
@@ -292,6 +320,69 @@ class WindingTask:
         elif self._t_reached is not None and t - self._t_reached >= SETTLE_S:
             self.finished = True
         return self.tau
+
+    # ------------------------------------------------------------ the compiled stretches
+    def lockstep_constants(self) -> dict[str, float] | None:
+        """What ``sim.lockstep`` needs of the task for a whole run (``STRETCH_STATE``'s names),
+        or None when the path-following cycle is not one compiled call with the dynamics
+        inside (a curve projected in Python, a model on Pinocchio's dynamics)."""
+        if self._cycle._args is None or self.pf.ws.dynamics != "compiled":
+            return None
+        mo, lim = self._mo, self._sa
+        return {
+            "dt": self.dt, "length": self.length, "t_spool_on": mo.t_spool_on_s,
+            "t_traversal": mo.t_traversal_s, "t_tension_check": self._t_tension_check,
+            "tension_set": self._tension_set, "max_distance": lim.max_path_distance_m,
+            "min_tension_ratio": lim.min_tension_ratio,
+            "t_end": math.inf if self.t_end_s is None else self.t_end_s,
+            # with t_end_s the settling does not end the task (step)
+            "settle_s": SETTLE_S if self.t_end_s is None else math.inf,
+        }  # fmt: skip
+
+    def in_quiet_phase(self) -> bool:
+        """The path follower is on and no stop is under way: periods may run compiled."""
+        return self.pf_started and self._stop_steps_left < 0 and not self.finished
+
+    def lockstep_state(self, t: float, offsets: dict[str, slice]) -> dict:
+        """The task's part of a compiled stretch from robot time ``t`` (``sim.lockstep``): the
+        phase, target and motor command :meth:`step` would take at ``t``, the arrays."""
+        mo = self._mo
+        traverse = t >= mo.t_traversal_s
+        spool_on = t >= mo.t_spool_on_s
+        if offsets is not self._row_offs:
+            self.bind_row(offsets)
+        pf = self.pf
+        return {
+            "theta_star": pf.theta_star, "target": self.length if traverse else self._hold,
+            "phase": float(Phase.TRAVERSAL if traverse else Phase.HOLD),
+            "spool_on": float(spool_on), "traverse": float(traverse),
+            "checked": float(t >= self._t_tension_check),
+            "t_reached": math.nan if self._t_reached is None else self._t_reached,
+            "motor_cmd": self._tau_m_d if spool_on else 0.0, "cycle": self._cycle._args,
+            "tau": pf.tau,
+            "buf": pf.buffer, "idx": self._result_idx,
+            "row": (self._row_cols, self._row_src, self._row_fixed),
+        }  # fmt: skip
+
+    def after_lockstep(
+        self, done: int, t_step: float, step_us: float, e1d: float, e2d: float, e1dd: float
+    ) -> None:
+        """Take over after a compiled stretch that began one period at least, the last at
+        ``t_step`` [s], and completed ``done`` (the last's cycle time and filter output
+        given); a pending period is finished by :meth:`resume_cycle`. A stretch crosses no
+        boundary of the phase or the spool motor: both are those :meth:`step` sets at
+        ``t_step``."""
+        self._t_prev = t_step
+        mo = self._mo
+        self.phase = Phase.TRAVERSAL if t_step >= mo.t_traversal_s else Phase.HOLD
+        self.motor_cmd = self._tau_m_d if t_step >= mo.t_spool_on_s else 0.0
+        if done:
+            self.pf.finish_step(True)
+            self.step_us = step_us
+            cyc = self._cycle
+            cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd = e1d, e2d, e1dd
+            self.eta1_d, self.eta2_d, self.eta1_dd = e1d, e2d, e1dd
+            self.supervisor.saturated_steps = 0  # its quiet cycles clipped nothing
 
     def _prewarm(self, i: int, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> None:
         """Piece ``i`` of a dry run of the path follower's switch-on, one per cycle in the
@@ -332,7 +423,7 @@ class WindingTask:
                 self.bind_row(offs)
             # One compiled call instead of ~12 slice assignments (the 1 kHz loop logs every
             # step): the controller's signals are gathered from its buffer by index.
-            _fill_pf_row(
+            fill_pf_row(
                 row, pf.buffer, self._row_cols, self._row_src, self.tau, state.tau_ext,
                 self._row_fixed, _NO_TRUTH if truth is None else truth, state.t,
                 float(self.phase), self.eta1_d, self.eta2_d, self.eta1_dd, state.tau_m,
@@ -418,7 +509,7 @@ _NO_TRUTH = np.zeros(0)  # fill_row's truth block when the robot side writes its
 
 
 @njit(cache=True, nogil=True)
-def _fill_pf_row(
+def fill_pf_row(
     row, buf, cols, src, tau, tau_hat, fixed, truth, t, phase, e1d, e2d, e1dd, tau_m, tau_m_d,
     step_us,
 ):  # pragma: no cover - compiled  # fmt: skip

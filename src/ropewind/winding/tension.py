@@ -19,6 +19,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ropewind.exceptions import InvalidInputError
 from ropewind.validation import finite_float
@@ -33,6 +34,9 @@ __all__ = [
     "max_tension_N",
     "rope_force_on_tcp",
     "SpoolMotor",
+    "motor_step",
+    "motor_step_kernel",
+    "tension_from_motor_torque_kernel",
 ]
 
 EC90_TORQUE_LIMIT_NM = 0.56
@@ -99,6 +103,10 @@ def tension_from_motor_torque(motor_torque_Nm: float, spool_radius_m: float) -> 
         The rope tension F_r [N].
     """
     return motor_torque_Nm / spool_radius_m  # Eq. (4.1)
+
+
+#: :func:`tension_from_motor_torque` compiled (the same source), for the lockstep loop.
+tension_from_motor_torque_kernel = njit(cache=True, nogil=True)(tension_from_motor_torque)
 
 
 def max_tension_N(spool_radius_m: float, torque_limit_Nm: float = EC90_TORQUE_LIMIT_NM) -> float:
@@ -211,13 +219,29 @@ class SpoolMotor:
         Returns:
             The actual motor torque [N·m] at the end of the step.
         """
-        lim = self.torque_limit_Nm
-        cmd = float(tau_cmd)
-        if cmd > lim:
-            cmd, self.saturated = lim, True
-        elif cmd < -lim:
-            cmd, self.saturated = -lim, True
-        else:
-            self.saturated = False
-        self.torque = self._phi * self.torque + (1.0 - self._phi) * cmd
+        self.torque, self.saturated = motor_step(
+            self.torque, float(tau_cmd), self.torque_limit_Nm, self._phi
+        )
         return self.torque
+
+    @property
+    def kernel_constants(self) -> tuple[float, float]:
+        """(torque limit [N m], e^{−dt/T}): the arguments of :func:`motor_step` after the
+        torque and the command, for a compiled caller (``motor_step_kernel``)."""
+        return self.torque_limit_Nm, self._phi
+
+
+def motor_step(torque: float, cmd: float, limit: float, phi: float) -> tuple[float, bool]:
+    """One ZOH step of :class:`SpoolMotor`: (the torque after the step [N m], whether the
+    command was clipped to ±``limit``); ``phi`` = e^{−dt/T}. Plain Python, compiled once more
+    as :data:`motor_step_kernel` (the same source) for the lockstep loop's compiled stretch."""
+    saturated = False
+    if cmd > limit:
+        cmd, saturated = limit, True
+    elif cmd < -limit:
+        cmd, saturated = -limit, True
+    return phi * torque + (1.0 - phi) * cmd, saturated
+
+
+#: :func:`motor_step` compiled (the same source).
+motor_step_kernel = njit(cache=True, nogil=True)(motor_step)

@@ -1,0 +1,272 @@
+"""The quiet periods of the lockstep loop in one compiled call.
+
+In the path-following phase of a simulated run most periods need no Python at all: the
+controller's cycle (``control.pf_cycle``: the η₁ᵈ filter, the path follower with the robot's
+dynamics, the torque clip and joint checks) returns 0, the supervisor's other checks pass, the
+log row is filled, and the rigid cell's period (``sim.cell.rigid_period``: RK4 of the ABA, TCP
+kinematics, rope) runs. Stepped from Python each period costs ~4 µs of compiled arithmetic
+and as much again of Python around it (measured: the loop at 1.7x the plain Pinocchio loop,
+its arithmetic alone at 3.5x). :func:`lockstep_stretch` runs such periods back to back, the
+same kernels in the same order as the Python loop (``sim.closed_loop.run``) calls them, so the
+log is bit for bit the Python loop's but for the cycle times (``tests/sim/test_lockstep.py``),
+and hands back to Python at the first period that is not quiet:
+
+- before a period (:data:`EXIT_BEFORE`) whose time crosses a boundary the task decides in
+  Python (the spool motor on, the traversal's start, the tension check, the end of the run, the
+  settling after the path end) or whose plant state is not finite;
+- after the cycle of a period (:data:`EXIT_PENDING`) that clipped τ, met a joint limit or another
+  check, found σ(ϑ*) on the base axis, or reached the path end: Python finishes that cycle
+  (``WindingTask.resume_cycle``: the supervisor's decision and its text) and the period;
+- after a period (:data:`EXIT_ROPE`) in which the rope tracker recorded a contact event (its
+  record is Python's);
+- after ``n`` periods (:data:`EXIT_LIMIT`): the progress, the log's chunk.
+
+Each cycle's time (the logged ``step_us``) is read inside the loop with ``ropewind.clock``.
+A stretch runs only where every part of a period is one of these kernels: the rigid plant of a
+serial chain, no faults that need Python (``FaultInjector.ideal``), the compiled dynamics and
+cycle; elsewhere the Python loop runs alone.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ropewind import clock
+from ropewind.array_table import table_c2
+from ropewind.clock import clock_ns
+from ropewind.control.pf_cycle import CYCLE_ARRAYS, pf_cycle_kernel
+from ropewind.control.supervisor import path_and_rope_code_kernel
+from ropewind.layout import Layout
+from ropewind.sim.cell import rigid_period
+from ropewind.sim.task import fill_pf_row
+from ropewind.winding.tension import motor_step_kernel, tension_from_motor_torque_kernel
+
+__all__ = [
+    "STRETCH_STATE",
+    "EXIT_BEFORE",
+    "EXIT_PENDING",
+    "EXIT_ROPE",
+    "EXIT_LIMIT",
+    "LockstepStretch",
+    "lockstep_stretch",
+]
+
+EXIT_BEFORE = 0  # stopped before a period that needs Python
+EXIT_PENDING = 1  # the cycle of a period ran and returned something Python must decide
+EXIT_ROPE = 2  # a period completed with rope contact events to record
+EXIT_LIMIT = 3  # n periods completed
+
+#: The stretch's scalars, in and out, in one float64 array: the robot's clock and the spool
+#: motor as the cell keeps them (time [s], period count, motor torque [N m], tension [N],
+#: motor saturated 0/1), the task's (ϑ* of the last cycle, η₁ᵈ, η₂ᵈ, η̈₁ᵈ, the last cycle's
+#: time [µs], when the last period began [s]), what a pending exit hands over (the cycle's
+#: start [ns, ``ropewind.clock``], its result, the rope events), and the constants of this
+#: stretch (task: the filter's target [m], phase, path length [m], the boundaries [s] and
+#: which side of them the stretch is on, the limits; cell: the motor's command [N m], limit
+#: and lag, spool radius [m], the plant's sub-step [s] and count, the estimate's lag and gain).
+STRETCH_STATE = Layout(
+    "lockstep stretch state", t=(1,), seq=(1,), tau_m=(1,), tension=(1,), motor_saturated=(1,),
+    theta_star=(1,), eta1_d=(1,), eta2_d=(1,), eta1_dd=(1,), step_us=(1,), t_step=(1,),
+    t0_ns=(1,), r=(1,), ne=(1,),
+    dt=(1,), target=(1,), phase=(1,), length=(1,), t_spool_on=(1,), spool_on=(1,),
+    t_traversal=(1,), traverse=(1,), t_tension_check=(1,), tension_checked=(1,),
+    tension_set=(1,), max_distance=(1,), min_tension_ratio=(1,), t_end=(1,), t_reached=(1,),
+    settle_s=(1,), motor_cmd=(1,), motor_limit=(1,), motor_phi=(1,), spool_radius=(1,), h=(1,),
+    substeps=(1,), lag=(1,), gain=(1,),
+)  # fmt: skip
+# Each field's offset, a compile-time constant of the kernel.
+_T = STRETCH_STATE.offset("t")
+_SEQ = STRETCH_STATE.offset("seq")
+_TAU_M = STRETCH_STATE.offset("tau_m")
+_TENSION = STRETCH_STATE.offset("tension")
+_SAT = STRETCH_STATE.offset("motor_saturated")
+_THETA = STRETCH_STATE.offset("theta_star")
+_E1D = STRETCH_STATE.offset("eta1_d")
+_E2D = STRETCH_STATE.offset("eta2_d")
+_E1DD = STRETCH_STATE.offset("eta1_dd")
+_STEP_US = STRETCH_STATE.offset("step_us")
+_T_STEP = STRETCH_STATE.offset("t_step")
+_T0 = STRETCH_STATE.offset("t0_ns")
+_R = STRETCH_STATE.offset("r")
+_NE = STRETCH_STATE.offset("ne")
+_DT = STRETCH_STATE.offset("dt")
+_TARGET = STRETCH_STATE.offset("target")
+_PHASE = STRETCH_STATE.offset("phase")
+_LENGTH = STRETCH_STATE.offset("length")
+_T_SPOOL = STRETCH_STATE.offset("t_spool_on")
+_SPOOL_ON = STRETCH_STATE.offset("spool_on")
+_T_TRAV = STRETCH_STATE.offset("t_traversal")
+_TRAVERSE = STRETCH_STATE.offset("traverse")
+_T_TCHECK = STRETCH_STATE.offset("t_tension_check")
+_TCHECKED = STRETCH_STATE.offset("tension_checked")
+_TSET = STRETCH_STATE.offset("tension_set")
+_MAX_D = STRETCH_STATE.offset("max_distance")
+_MIN_RATIO = STRETCH_STATE.offset("min_tension_ratio")
+_T_END = STRETCH_STATE.offset("t_end")
+_T_REACHED = STRETCH_STATE.offset("t_reached")
+_SETTLE = STRETCH_STATE.offset("settle_s")
+_CMD = STRETCH_STATE.offset("motor_cmd")
+_LIM = STRETCH_STATE.offset("motor_limit")
+_PHI = STRETCH_STATE.offset("motor_phi")
+_R_A = STRETCH_STATE.offset("spool_radius")
+_H = STRETCH_STATE.offset("h")
+_SUB = STRETCH_STATE.offset("substeps")
+_LAG = STRETCH_STATE.offset("lag")
+_GAIN = STRETCH_STATE.offset("gain")
+_X = CYCLE_ARRAYS.index.x  # the η₁ᵈ filter's state (y, ẏ, ÿ) in the cycle's table
+
+
+@njit(cache=True, nogil=True)
+def lockstep_stretch(
+    n, s, ctab, ptab, m, cell_tab, q, dq, tau_ext, sq_norm, tau, task_tau, extra, buf, idx, rows,
+    cols, src, fixed, truth,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Up to ``n`` quiet periods (the module's docstring): ``(exit, periods completed)``.
+
+    ``s``: :data:`STRETCH_STATE`; ``ctab``, ``ptab``, ``m``: the cycle's arguments
+    (``PathFollowingCycle``); ``cell_tab``: the cell's (``CELL_ARRAYS``); ``q``, ``dq``,
+    ``tau_ext``: the measured state (the cell's buffers); ``sq_norm``: the plant's Σ q² + q̇²;
+    ``tau``: the path follower's command (clipped), ``task_tau``: the task's copy (logged and
+    sent); ``extra``: zeros (no friction); ``buf``, ``idx``: the path follower's buffer and the
+    positions of ϑ*, feasible, distance in it; ``rows``: the log's free rows; ``cols``, ``src``,
+    ``fixed``, ``truth``: :func:`fill_pf_row`'s.
+    """
+    x = table_c2(ctab, _X)
+    dt = s[_DT]
+    spool_on = s[_SPOOL_ON] != 0.0
+    traverse = s[_TRAVERSE] != 0.0
+    checked = s[_TCHECKED] != 0.0
+    for j in range(n):
+        t = s[_T]
+        # Before the period (WindingTask.step's decisions that are Python's)
+        if not math.isfinite(sq_norm[0]):
+            return EXIT_BEFORE, j  # the plant diverged: the loop aborts
+        if (t >= s[_T_SPOOL]) != spool_on or (t >= s[_T_TRAV]) != traverse:
+            return EXIT_BEFORE, j
+        if (t >= s[_T_TCHECK]) != checked:
+            return EXIT_BEFORE, j
+        if t + 1.5 * dt > s[_T_END] or t - s[_T_REACHED] >= s[_SETTLE]:
+            return EXIT_BEFORE, j  # this period ends the task
+        t0 = clock_ns()
+        s[_T_STEP] = t
+        r = pf_cycle_kernel(ctab, ptab, m, q, dq, tau_ext, s[_THETA], s[_TARGET], 1)
+        e1d = x[0, 0]
+        if r == 0:  # the supervisor's other checks (SafetySupervisor.judge, same rules)
+            r = -2 if path_and_rope_code_kernel(
+                True, buf[idx[1]] != 0.0, buf[idx[2]], s[_MAX_D], spool_on and s[_SAT] != 0.0,
+                checked, s[_TENSION] / s[_TSET], s[_MIN_RATIO],
+            ) else 0  # fmt: skip
+        if r == 0 and traverse and math.isnan(s[_T_REACHED]) and e1d >= s[_LENGTH] - 1e-6:
+            r = -2  # the path end is reached: the task records when
+        if r != 0:
+            s[_T0] = float(t0)
+            s[_R] = 0.0 if r == -2 else float(r)
+            return EXIT_PENDING, j
+        s[_THETA] = buf[idx[0]]
+        s[_E1D], s[_E2D], s[_E1DD] = e1d, x[1, 0], x[2, 0]
+        for i in range(tau.shape[0]):
+            task_tau[i] = tau[i]
+        step_us = (clock_ns() - t0) * 1e-3
+        s[_STEP_US] = step_us
+        # The log row (WindingRun.log_row: the task's signals and the cell's truth)
+        fill_pf_row(
+            rows[j], buf, cols, src, task_tau, tau_ext, fixed, truth, t, s[_PHASE], e1d,
+            s[_E2D], s[_E1DD], s[_TAU_M], s[_CMD], step_us,
+        )  # fmt: skip
+        # The period (SimulatedRobot.send with ideal faults)
+        tau_m, sat = motor_step_kernel(s[_TAU_M], s[_CMD], s[_LIM], s[_PHI])
+        s[_SEQ] += 1.0
+        t = s[_SEQ] * dt
+        s[_T] = t
+        tension = tension_from_motor_torque_kernel(tau_m, s[_R_A])
+        ne = rigid_period(
+            task_tau, extra, s[_H], int(s[_SUB]), t, tension, -tau_m, s[_LAG], s[_GAIN], cell_tab
+        )
+        s[_TAU_M], s[_TENSION], s[_SAT] = tau_m, tension, 1.0 if sat else 0.0
+        if ne:
+            s[_NE] = float(ne)
+            return EXIT_ROPE, j + 1
+    return EXIT_LIMIT, n
+
+
+class LockstepStretch:
+    """The compiled stretches of one lockstep run (:func:`lockstep_stretch`), or None from
+    :meth:`for_run` where a period needs Python.
+
+    Args:
+        task: the run's :class:`~ropewind.sim.task.WindingTask`.
+        cell: its :class:`~ropewind.sim.cell.SimulatedRobot`.
+        run: its :class:`~ropewind.sim.lifecycle.WindingRun` (the log's writer and layout).
+    """
+
+    def __init__(self, task, cell, run) -> None:
+        self.task, self.cell, self.run = task, cell, run
+        self._s = STRETCH_STATE.zeros()
+        sv = STRETCH_STATE.views(self._s)
+        ta = task.lockstep_constants()
+        ce = cell.lockstep_args()
+        for name, value in {**ta, **ce["constants"]}.items():
+            getattr(sv, name)[0] = value
+        self._cell = ce
+        self._row_args: tuple | None = None
+        self.r = 0
+        self.t0 = 0.0
+
+    @classmethod
+    def for_run(cls, task, cell, run) -> LockstepStretch | None:
+        """The stretches of this run, or None if its periods cannot run compiled."""
+        if not clock.AVAILABLE or task.lockstep_constants() is None:
+            return None
+        if cell.lockstep_args() is None:
+            return None
+        return cls(task, cell, run)
+
+    def ready(self) -> bool:
+        """The task is in the path-following phase and not stopping: a stretch may run."""
+        return self.task.in_quiet_phase()
+
+    def warm_up(self) -> None:
+        """Load (on a fresh install: compile) the stretch's kernel before the clock starts: a
+        call that runs no period."""
+        self._call(self.cell.state, 0)
+
+    def _call(self, state, n: int) -> tuple[int, int]:
+        s, ce = self._s, self._cell
+        ta = self.task.lockstep_state(state.t, self.run.offsets)
+        s[_T], s[_SEQ], s[_TAU_M], s[_TENSION] = state.t, state.seq, state.tau_m, state.tension
+        s[_SAT] = 1.0 if state.motor_saturated else 0.0
+        s[_THETA], s[_TARGET], s[_PHASE] = ta["theta_star"], ta["target"], ta["phase"]
+        s[_SPOOL_ON], s[_TRAVERSE], s[_TCHECKED] = ta["spool_on"], ta["traverse"], ta["checked"]
+        s[_T_REACHED], s[_CMD] = ta["t_reached"], ta["motor_cmd"]
+        return lockstep_stretch(
+            n, s, *ta["cycle"], ce["table"], state.q, state.dq, state.tau_ext, ce["sq_norm"],
+            ta["tau"], self.task.tau, ce["extra"], ta["buf"], ta["idx"],
+            self.run.writer.free_rows, *ta["row"], self.cell.truth,
+        )  # fmt: skip
+
+    def run_periods(self, state, n: int) -> tuple[int, int]:
+        """Up to ``n`` periods from ``state`` (the cell's measured state): (exit, periods
+        completed). With :data:`EXIT_PENDING` the next period's cycle ran (its result in
+        :attr:`r`, its start in :attr:`t0`, ``ropewind.clock``): finish it with
+        ``task.resume_cycle(state, r, t0)``."""
+        task, cell, s = self.task, self.cell, self._s
+        writer = self.run.writer
+        how, done = self._call(state, min(n, writer.free_rows.shape[0]))
+        writer.commit_rows(done)
+        state.t, state.seq = float(s[_T]), int(s[_SEQ])
+        state.tau_m, state.tension = float(s[_TAU_M]), float(s[_TENSION])
+        state.motor_saturated = s[_SAT] != 0.0
+        cell.after_lockstep(state)
+        started = done + (1 if how == EXIT_PENDING else 0)
+        if started:
+            task.after_lockstep(
+                done, float(s[_T_STEP]), float(s[_STEP_US]), float(s[_E1D]), float(s[_E2D]),
+                float(s[_E1DD]),
+            )  # fmt: skip
+        if how == EXIT_PENDING:
+            self.r, self.t0 = int(s[_R]), float(s[_T0]) * 1e-9
+        elif how == EXIT_ROPE:
+            cell.rope.record(int(s[_NE]))
+        return how, done
