@@ -146,6 +146,8 @@ def test_the_controllers_step_is_the_plain_law(frame, rope_plane, spool_rotation
                 "sigma_speed_prev": float(law.sigma_speed[0])}  # fmt: skip
         ctrl.step(q, dq, tau_ext, 0.1, 0.02, 0.001)
         ws = ctrl.ws
+        # the step completes τ by RNEA, without M: the workspace's M and n at the same state
+        ws.update(q, dq)
         want = tfl_law(
             ws.M, ws.nle, ws.J, ws.dJdq, ws.T, q, dq, tau_ext, curve.derivatives(ctrl.theta_star),
             frame_terms.frame, frame_terms.frame_dtheta, frame_terms.e_r, frame_terms.omega_d,

@@ -9,10 +9,13 @@ import pytest
 from ropewind.robot import Payload, iiwa7, iiwa14, lwr4
 from ropewind.robot.chain import (
     aba,
+    chain_dynamics_buffer,
     cho_inverse,
     cholesky,
     crba,
     dynamics_terms,
+    forward_terms_packed,
+    joint_torques_packed,
     serial_chain,
     tcp_kinematics,
     tcp_placement,
@@ -119,6 +122,33 @@ def test_dynamics_terms_match_compute_all_terms(rng, name):
             err = np.abs(got - ref).max() / max(1.0, np.abs(ref).max())
             assert err < TOL_TERMS_REL, err
         np.testing.assert_array_equal(M, M.T)
+
+
+@pytest.mark.parametrize("name", list(_models()))
+def test_joint_torques_after_the_forward_pass_are_rnea(rng, name):
+    """τ = M q̈ + C q̇ + g by RNEA completed after the forward pass (what the path follower's
+    step uses instead of the CRBA) is Pinocchio's rnea (armature included) to rounding, and
+    the forward pass alone gives the joint terms of dynamics_terms."""
+    robot = _models()[name]
+    m = robot.pin_model
+    d = m.createData()
+    n = m.nv
+    buf = chain_dynamics_buffer(m)
+    Jw, R_j = np.zeros((6, n), order="F"), np.zeros((3, 3), order="F")
+    p_j, v_j, a_j, tau = np.zeros(3), np.zeros(6), np.zeros(6), np.zeros(n)
+    for _ in range(100):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        dq, ddq = 2.0 * rng.normal(size=n), 5.0 * rng.normal(size=n)
+        forward_terms_packed(buf, q, dq, Jw, R_j, p_j, v_j, a_j)
+        joint_torques_packed(buf, ddq, tau)
+        ref = pin.rnea(m, d, q, dq, ddq)
+        err = np.abs(tau - ref).max() / max(1.0, np.abs(ref).max())
+        assert err < TOL_TERMS_REL, err
+        pin.computeAllTerms(m, d, q, dq)
+        j = m.njoints - 1
+        np.testing.assert_allclose(Jw, d.J, rtol=0, atol=TOL_KIN)
+        np.testing.assert_allclose(v_j, d.v[j].vector, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a_j, d.a[j].vector, rtol=0, atol=1e-11)
 
 
 @pytest.mark.parametrize("name", list(_models()))

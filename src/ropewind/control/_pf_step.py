@@ -32,7 +32,7 @@ from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.layout import Dim, Layout, field_offset, field_view
 from ropewind.path.projection import projection_derivs, projection_step_kernel
-from ropewind.robot.chain import dynamics_terms_packed
+from ropewind.robot.chain import forward_terms_packed, joint_torques_packed
 from ropewind.robot.frame_terms import frame_terms_kernel
 from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
@@ -70,6 +70,7 @@ _A = PF_ARRAYS.index
 _P = PF_BUFFER.spec
 _F = PATH_FRAME.spec
 _O = TFL_OUT.spec
+_G = TFL_GAINS.spec
 _THETA_STAR = STEP_RESULT.offset("theta_star")  # compile-time constants for pf_step
 _ALPHA = STEP_RESULT.offset("alpha")
 _FEASIBLE = STEP_RESULT.offset("feasible")
@@ -125,12 +126,13 @@ def pf_step(
     q_ref_table = table_c3(tab, _A.q_ref_table)
     buf = table_c1(tab, _A.buf)
     dyn = table_c1(tab, _A.dynamics)
-    if dyn.shape[0] > 0:  # RobotWorkspace.update_dynamics, here to save a call from Python;
-        # M and nle are read-only for the law below, written here by their owner's kernel
-        dynamics_terms_packed(
-            dyn, q, dq, table_f2(tab, _A.M), table_c1(tab, _A.nle), table_f2(tab, _A.Jw),
-            table_f2(tab, _A.R_j), table_c1(tab, _A.p_j), table_c1(tab, _A.v_j),
-            table_c1(tab, _A.a_j),
+    if dyn.shape[0] > 0:
+        # The compiled dynamics (RobotWorkspace.dynamics "compiled"): the joint terms now, and
+        # τ = M q̈_c + n by RNEA after the law (M is empty here: no CRBA, which costs as much
+        # as the rest of the dynamics, and no M q̈_c).
+        forward_terms_packed(
+            dyn, q, dq, table_f2(tab, _A.Jw), table_f2(tab, _A.R_j), table_c1(tab, _A.p_j),
+            table_c1(tab, _A.v_j), table_c1(tab, _A.a_j),
         )  # fmt: skip
     # The TCP pose, Jacobian and drift from the joint terms (RobotWorkspace.update's second
     # half, here to save a call from Python).
@@ -205,6 +207,13 @@ def pf_step(
         M, nle, J, dJdq, T, q, dq, tau_ext, D, path_frame, q_ref_table, gains, th,
         theta_star_prev, alpha, eta1_prev, sigma_speed_prev, eta1_d, eta2_d, eta1_dd, m, out,
     )  # fmt: skip
+    if dyn.shape[0] > 0:  # τ = (M + B̃) q̈_c + n − τ̂_ext (3.49, 2.61), M q̈_c + n by RNEA
+        ddq = field_view(out, _O.ddq, dims)
+        tau = field_view(out, _O.tau, dims)
+        joint_torques_packed(dyn, ddq, tau)
+        added = field_view(gains, _G.added_inertia, (n,))
+        for i in range(n):
+            tau[i] = tau[i] + added[i] * ddq[i] - tau_ext[i]
     buf[o_result + _THETA_STAR] = th
     buf[o_result + _ALPHA] = alpha
     buf[o_result + _FEASIBLE] = 1.0 if feasible else 0.0

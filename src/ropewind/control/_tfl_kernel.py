@@ -89,6 +89,8 @@ def tfl_law_kernel(
     Args:
         M, nle, J, dJdq, T: the robot's terms at (q, q̇) (``RobotWorkspace``): mass matrix
             (n, n) [kg m²], n(q, q̇) (n,) [N m], TCP Jacobian (6, n), J̇q̇ (6,), pose (4, 4).
+            M of shape (0, 0) (and nle unused): the law stops at q̈_c (``out``'s ``ddq``) and
+            the caller completes τ = (M + B̃) q̈_c + n − τ̂_ext itself (by RNEA).
         q, dq, tau_ext: joint angles [rad], velocities [rad/s], estimated external torque
             [N m], shape (n,).
         sigma: σ, σ′, σ″, σ‴ at ϑ*, shape (4, 3).
@@ -285,7 +287,7 @@ def tfl_law_kernel(
         for r in range(m):
             a += Jh[r, j] * lam[r]
         ddq[j] = a
-    for i in range(n):
+    for i in range(n if M.shape[0] else 0):  # M empty: the caller completes τ (by RNEA)
         a = nle[i] - tau_ext[i] + added[i] * ddq[i]
         for j in range(n):
             a += M[i, j] * ddq[j]

@@ -174,9 +174,14 @@ class PathFollowingController:
         fs_state, spool_pt_table, spool_state, rope_plane_state, rope_plane_arena = (
             spool.kernel_state
         )
+        # With the compiled dynamics the step completes τ by RNEA (no M: _pf_step.pf_step);
+        # ws.M and ws.nle are then not updated by the step.
+        compiled = ws.dynamics == "compiled"
         self._arrays = PF_ARRAYS.bind(
-            M=ws.M, nle=ws.nle, Jw=fv.Jw, R_j=fv.R_j, p_j=fv.p_j, v_j=fv.v_j, a_j=fv.a_j,
-            frame_const=fv.const, J=ws.J, dJdq=ws.dJdq, T=ws.T, spline_table=spline_table,
+            M=np.zeros((0, 0), order="F") if compiled else ws.M,
+            nle=np.zeros(0) if compiled else ws.nle, Jw=fv.Jw, R_j=fv.R_j, p_j=fv.p_j,
+            v_j=fv.v_j, a_j=fv.a_j, frame_const=fv.const, J=ws.J, dJdq=ws.dJdq, T=ws.T,
+            spline_table=spline_table,
             projection_work=self._proj_work, pt_table=self.pt.kernel_table, fs_state=fs_state,
             spool_pt_table=spool_pt_table, spool_state=spool_state,
             rope_plane_state=rope_plane_state, rope_plane_arena=rope_plane_arena,

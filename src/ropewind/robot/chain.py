@@ -409,6 +409,24 @@ def dynamics_terms(
     as :func:`crba`, base placements in work[3, i, :3, :3] and work[3, i, 3, :3], v, a, f in
     work[3, i, 4..5] and work[2, i, 2..]); scr: (3, 6, 6) scratch.
     """
+    _forward_terms(q, dq, E, p, inertia, a0, Jw, R_j, p_j, v_j, a_j, work, scr)
+    n = q.shape[0]
+    Rs = work[0]
+    for i in range(n - 1, -1, -1):
+        f = work[2, i, 2]
+        nle[i] = f[2]
+        if i > 0:
+            _add_force_to_parent(f, Rs[i], p[i], work[2, i - 1, 2])
+    # M last: CRBA overwrites work[1] and work[2, 0, 0..1] (not the rows used above)
+    _crba_rotated(p, inertia, arm, M, work, scr)
+
+
+@njit(cache=True, nogil=True)
+def _forward_terms(q, dq, E, p, inertia, a0, Jw, R_j, p_j, v_j, a_j, work, scr):  # pragma: no cover
+    """The forward pass of :func:`dynamics_terms` (RNEA's, Featherstone RBDA Table 5.1, at
+    q̈ = 0): the joint rotations (work[0]), base placements, velocities, accelerations and the
+    link forces f_i = I_i (a_i + a_g,i) + v_i ×* I_i v_i (work[2, i, 2], not yet summed over
+    the successors), the joint Jacobians and the last joint's terms."""
     n = q.shape[0]
     Rs = work[0]
     g0, g1, g2 = a0[3], a0[4], a0[5]
@@ -466,11 +484,6 @@ def dynamics_terms(
         f[5] += w0 * k1 - w1 * k0
         # Jw column i: [o_i × z_i; z_i] = [z_i × (0 − o_i); z_i]
         _twist_column(Jw, i, W[0, 2], W[1, 2], W[2, 2], -W[3, 0], -W[3, 1], -W[3, 2])
-    for i in range(n - 1, -1, -1):
-        f = work[2, i, 2]
-        nle[i] = f[2]
-        if i > 0:
-            _add_force_to_parent(f, Rs[i], p[i], work[2, i - 1, 2])
     last = work[3, n - 1]
     for r in range(3):
         for c in range(3):
@@ -480,8 +493,40 @@ def dynamics_terms(
         v_j[r + 3] = last[4, r]
         a_j[r] = last[5, r + 3]
         a_j[r + 3] = last[5, r]
-    # M last: CRBA overwrites work[1] and work[2, 0, 0..1] (not the rows used above)
-    _crba_rotated(p, inertia, arm, M, work, scr)
+
+
+@njit(cache=True, nogil=True)
+def joint_torques(p, inertia, arm, ddq, tau, work, scr):  # pragma: no cover - compiled
+    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (Eq. 2.46) for this q̈ after :func:`_forward_terms` at
+    (q, q̇) (the same ``work``): RNEA completed for q̈ without M. The motion is linear in q̈, so
+    the accelerations add a_q̈,i = X_i a_q̈,i−1 + S q̈_i to those at q̈ = 0 and the forces
+    add I_i a_q̈,i to the forward pass's; the backward pass sums them towards the base and
+    τ_i = Sᵀ f_i + armature_i q̈_i (as Pinocchio's ``rnea``). One RNEA instead of the CRBA and
+    M q̈ (the CRBA costs as much as an ABA here, measured)."""
+    n = ddq.shape[0]
+    Rs = work[0]
+    prev = scr[1, 1]
+    cur = scr[1, 2]
+    for i in range(n):
+        if i == 0:
+            for r in range(6):
+                cur[r] = 0.0
+        else:
+            _motion_from_parent(prev, Rs[i], p[i], cur)
+        cur[2] += ddq[i]
+        f0 = work[2, i, 2]
+        f = work[2, i, 3]
+        Y = inertia[i]
+        for r in range(6):
+            f[r] = f0[r] + (Y[r, 0] * cur[0] + Y[r, 1] * cur[1] + Y[r, 2] * cur[2]
+                            + Y[r, 3] * cur[3] + Y[r, 4] * cur[4] + Y[r, 5] * cur[5])  # fmt: skip
+        for r in range(6):
+            prev[r] = cur[r]
+    for i in range(n - 1, -1, -1):
+        f = work[2, i, 3]
+        tau[i] = f[2] + arm[i] * ddq[i]
+        if i > 0:
+            _add_force_to_parent(f, Rs[i], p[i], work[2, i - 1, 3])
 
 
 @njit(cache=True, nogil=True)
@@ -617,6 +662,29 @@ def chain_dynamics_buffer(model) -> np.ndarray | None:
     for name, src in zip(("E", "p", "inertia", "armature", "a0"), chain, strict=True):
         getattr(v, name)[...] = src
     return buf
+
+
+@njit(cache=True, nogil=True)
+def forward_terms_packed(buf, q, dq, Jw, R_j, p_j, v_j, a_j):  # pragma: no cover - compiled
+    """:func:`dynamics_terms`' forward pass alone (the joint terms, no M, no nle), for
+    :func:`joint_torques_packed` after the law's q̈; one :data:`CHAIN_DYNAMICS` buffer."""
+    nk = (q.shape[0],)
+    _forward_terms(
+        q, dq, field_view(buf, _D.E, nk), field_view(buf, _D.p, nk),
+        field_view(buf, _D.inertia, nk), field_view(buf, _D.a0, nk), Jw, R_j, p_j, v_j, a_j,
+        field_view(buf, _D.work, nk), field_view(buf, _D.scr, nk),
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def joint_torques_packed(buf, ddq, tau):  # pragma: no cover - compiled
+    """:func:`joint_torques` after :func:`forward_terms_packed` (the same buffer)."""
+    nk = (ddq.shape[0],)
+    joint_torques(
+        field_view(buf, _D.p, nk), field_view(buf, _D.inertia, nk),
+        field_view(buf, _D.armature, nk), ddq, tau, field_view(buf, _D.work, nk),
+        field_view(buf, _D.scr, nk),
+    )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
