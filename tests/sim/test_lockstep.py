@@ -67,12 +67,11 @@ def test_whole_default_run_is_the_python_loops(frame):
     assert ref.summary["status"] == "completed"
     _assert_same(ref, got)
     compiled = sum(done for _, done in periods)
-    path_following = int(np.sum(ref["phase"] >= 1.0))
-    assert compiled >= 0.95 * path_following  # nearly every period of the path follower
+    assert compiled >= 0.95 * ref["t"].size  # nearly every period, the approach's too
     exits = {how for how, _ in periods}
     assert {lockstep.EXIT_LIMIT, lockstep.EXIT_ROPE, lockstep.EXIT_BEFORE} <= exits
     # the logged cycle time is measured in the stretches too
-    assert np.all(got["step_us"][ref["phase"] >= 1.0] > 0.0)
+    assert np.all(got["step_us"] > 0.0)
 
 
 # name, scenario changes, end [s], expected end (status, reason prefix)
@@ -164,5 +163,18 @@ def test_a_joint_velocity_stop_mid_traversal_is_the_python_loops():
     ref, got, periods = _both_limited(1, 0.01, 20.0)
     assert ref.summary["abort_reason"].startswith("joint_velocity_limit")
     assert 20.0 < ref.summary["abort_time_s"] < 20.6
+    _assert_same(ref, got)
+    assert lockstep.EXIT_PENDING in {how for how, _ in periods}
+
+
+@pytest.mark.parametrize(("row", "scale", "reason"), [
+    (0, 0.05, "torque_saturation"), (1, 0.01, "joint_velocity_limit"),
+])  # fmt: skip
+def test_a_stop_in_the_approach_is_the_python_loops(row, scale, reason):
+    """The limits cut at 1 s, in the computed-torque approach: its stretch hands the clipped
+    or limited cycles back, and the supervisor stops the run as in the Python loop."""
+    ref, got, periods = _both_limited(row, scale, 1.0)
+    assert ref.summary["abort_reason"].startswith(reason)
+    assert 1.0 < ref.summary["abort_time_s"] < 1.6
     _assert_same(ref, got)
     assert lockstep.EXIT_PENDING in {how for how, _ in periods}

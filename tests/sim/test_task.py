@@ -54,7 +54,7 @@ def test_prewarm_of_the_switch_on_leaves_the_run_unchanged(monkeypatch):
 
     sc = default_scenario()
     warm = simulate(sc, t_end_s=2.5).signals
-    monkeypatch.setattr(task_mod, "_PREWARM_CYCLES", 0)
+    monkeypatch.setattr(task_mod, "PREWARM_CYCLES", 0)
     cold = simulate(sc, t_end_s=2.5).signals
     assert warm.keys() == cold.keys()
     for name in warm:
@@ -75,9 +75,13 @@ def test_fill_row_with_the_cells_truth_writes_the_row_of_fill_row_and_log_cell()
         log_cell(apart, offs, cell, task.pf_started)
         if task.fill_row(joint, offs, state, cell.truth):
             fused += 1
-        else:  # before the path follower: the robot side is the caller's
+        else:  # before the path follower, without the cell's pose: the caller's robot side
             log_cell(joint, offs, cell, task.pf_started)
         np.testing.assert_array_equal(joint, apart)
         assert not np.any(joint == -7.0)  # every column written
+        # with the cell's pose (WindingRun.log_row), the robot side in the same call from 0 s
+        posed = np.full(width, -7.0)
+        assert task.fill_row(posed, offs, state, cell.truth, cell.T) is True
+        np.testing.assert_array_equal(posed, apart)
         cell.send(tau, task.motor_cmd)
     assert fused > 400  # the path follower is on from 2 s

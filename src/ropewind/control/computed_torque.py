@@ -8,11 +8,13 @@ v = q̈ᵈ − K₀(q − qᵈ) − K₁(q̇ − q̇ᵈ) (4.30b).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ropewind.control.poles import pd_gains
 from ropewind.exceptions import InvalidInputError
+from ropewind.robot.chain import forward_terms_packed, joint_torques_packed
 
-__all__ = ["ComputedTorqueController"]
+__all__ = ["ComputedTorqueController", "computed_torque_kernel"]
 
 
 class ComputedTorqueController:
@@ -32,9 +34,18 @@ class ComputedTorqueController:
         self.added_inertia = np.zeros(n) if added_inertia is None else np.array(added_inertia)
         if self.added_inertia.shape != (n,):
             raise InvalidInputError(f"added_inertia must have shape ({n},)")
-        self.ws = robot.workspace()
+        self.ws = ws = robot.workspace()
         self._v = np.zeros(n)
         self.tau = np.zeros(n)
+        # With the compiled dynamics the step is one compiled call (computed_torque_kernel),
+        # τ by RNEA at v (no M); a compiled caller (sim.lockstep) runs the same kernel.
+        fv = ws.frame_views
+        self.kernel_args: tuple | None = None
+        if ws.dynamics == "compiled":
+            self.kernel_args = (
+                ws.dynamics_buffer, float(self.k0), float(self.k1), self.added_inertia, fv.Jw,
+                fv.R_j, fv.p_j, fv.v_j, fv.a_j, self._v, self.tau,
+            )  # fmt: skip
 
     def step(
         self,
@@ -55,6 +66,10 @@ class ComputedTorqueController:
         Returns:
             Torque command [N m], shape (7,), a buffer owned by the controller.
         """
+        args = self.kernel_args
+        if args is not None:
+            computed_torque_kernel(q, dq, q_d, dq_d, ddq_d, tau_ext, *args)
+            return self.tau
         ws = self.ws
         ws.update(q, dq)
         v = self._v
@@ -68,3 +83,19 @@ class ComputedTorqueController:
         tau += ws.nle
         tau -= tau_ext
         return tau
+
+
+@njit(cache=True, nogil=True)
+def computed_torque_kernel(
+    q, dq, q_d, dq_d, ddq_d, tau_ext, dyn, k0, k1, added, Jw, R_j, p_j, v_j, a_j, v, tau
+):  # pragma: no cover - compiled
+    """Eq. (4.30) with the compiled dynamics (``RobotWorkspace`` "compiled"): v of (4.30b) in
+    the order of the NumPy step, then τ = (M + B̃) v + C q̇ + g − τ̂_ext with M v + C q̇ + g by
+    RNEA at v (``robot.chain.joint_torques``, after its forward pass; no M). ``dyn``: the
+    workspace's ``dynamics_buffer``; ``Jw`` … ``a_j``: its ``frame_views`` arrays."""
+    forward_terms_packed(dyn, q, dq, Jw, R_j, p_j, v_j, a_j)
+    for i in range(q.shape[0]):
+        v[i] = (q[i] - q_d[i]) * -k0 - k1 * (dq[i] - dq_d[i]) + ddq_d[i]  # Eq. (4.30b)
+    joint_torques_packed(dyn, v, tau)
+    for i in range(q.shape[0]):
+        tau[i] = tau[i] + added[i] * v[i] - tau_ext[i]

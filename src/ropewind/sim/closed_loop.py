@@ -103,7 +103,7 @@ def run(
                     wr.show_progress(state.t)
                 k += done
                 if how == EXIT_PENDING:
-                    tau = task.resume_cycle(state, stretch.r, stretch.t0)
+                    tau = stretch.resume(state)
                     resumed = True
                 elif done:
                     continue  # the loop's checks, then the next stretch or a Python step

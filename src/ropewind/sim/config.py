@@ -251,7 +251,7 @@ class PathConfig(ArrayEq, ConfigTable):
             for k in PLAN_ONLY_PATH_KEYS:
                 if getattr(self, k) is not None:
                     raise KeyValueError(
-                        f"is read by the planner only; allowed with plan = \"rods\" (this path "
+                        f'is read by the planner only; allowed with plan = "rods" (this path '
                         f"comes from {given[0]})",
                         key=f"path.{k}",
                     )

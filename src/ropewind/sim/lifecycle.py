@@ -117,7 +117,9 @@ class WindingRun:
         row = self.writer.row
         task = self.task
         # a simulated cell's robot side is one block: copied with the task's signals
-        if not task.fill_row(row, self.offsets, state, getattr(cell, "truth", None)):
+        if not task.fill_row(
+            row, self.offsets, state, getattr(cell, "truth", None), getattr(cell, "T", None)
+        ):
             log_cell(row, self.offsets, cell, task.pf_started)
         return row
 

@@ -1,22 +1,26 @@
 """The quiet periods of the lockstep loop in one compiled call.
 
-In the path-following phase of a simulated run most periods need no Python at all: the
-controller's cycle (``control.pf_cycle``: the η₁ᵈ filter, the path follower with the robot's
-dynamics, the torque clip and joint checks) returns 0, the supervisor's other checks pass, the
+Most periods of a simulated run need no Python at all: the controller's cycle returns 0
+(in the path-following phase ``control.pf_cycle``: the η₁ᵈ filter, the path follower with the
+robot's dynamics, the torque clip and joint checks; in the approach the joint setpoint filter,
+the computed torque of Eq. 4.30 and the same checks), the supervisor's other checks pass, the
 log row is filled, and the rigid cell's period (``sim.cell.rigid_period``: RK4 of the ABA, TCP
-kinematics, rope) runs. Stepped from Python each period costs ~4 µs of compiled arithmetic
-and as much again of Python around it (measured: the loop at 1.7x the plain Pinocchio loop,
-its arithmetic alone at 3.5x). :func:`lockstep_stretch` runs such periods back to back, the
-same kernels in the same order as the Python loop (``sim.closed_loop.run``) calls them, so the
-log is bit for bit the Python loop's but for the cycle times (``tests/sim/test_lockstep.py``),
-and hands back to Python at the first period that is not quiet:
+kinematics, rope) runs. Stepped from Python, each period spent as much time in Python around
+its compiled calls as in them (measured: the loop at 1.6-1.7x the plain Pinocchio loop, its
+arithmetic alone at 3.3-3.5x). :func:`lockstep_stretch` and :func:`approach_stretch` run such
+periods back to back, the same kernels in the same order as the Python loop
+(``sim.closed_loop.run``) calls them, so the log is bit for bit the Python loop's but for the
+cycle times (``tests/sim/test_lockstep.py``), and hand back to Python at the first period that
+is not quiet:
 
 - before a period (:data:`EXIT_BEFORE`) whose time crosses a boundary the task decides in
-  Python (the spool motor on, the traversal's start, the tension check, the end of the run, the
-  settling after the path end) or whose plant state is not finite;
+  Python (the path follower's prewarm cycles and switch-on, the spool motor on, the traversal's
+  start, the tension check, the end of the run, the settling after the path end) or whose
+  plant state is not finite;
 - after the cycle of a period (:data:`EXIT_PENDING`) that clipped τ, met a joint limit or another
   check, found σ(ϑ*) on the base axis, or reached the path end: Python finishes that cycle
-  (``WindingTask.resume_cycle``: the supervisor's decision and its text) and the period;
+  (``WindingTask.resume_cycle`` or ``resume_approach``: the supervisor's decision and its
+  text) and the period;
 - after a period (:data:`EXIT_ROPE`) in which the rope tracker recorded a contact event (its
   record is Python's);
 - after ``n`` periods (:data:`EXIT_LIMIT`): the progress, the log's chunk.
@@ -36,11 +40,13 @@ from numba import njit
 from ropewind import clock
 from ropewind.array_table import table_c2
 from ropewind.clock import clock_ns
+from ropewind.control.computed_torque import computed_torque_kernel
 from ropewind.control.pf_cycle import CYCLE_ARRAYS, pf_cycle_kernel
-from ropewind.control.supervisor import path_and_rope_code_kernel
+from ropewind.control.setpoint_filter import step_kernel
+from ropewind.control.supervisor import clip_and_joint_state, path_and_rope_code_kernel
 from ropewind.layout import Layout
 from ropewind.sim.cell import rigid_period
-from ropewind.sim.task import fill_pf_row
+from ropewind.sim.task import PREWARM_CYCLES, fill_approach_row, fill_pf_row
 from ropewind.winding.tension import motor_step_kernel, tension_from_motor_torque_kernel
 
 __all__ = [
@@ -51,6 +57,7 @@ __all__ = [
     "EXIT_LIMIT",
     "LockstepStretch",
     "lockstep_stretch",
+    "approach_stretch",
 ]
 
 EXIT_BEFORE = 0  # stopped before a period that needs Python
@@ -70,7 +77,8 @@ STRETCH_STATE = Layout(
     "lockstep stretch state", t=(1,), seq=(1,), tau_m=(1,), tension=(1,), motor_saturated=(1,),
     theta_star=(1,), eta1_d=(1,), eta2_d=(1,), eta1_dd=(1,), step_us=(1,), t_step=(1,),
     t0_ns=(1,), r=(1,), ne=(1,),
-    dt=(1,), target=(1,), phase=(1,), length=(1,), t_spool_on=(1,), spool_on=(1,),
+    dt=(1,), target=(1,), phase=(1,), length=(1,), t_controller_on=(1,), t_spool_on=(1,),
+    spool_on=(1,),
     t_traversal=(1,), traverse=(1,), t_tension_check=(1,), tension_checked=(1,),
     tension_set=(1,), max_distance=(1,), min_tension_ratio=(1,), t_end=(1,), t_reached=(1,),
     settle_s=(1,), motor_cmd=(1,), motor_limit=(1,), motor_phi=(1,), spool_radius=(1,), h=(1,),
@@ -95,6 +103,7 @@ _DT = STRETCH_STATE.offset("dt")
 _TARGET = STRETCH_STATE.offset("target")
 _PHASE = STRETCH_STATE.offset("phase")
 _LENGTH = STRETCH_STATE.offset("length")
+_T_ON = STRETCH_STATE.offset("t_controller_on")
 _T_SPOOL = STRETCH_STATE.offset("t_spool_on")
 _SPOOL_ON = STRETCH_STATE.offset("spool_on")
 _T_TRAV = STRETCH_STATE.offset("t_traversal")
@@ -118,12 +127,50 @@ _GAIN = STRETCH_STATE.offset("gain")
 _X = CYCLE_ARRAYS.index.x  # the η₁ᵈ filter's state (y, ẏ, ÿ) in the cycle's table
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _leaves_stretch(s, t, sq_norm, spool_on, checked):  # pragma: no cover - compiled
+    """Before a period at ``t``: the plant diverged, or the period crosses a boundary both
+    kinds of stretch leave to Python (the spool motor on, the tension check, the run's end)."""
+    if not math.isfinite(sq_norm[0]):
+        return True  # the loop aborts
+    if (t >= s[_T_SPOOL]) != spool_on or (t >= s[_T_TCHECK]) != checked:
+        return True
+    return t + 1.5 * s[_DT] > s[_T_END]  # this period ends the task
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _other_checks(s, path_active, feasible, distance, spool_on, checked):  # pragma: no cover
+    """The supervisor's checks after the joints' (SafetySupervisor.judge's rules): not 0 if
+    one fails (Python then decides)."""
+    return path_and_rope_code_kernel(
+        path_active, feasible, distance, s[_MAX_D], spool_on and s[_SAT] != 0.0, checked,
+        s[_TENSION] / s[_TSET], s[_MIN_RATIO],
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cell_period(s, task_tau, extra, cell_tab):  # pragma: no cover - compiled
+    """SimulatedRobot.send with ideal faults: the spool motor, the clock, the rope load and
+    the rigid period; the rope tracker's events (0: none)."""
+    tau_m, sat = motor_step_kernel(s[_TAU_M], s[_CMD], s[_LIM], s[_PHI])
+    s[_SEQ] += 1.0
+    t = s[_SEQ] * s[_DT]
+    s[_T] = t
+    tension = tension_from_motor_torque_kernel(tau_m, s[_R_A])
+    ne = rigid_period(
+        task_tau, extra, s[_H], int(s[_SUB]), t, tension, -tau_m, s[_LAG], s[_GAIN], cell_tab
+    )
+    s[_TAU_M], s[_TENSION], s[_SAT] = tau_m, tension, 1.0 if sat else 0.0
+    return ne
+
+
 @njit(cache=True, nogil=True)
 def lockstep_stretch(
     n, s, ctab, ptab, m, cell_tab, q, dq, tau_ext, sq_norm, tau, task_tau, extra, buf, idx, rows,
     cols, src, fixed, truth,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """Up to ``n`` quiet periods (the module's docstring): ``(exit, periods completed)``.
+    """Up to ``n`` quiet periods of the path-following phase (the module's docstring):
+    ``(exit, periods completed)``.
 
     ``s``: :data:`STRETCH_STATE`; ``ctab``, ``ptab``, ``m``: the cycle's arguments
     (``PathFollowingCycle``); ``cell_tab``: the cell's (``CELL_ARRAYS``); ``q``, ``dq``,
@@ -134,30 +181,22 @@ def lockstep_stretch(
     ``fixed``, ``truth``: :func:`fill_pf_row`'s.
     """
     x = table_c2(ctab, _X)
-    dt = s[_DT]
     spool_on = s[_SPOOL_ON] != 0.0
     traverse = s[_TRAVERSE] != 0.0
     checked = s[_TCHECKED] != 0.0
     for j in range(n):
         t = s[_T]
         # Before the period (WindingTask.step's decisions that are Python's)
-        if not math.isfinite(sq_norm[0]):
-            return EXIT_BEFORE, j  # the plant diverged: the loop aborts
-        if (t >= s[_T_SPOOL]) != spool_on or (t >= s[_T_TRAV]) != traverse:
+        if _leaves_stretch(s, t, sq_norm, spool_on, checked) or (t >= s[_T_TRAV]) != traverse:
             return EXIT_BEFORE, j
-        if (t >= s[_T_TCHECK]) != checked:
-            return EXIT_BEFORE, j
-        if t + 1.5 * dt > s[_T_END] or t - s[_T_REACHED] >= s[_SETTLE]:
-            return EXIT_BEFORE, j  # this period ends the task
+        if t - s[_T_REACHED] >= s[_SETTLE]:
+            return EXIT_BEFORE, j  # this period ends the task: settled after the path end
         t0 = clock_ns()
         s[_T_STEP] = t
         r = pf_cycle_kernel(ctab, ptab, m, q, dq, tau_ext, s[_THETA], s[_TARGET], 1)
         e1d = x[0, 0]
-        if r == 0:  # the supervisor's other checks (SafetySupervisor.judge, same rules)
-            r = -2 if path_and_rope_code_kernel(
-                True, buf[idx[1]] != 0.0, buf[idx[2]], s[_MAX_D], spool_on and s[_SAT] != 0.0,
-                checked, s[_TENSION] / s[_TSET], s[_MIN_RATIO],
-            ) else 0  # fmt: skip
+        if r == 0 and _other_checks(s, True, buf[idx[1]] != 0.0, buf[idx[2]], spool_on, checked):
+            r = -2
         if r == 0 and traverse and math.isnan(s[_T_REACHED]) and e1d >= s[_LENGTH] - 1e-6:
             r = -2  # the path end is reached: the task records when
         if r != 0:
@@ -175,16 +214,63 @@ def lockstep_stretch(
             rows[j], buf, cols, src, task_tau, tau_ext, fixed, truth, t, s[_PHASE], e1d,
             s[_E2D], s[_E1DD], s[_TAU_M], s[_CMD], step_us,
         )  # fmt: skip
-        # The period (SimulatedRobot.send with ideal faults)
-        tau_m, sat = motor_step_kernel(s[_TAU_M], s[_CMD], s[_LIM], s[_PHI])
-        s[_SEQ] += 1.0
-        t = s[_SEQ] * dt
-        s[_T] = t
-        tension = tension_from_motor_torque_kernel(tau_m, s[_R_A])
-        ne = rigid_period(
-            task_tau, extra, s[_H], int(s[_SUB]), t, tension, -tau_m, s[_LAG], s[_GAIN], cell_tab
-        )
-        s[_TAU_M], s[_TENSION], s[_SAT] = tau_m, tension, 1.0 if sat else 0.0
+        ne = _cell_period(s, task_tau, extra, cell_tab)
+        if ne:
+            s[_NE] = float(ne)
+            return EXIT_ROPE, j + 1
+    return EXIT_LIMIT, n
+
+
+@njit(cache=True, nogil=True)
+def approach_stretch(
+    n, s, filt_A, filt_b, filt_du, filt_r, filt_x, filt_u, ct_dyn, k0, k1, added, Jw, R_j, p_j,
+    v_j, a_j, ct_v, ct_tau, joint_limits, cell_tab, q, dq, tau_ext, sq_norm, task_tau, extra,
+    rows, fixed, nan_cols, b_col, truth, T,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Up to ``n`` quiet periods of the approach (computed torque to the path start, Eq. 4.30):
+    ``(exit, periods completed)``, the exits of :func:`lockstep_stretch`.
+
+    Per period, as ``WindingTask.step`` does before the path follower: the joint setpoint
+    filter towards the start (``filt_*``: ``SetpointFilter.kernel_args``, its target in
+    ``filt_u``), ``computed_torque_kernel`` (``ct_*``: ``ComputedTorqueController.kernel_args``),
+    the torque clip and joint checks (``joint_limits``), the supervisor's other checks; the
+    row (:func:`fill_approach_row`: ``fixed``, ``nan_cols``, ``b_col``, the cell's ``truth``
+    and pose ``T``); the cell's period. Stops before the path follower's switch-on and its
+    prewarm cycles.
+    """
+    spool_on = s[_SPOOL_ON] != 0.0
+    checked = s[_TCHECKED] != 0.0
+    dt = s[_DT]
+    for j in range(n):
+        t = s[_T]
+        if _leaves_stretch(s, t, sq_norm, spool_on, checked):
+            return EXIT_BEFORE, j
+        if int(round((s[_T_ON] - t) / dt)) <= PREWARM_CYCLES:
+            return EXIT_BEFORE, j  # the prewarm cycles and the switch-on are Python's
+        t0 = clock_ns()
+        s[_T_STEP] = t
+        step_kernel(filt_A, filt_b, filt_du, filt_r, filt_x, filt_u)
+        computed_torque_kernel(
+            q, dq, filt_x[0], filt_x[1], filt_x[2], tau_ext, ct_dyn, k0, k1, added, Jw, R_j,
+            p_j, v_j, a_j, ct_v, ct_tau,
+        )  # fmt: skip
+        clipped, state = clip_and_joint_state(q, dq, ct_tau, joint_limits)
+        r = (1 if clipped else 0) + 2 * state
+        if r == 0 and _other_checks(s, False, True, 0.0, spool_on, checked):
+            r = -2
+        if r != 0:
+            s[_T0] = float(t0)
+            s[_R] = 0.0 if r == -2 else float(r)
+            return EXIT_PENDING, j
+        for i in range(ct_tau.shape[0]):
+            task_tau[i] = ct_tau[i]
+        step_us = (clock_ns() - t0) * 1e-3
+        s[_STEP_US] = step_us
+        fill_approach_row(
+            rows[j], fixed, nan_cols, b_col, task_tau, tau_ext, truth, T, t, s[_PHASE],
+            s[_TAU_M], s[_CMD], step_us,
+        )  # fmt: skip
+        ne = _cell_period(s, task_tau, extra, cell_tab)
         if ne:
             s[_NE] = float(ne)
             return EXIT_ROPE, j + 1
@@ -192,8 +278,9 @@ def lockstep_stretch(
 
 
 class LockstepStretch:
-    """The compiled stretches of one lockstep run (:func:`lockstep_stretch`), or None from
-    :meth:`for_run` where a period needs Python.
+    """The compiled stretches of one lockstep run (:func:`approach_stretch` before the path
+    follower, :func:`lockstep_stretch` after), or None from :meth:`for_run` where a period
+    needs Python.
 
     Args:
         task: the run's :class:`~ropewind.sim.task.WindingTask`.
@@ -205,12 +292,11 @@ class LockstepStretch:
         self.task, self.cell, self.run = task, cell, run
         self._s = STRETCH_STATE.zeros()
         sv = STRETCH_STATE.views(self._s)
-        ta = task.lockstep_constants()
         ce = cell.lockstep_args()
-        for name, value in {**ta, **ce["constants"]}.items():
+        for name, value in {**task.lockstep_constants(), **ce["constants"]}.items():
             getattr(sv, name)[0] = value
         self._cell = ce
-        self._row_args: tuple | None = None
+        self._pending_approach = False
         self.r = 0
         self.t0 = 0.0
 
@@ -224,49 +310,65 @@ class LockstepStretch:
         return cls(task, cell, run)
 
     def ready(self) -> bool:
-        """The task is in the path-following phase and not stopping: a stretch may run."""
+        """The task is in a phase a stretch runs (the approach or the path following) and
+        not stopping."""
         return self.task.in_quiet_phase()
 
     def warm_up(self) -> None:
-        """Load (on a fresh install: compile) the stretch's kernel before the clock starts: a
-        call that runs no period."""
-        self._call(self.cell.state, 0)
+        """Load (on a fresh install: compile) the stretches' kernels before the clock starts:
+        calls that run no period."""
+        self._call(self.cell.state, 0, approach=True)
+        self._call(self.cell.state, 0, approach=False)
 
-    def _call(self, state, n: int) -> tuple[int, int]:
-        s, ce = self._s, self._cell
-        ta = self.task.lockstep_state(state.t, self.run.offsets)
+    def _call(self, state, n: int, approach: bool) -> tuple[int, int]:
+        s, ce, task, cell = self._s, self._cell, self.task, self.cell
+        ta = task.lockstep_state(state.t, self.run.offsets, approach)
         s[_T], s[_SEQ], s[_TAU_M], s[_TENSION] = state.t, state.seq, state.tau_m, state.tension
         s[_SAT] = 1.0 if state.motor_saturated else 0.0
-        s[_THETA], s[_TARGET], s[_PHASE] = ta["theta_star"], ta["target"], ta["phase"]
-        s[_SPOOL_ON], s[_TRAVERSE], s[_TCHECKED] = ta["spool_on"], ta["traverse"], ta["checked"]
-        s[_T_REACHED], s[_CMD] = ta["t_reached"], ta["motor_cmd"]
+        s[_PHASE], s[_SPOOL_ON], s[_TCHECKED] = ta["phase"], ta["spool_on"], ta["checked"]
+        s[_CMD] = ta["motor_cmd"]
+        rows = self.run.writer.free_rows
+        state_args = (ce["table"], state.q, state.dq, state.tau_ext, ce["sq_norm"])
+        if approach:
+            return approach_stretch(
+                n, s, *ta["filter"], *ta["ct"], ta["joint_limits"], *state_args, task.tau,
+                ce["extra"], rows, *ta["row"], cell.truth, cell.T,
+            )  # fmt: skip
+        s[_THETA], s[_TARGET], s[_TRAVERSE] = ta["theta_star"], ta["target"], ta["traverse"]
+        s[_T_REACHED] = ta["t_reached"]
         return lockstep_stretch(
-            n, s, *ta["cycle"], ce["table"], state.q, state.dq, state.tau_ext, ce["sq_norm"],
-            ta["tau"], self.task.tau, ce["extra"], ta["buf"], ta["idx"],
-            self.run.writer.free_rows, *ta["row"], self.cell.truth,
+            n, s, *ta["cycle"], *state_args, ta["tau"], task.tau, ce["extra"], ta["buf"],
+            ta["idx"], rows, *ta["row"], cell.truth,
         )  # fmt: skip
 
     def run_periods(self, state, n: int) -> tuple[int, int]:
         """Up to ``n`` periods from ``state`` (the cell's measured state): (exit, periods
-        completed). With :data:`EXIT_PENDING` the next period's cycle ran (its result in
-        :attr:`r`, its start in :attr:`t0`, ``ropewind.clock``): finish it with
-        ``task.resume_cycle(state, r, t0)``."""
+        completed). With :data:`EXIT_PENDING` the next period's cycle ran: finish it with
+        :meth:`resume`."""
         task, cell, s = self.task, self.cell, self._s
         writer = self.run.writer
-        how, done = self._call(state, min(n, writer.free_rows.shape[0]))
+        approach = not task.pf_started
+        how, done = self._call(state, min(n, writer.free_rows.shape[0]), approach)
         writer.commit_rows(done)
         state.t, state.seq = float(s[_T]), int(s[_SEQ])
         state.tau_m, state.tension = float(s[_TAU_M]), float(s[_TENSION])
         state.motor_saturated = s[_SAT] != 0.0
         cell.after_lockstep(state)
-        started = done + (1 if how == EXIT_PENDING else 0)
-        if started:
+        if done or how == EXIT_PENDING:
             task.after_lockstep(
-                done, float(s[_T_STEP]), float(s[_STEP_US]), float(s[_E1D]), float(s[_E2D]),
-                float(s[_E1DD]),
+                done, approach, float(s[_T_STEP]), float(s[_STEP_US]), float(s[_E1D]),
+                float(s[_E2D]), float(s[_E1DD]),
             )  # fmt: skip
         if how == EXIT_PENDING:
             self.r, self.t0 = int(s[_R]), float(s[_T0]) * 1e-9
+            self._pending_approach = approach
         elif how == EXIT_ROPE:
             cell.rope.record(int(s[_NE]))
         return how, done
+
+    def resume(self, state):
+        """Finish the period whose cycle a stretch ran and handed back
+        (:data:`EXIT_PENDING`): the task's τ, as ``task.step`` returns it."""
+        if self._pending_approach:
+            return self.task.resume_approach(state, self.r, self.t0)
+        return self.task.resume_cycle(state, self.r, self.t0)

@@ -127,7 +127,7 @@ class Scenario(ArrayEq):
                 for k in PLAN_ONLY_ROD_KEYS:
                     if getattr(rod, k) is not None:
                         raise KeyValueError(
-                            f"is read by the planner only; allowed with [path] plan = \"rods\" "
+                            f'is read by the planner only; allowed with [path] plan = "rods" '
                             f"(this path comes from {self.path.source})",
                             self.source_file,
                             f"rods[{i}].{k}",

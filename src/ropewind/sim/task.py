@@ -40,6 +40,7 @@ __all__ = [
     "run_signals",
     "warm_up_task",
     "fill_pf_row",
+    "fill_approach_row",
 ]
 
 #: Logged signals and their widths (one row per control step). Units: SI (s, rad, N m, m).
@@ -78,7 +79,7 @@ SETTLE_S = 1.5  # run this long after η₁ᵈ reached the path length [s]
 TENSION_SETTLE_S = 0.05  # the tension check starts this long after the spool motor is on [s]
 TIME_MARGIN_S = 30.0  # a run that has not finished this long after its nominal end is stuck
 MAX_CATCH_UP_STEPS = 100  # at most this many missed robot periods are caught up at once
-_PREWARM_CYCLES = 4  # the last approach cycles warm the path follower up (WindingTask._prewarm)
+PREWARM_CYCLES = 4  # the last approach cycles warm the path follower up (WindingTask._prewarm)
 
 
 def run_signals(scenario) -> dict[str, int]:
@@ -163,7 +164,6 @@ class WindingTask:
         self._hold = 0.0
         self._t_reached: float | None = None
         self._stop_steps_left = -1  # > 0 while the safe stop ramps and holds
-        self._nan_scalars = np.full(_N_SCALARS, np.nan)
         self._q_last = setup.q_init
         self._t_prev = -self.dt
         self._row_offs: dict[str, slice] | None = None  # the layout bind_row was made for
@@ -253,8 +253,8 @@ class WindingTask:
                 spool_on and state.motor_saturated, clip=True,
             )  # fmt: skip
             cycles_left = int(round((mo.t_controller_on_s - t) / self.dt))
-            if 1 <= cycles_left <= _PREWARM_CYCLES:
-                self._prewarm(_PREWARM_CYCLES - cycles_left, q_m, dq_m, tau_ext)
+            if 1 <= cycles_left <= PREWARM_CYCLES:
+                self._prewarm(PREWARM_CYCLES - cycles_left, q_m, dq_m, tau_ext)
         else:
             if not self.pf_started:
                 pf.reset(q_m, dq_m)
@@ -326,11 +326,12 @@ class WindingTask:
         """What ``sim.lockstep`` needs of the task for a whole run (``STRETCH_STATE``'s names),
         or None when the path-following cycle is not one compiled call with the dynamics
         inside (a curve projected in Python, a model on Pinocchio's dynamics)."""
-        if self._cycle._args is None or self.pf.ws.dynamics != "compiled":
-            return None
+        if self._cycle._args is None or self.ct.kernel_args is None:
+            return None  # (the computed torque's kernel: the compiled dynamics)
         mo, lim = self._mo, self._sa
         return {
-            "dt": self.dt, "length": self.length, "t_spool_on": mo.t_spool_on_s,
+            "dt": self.dt, "length": self.length, "t_controller_on": mo.t_controller_on_s,
+            "t_spool_on": mo.t_spool_on_s,
             "t_traversal": mo.t_traversal_s, "t_tension_check": self._t_tension_check,
             "tension_set": self._tension_set, "max_distance": lim.max_path_distance_m,
             "min_tension_ratio": lim.min_tension_ratio,
@@ -340,17 +341,29 @@ class WindingTask:
         }  # fmt: skip
 
     def in_quiet_phase(self) -> bool:
-        """The path follower is on and no stop is under way: periods may run compiled."""
-        return self.pf_started and self._stop_steps_left < 0 and not self.finished
+        """No stop is under way and the task is not over: periods may run compiled (the
+        approach's or the path follower's)."""
+        return self._stop_steps_left < 0 and not self.finished
 
-    def lockstep_state(self, t: float, offsets: dict[str, slice]) -> dict:
-        """The task's part of a compiled stretch from robot time ``t`` (``sim.lockstep``): the
-        phase, target and motor command :meth:`step` would take at ``t``, the arrays."""
+    def lockstep_state(self, t: float, offsets: dict[str, slice], approach: bool) -> dict:
+        """The task's part of a compiled stretch from robot time ``t`` (``sim.lockstep``) of
+        the ``approach`` or the path following: the phase, target and motor command
+        :meth:`step` would take at ``t``, the arrays."""
         mo = self._mo
         traverse = t >= mo.t_traversal_s
         spool_on = t >= mo.t_spool_on_s
         if offsets is not self._row_offs:
             self.bind_row(offsets)
+        if approach:
+            filt = self.joint_filter.kernel_args
+            filt[5][:] = self.setup.q_start  # the target, as joint_filter.step sets it
+            return {
+                "phase": float(Phase.APPROACH), "spool_on": float(spool_on),
+                "checked": float(t >= self._t_tension_check),
+                "motor_cmd": self._tau_m_d if spool_on else 0.0, "filter": filt,
+                "ct": self.ct.kernel_args, "joint_limits": self.supervisor.joint_limits,
+                "row": (self._row_fixed, self._row_nan, self._row_b),
+            }  # fmt: skip
         pf = self.pf
         return {
             "theta_star": pf.theta_star, "target": self.length if traverse else self._hold,
@@ -365,24 +378,42 @@ class WindingTask:
         }  # fmt: skip
 
     def after_lockstep(
-        self, done: int, t_step: float, step_us: float, e1d: float, e2d: float, e1dd: float
-    ) -> None:
-        """Take over after a compiled stretch that began one period at least, the last at
-        ``t_step`` [s], and completed ``done`` (the last's cycle time and filter output
-        given); a pending period is finished by :meth:`resume_cycle`. A stretch crosses no
-        boundary of the phase or the spool motor: both are those :meth:`step` sets at
-        ``t_step``."""
+        self, done: int, approach: bool, t_step: float, step_us: float, e1d: float, e2d: float,
+        e1dd: float,
+    ) -> None:  # fmt: skip
+        """Take over after a compiled stretch of the ``approach`` or the path following that
+        began one period at least, the last at ``t_step`` [s], and completed ``done`` (the
+        last's cycle time and filter output given); a pending period is finished by
+        :meth:`resume_approach` or :meth:`resume_cycle`. A stretch crosses no boundary of the
+        phase or the spool motor: both are those :meth:`step` sets at ``t_step``."""
         self._t_prev = t_step
         mo = self._mo
-        self.phase = Phase.TRAVERSAL if t_step >= mo.t_traversal_s else Phase.HOLD
+        if approach:
+            self.phase = Phase.APPROACH
+        else:
+            self.phase = Phase.TRAVERSAL if t_step >= mo.t_traversal_s else Phase.HOLD
         self.motor_cmd = self._tau_m_d if t_step >= mo.t_spool_on_s else 0.0
         if done:
-            self.pf.finish_step(True)
             self.step_us = step_us
-            cyc = self._cycle
-            cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd = e1d, e2d, e1dd
-            self.eta1_d, self.eta2_d, self.eta1_dd = e1d, e2d, e1dd
             self.supervisor.saturated_steps = 0  # its quiet cycles clipped nothing
+            if not approach:
+                self.pf.finish_step(True)
+                cyc = self._cycle
+                cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd = e1d, e2d, e1dd
+                self.eta1_d, self.eta2_d, self.eta1_dd = e1d, e2d, e1dd
+
+    def resume_approach(self, state: RobotState, r: int, t0: float) -> np.ndarray:
+        """Finish an approach cycle whose compiled part (the joint filter, the computed
+        torque, the clip and joint checks: ``clipped + 2·state`` = ``r``) ran in a compiled
+        stretch (``sim.lockstep``), begun at ``t0`` (``ropewind.clock``): the supervisor's
+        decision and the rest of :meth:`step`."""
+        t = state.t
+        spool_on = t >= self._mo.t_spool_on_s
+        code = self.supervisor.judge(
+            bool(r & 1), r >> 1, state.q, state.dq, False, 0.0, True, self._tension_ratio(state),
+            spool_on and state.motor_saturated,
+        )  # fmt: skip
+        return self._end_step(code, self.ct.tau, t, state.q, monotonic, t0)
 
     def _prewarm(self, i: int, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> None:
         """Piece ``i`` of a dry run of the path follower's switch-on, one per cycle in the
@@ -411,16 +442,18 @@ class WindingTask:
         offs: dict[str, slice],
         state: RobotState,
         truth: np.ndarray | None = None,
+        tcp_pose: np.ndarray | None = None,
     ) -> bool:
         """Write the controller's signals of the last step into a log row. The robot side
         (``q, dq, tau_ext, y_t, rope_force, wrap_deg``, and ``B`` before the path follower is
         on) is written by the caller, unless the robot side's values come as one ``truth``
-        block in the log's order (``SimulatedRobot.truth``) and the path follower is on: then
-        it is copied in the same compiled call, and the return value is True."""
+        block in the log's order (``SimulatedRobot.truth``, with its TCP pose ``tcp_pose``
+        (4, 4) for ``B``): then it is copied in the same compiled call, and the return value
+        is True."""
         pf = self.pf
+        if offs is not self._row_offs:
+            self.bind_row(offs)
         if self.pf_started:
-            if offs is not self._row_offs:
-                self.bind_row(offs)
             # One compiled call instead of ~12 slice assignments (the 1 kHz loop logs every
             # step): the controller's signals are gathered from its buffer by index.
             fill_pf_row(
@@ -431,18 +464,13 @@ class WindingTask:
             )  # fmt: skip
             return truth is not None
         # Before the path follower is on (the first seconds): its signals are NaN.
-        row[:_N_SCALARS] = self._nan_scalars
-        row[0] = state.t
-        row[1] = float(self.phase)
-        row[offs["tau_m"]] = state.tau_m
-        row[offs["tau_m_d"]] = self.motor_cmd
-        row[offs["step_us"]] = self.step_us
-        row[offs["xi"]] = np.nan
-        row[offs["B_d"]] = np.nan
-        row[offs["e_r"]] = np.nan
-        row[offs["tau"]] = self.tau
-        row[offs["tau_ext_hat"]] = state.tau_ext
-        return False
+        robot_side = truth is not None and tcp_pose is not None
+        fill_approach_row(
+            row, self._row_fixed, self._row_nan, self._row_b, self.tau, state.tau_ext,
+            truth if robot_side else _NO_TRUTH, tcp_pose if robot_side else _NO_POSE, state.t,
+            float(self.phase), state.tau_m, self.motor_cmd, self.step_us,
+        )  # fmt: skip
+        return robot_side
 
     def bind_row(self, offs: dict[str, slice]) -> None:
         """The gather indices of :meth:`fill_row` for the row layout ``offs``: log columns and
@@ -466,6 +494,12 @@ class WindingTask:
                                      "tau_m_d", "step_us", "tau", "tau_ext_hat", "q")],
             dtype=np.int64,
         )  # fmt: skip
+        # before the path follower is on: its signals NaN (the scalars, ξ, B_d, e_r); B
+        nan = [*range(_N_SCALARS)]
+        for name in ("xi", "B_d", "e_r"):
+            nan.extend(range(offs[name].start, offs[name].stop))
+        self._row_nan = np.array(nan, dtype=np.int64)
+        self._row_b = offs["B"].start
         self._row_offs = offs
 
     def timed_out(self, t: float) -> None:
@@ -506,6 +540,32 @@ def _index_in(buf: np.ndarray, view: np.ndarray) -> np.ndarray:
 
 
 _NO_TRUTH = np.zeros(0)  # fill_row's truth block when the robot side writes its own columns
+_NO_POSE = np.zeros((0, 0))
+
+
+@njit(cache=True, nogil=True)
+def fill_approach_row(
+    row, fixed, nan_cols, b_col, tau, tau_hat, truth, T, t, phase, tau_m, tau_m_d, step_us
+):  # pragma: no cover - compiled  # fmt: skip
+    """A row before the path follower is on: its signals NaN (``nan_cols``), the scalars and
+    τ, τ̂_ext at the columns ``fixed`` (order of WindingTask.bind_row), and, if ``truth`` is
+    not empty, the robot side's truth block from column ``fixed[10]`` and the spool axis B =
+    the TCP's z axis (third column of the pose ``T``) at ``b_col``."""
+    for c in nan_cols:
+        row[c] = np.nan
+    row[fixed[0]] = t
+    row[fixed[1]] = phase
+    row[fixed[5]] = tau_m
+    row[fixed[6]] = tau_m_d
+    row[fixed[7]] = step_us
+    for j in range(tau.shape[0]):
+        row[fixed[8] + j] = tau[j]
+        row[fixed[9] + j] = tau_hat[j]
+    if truth.shape[0]:
+        for i in range(truth.shape[0]):
+            row[fixed[10] + i] = truth[i]
+        for r in range(3):
+            row[b_col + r] = T[r, 2]
 
 
 @njit(cache=True, nogil=True)
