@@ -543,16 +543,13 @@ _NO_TRUTH = np.zeros(0)  # fill_row's truth block when the robot side writes its
 _NO_POSE = np.zeros((0, 0))
 
 
-@njit(cache=True, nogil=True)
-def fill_approach_row(
-    row, fixed, nan_cols, b_col, tau, tau_hat, truth, T, t, phase, tau_m, tau_m_d, step_us
-):  # pragma: no cover - compiled  # fmt: skip
-    """A row before the path follower is on: its signals NaN (``nan_cols``), the scalars and
-    τ, τ̂_ext at the columns ``fixed`` (order of WindingTask.bind_row), and, if ``truth`` is
-    not empty, the robot side's truth block from column ``fixed[10]`` and the spool axis B =
-    the TCP's z axis (third column of the pose ``T``) at ``b_col``."""
-    for c in nan_cols:
-        row[c] = np.nan
+@njit(cache=True, nogil=True, inline="always")
+def _fill_common(
+    row, fixed, tau, tau_hat, truth, t, phase, tau_m, tau_m_d, step_us
+):  # pragma: no cover
+    """What every row holds at the columns ``fixed`` (order of WindingTask.bind_row): t, the
+    phase, τ_m, τ_m,d, the cycle time, τ and τ̂_ext, and the robot side's ``truth`` block
+    (may be empty) from column ``fixed[10]`` (``q``, the first of the robot side's signals)."""
     row[fixed[0]] = t
     row[fixed[1]] = phase
     row[fixed[5]] = tau_m
@@ -561,9 +558,21 @@ def fill_approach_row(
     for j in range(tau.shape[0]):
         row[fixed[8] + j] = tau[j]
         row[fixed[9] + j] = tau_hat[j]
+    for i in range(truth.shape[0]):
+        row[fixed[10] + i] = truth[i]
+
+
+@njit(cache=True, nogil=True)
+def fill_approach_row(
+    row, fixed, nan_cols, b_col, tau, tau_hat, truth, T, t, phase, tau_m, tau_m_d, step_us
+):  # pragma: no cover - compiled  # fmt: skip
+    """A row before the path follower is on: its signals NaN (``nan_cols``), then
+    :func:`_fill_common`'s columns, and, if ``truth`` is not empty, the spool axis B = the
+    TCP's z axis (third column of the pose ``T``) at ``b_col``."""
+    for c in nan_cols:
+        row[c] = np.nan
+    _fill_common(row, fixed, tau, tau_hat, truth, t, phase, tau_m, tau_m_d, step_us)
     if truth.shape[0]:
-        for i in range(truth.shape[0]):
-            row[fixed[10] + i] = truth[i]
         for r in range(3):
             row[b_col + r] = T[r, 2]
 
@@ -573,21 +582,11 @@ def fill_pf_row(
     row, buf, cols, src, tau, tau_hat, fixed, truth, t, phase, e1d, e2d, e1dd, tau_m, tau_m_d,
     step_us,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """row[cols] = buf[src]; the scalars and τ, τ̂_ext at the columns ``fixed`` (order of
-    WindingTask.bind_row); the robot side's ``truth`` block (may be empty) from column
-    ``fixed[10]`` (``q``, the first of the robot side's signals) on."""
+    """row[cols] = buf[src] (the path follower's signals), η₁ᵈ, η₂ᵈ, η̈₁ᵈ at ``fixed[2:5]``,
+    and :func:`_fill_common`'s columns."""
     for i in range(cols.shape[0]):
         row[cols[i]] = buf[src[i]]
-    row[fixed[0]] = t
-    row[fixed[1]] = phase
     row[fixed[2]] = e1d
     row[fixed[3]] = e2d
     row[fixed[4]] = e1dd
-    row[fixed[5]] = tau_m
-    row[fixed[6]] = tau_m_d
-    row[fixed[7]] = step_us
-    for j in range(tau.shape[0]):
-        row[fixed[8] + j] = tau[j]
-        row[fixed[9] + j] = tau_hat[j]
-    for i in range(truth.shape[0]):
-        row[fixed[10] + i] = truth[i]
+    _fill_common(row, fixed, tau, tau_hat, truth, t, phase, tau_m, tau_m_d, step_us)
