@@ -9,16 +9,18 @@ import pytest
 from ropewind.robot import Payload, iiwa7, iiwa14, lwr4
 from ropewind.robot.chain import (
     aba,
-    chain_dynamics_buffer,
     cho_inverse,
     cholesky,
     crba,
-    dynamics_terms,
-    forward_terms_packed,
-    joint_torques_packed,
     serial_chain,
     tcp_kinematics,
     tcp_placement,
+)
+from ropewind.robot.dynamics_terms import (
+    chain_dynamics_buffer,
+    dynamics_terms,
+    forward_terms_packed,
+    joint_torques_packed,
 )
 
 TOL_ABA_REL = 1e-12  # the compiled ABA against Pinocchio's (both exact; rounding only)
@@ -193,3 +195,23 @@ def test_non_serial_or_foreign_frames_are_refused():
     assert tcp_placement(m, m.getFrameId("dh3")) is None  # on joint 3, not the last
     free = pin.buildSampleModelHumanoidRandom()
     assert serial_chain(free) is None
+
+
+def test_the_rk4_stages_rotations_by_the_addition_formulas_are_the_direct_ones(rng):
+    """rk4_aba turns its stages' joints by cos(q + δ), sin(q + δ) from cos q, sin q and the
+    series of δ (robot.chain._shifted_rotations): the same rotations as the direct cosine and
+    sine to rounding, on both sides of the series' bound (0.03 rad: beyond, the direct ones)."""
+    from ropewind.robot.chain import _shifted_rotations, joint_rotation
+
+    E, *_ = serial_chain(lwr4().pin_model)
+    n = E.shape[0]
+    got, want = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
+    for scale in (1e-4, 3e-3, 0.029, 0.2):
+        for _ in range(200):
+            q = rng.uniform(-3.0, 3.0, n)
+            d = rng.uniform(-scale, scale, n)
+            _shifted_rotations(E, q, np.cos(q), np.sin(q), d, got)
+            for i in range(n):
+                joint_rotation(E, i, q[i] + d[i], want[i])
+            # the direct side rounds q + δ first: 2 ulp of |q| ≤ 3 rad (4.4e-16 each)
+            assert np.abs(got - want).max() <= 1e-15, scale

@@ -109,8 +109,8 @@ def test_flexible_plant_follows_the_path():
 
 
 def test_controller_on_pinocchio_gives_the_same_run(short_run):
-    """The controller's dynamics come from the compiled chain (``robot.chain.dynamics_terms``,
-    as the plant's ABA does); the same run with the controller on Pinocchio's
+    """The controller's dynamics come from the compiled chain (``robot.dynamics_terms``, as
+    the plant's ABA does); the same run with the controller on Pinocchio's
     ``computeAllTerms`` is the same to rounding. A slip shared by the plant and the controller
     (both on ``robot/chain.py``) would cancel out of the simulation: this run against an
     independent implementation is what catches it."""

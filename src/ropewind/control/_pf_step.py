@@ -32,7 +32,7 @@ from ropewind.control._tfl_kernel import PATH_FRAME, TFL_GAINS, TFL_OUT, tfl_law
 from ropewind.frames.parallel_transport import pt_frame_and_derivative_kernel
 from ropewind.layout import Dim, Layout, field_offset, field_view
 from ropewind.path.projection import projection_derivs, projection_step_kernel
-from ropewind.robot.chain import forward_terms_packed, joint_torques_packed
+from ropewind.robot.dynamics_terms import forward_terms_packed, joint_torques_packed
 from ropewind.robot.frame_terms import frame_terms_kernel
 from ropewind.winding.rope_plane import rope_plane_on, rope_plane_outputs
 from ropewind.winding.spool import spool_axis_error_kernel, spool_outputs, spool_step_kernel
@@ -100,7 +100,7 @@ def pf_step(
     eta2_d,
     eta1_dd,
 ):  # pragma: no cover - compiled
-    """One path-following step: the workspace's dynamics (``robot.chain.dynamics_terms``
+    """One path-following step: the workspace's dynamics (``robot.dynamics_terms.dynamics_terms``
     when its ``dynamics_buffer`` is not empty; else the caller ran
     ``RobotWorkspace.update_dynamics`` before), the TCP terms
     (:func:`ropewind.robot.frame_terms.frame_terms_kernel`), then τ and the step's signals in

@@ -12,7 +12,7 @@ from numba import njit
 
 from ropewind.control.poles import pd_gains
 from ropewind.exceptions import InvalidInputError
-from ropewind.robot.chain import forward_terms_packed, joint_torques_packed
+from ropewind.robot.dynamics_terms import forward_terms_packed, joint_torques_packed
 
 __all__ = ["ComputedTorqueController", "computed_torque_kernel"]
 
@@ -91,7 +91,7 @@ def computed_torque_kernel(
 ):  # pragma: no cover - compiled
     """Eq. (4.30) with the compiled dynamics (``RobotWorkspace`` "compiled"): v of (4.30b) in
     the order of the NumPy step, then τ = (M + B̃) v + C q̇ + g − τ̂_ext with M v + C q̇ + g by
-    RNEA at v (``robot.chain.joint_torques``, after its forward pass; no M). ``dyn``: the
+    RNEA at v (``robot.dynamics_terms.joint_torques``, after its forward pass; no M). ``dyn``: the
     workspace's ``dynamics_buffer``; ``Jw`` … ``a_j``: its ``frame_views`` arrays."""
     forward_terms_packed(dyn, q, dq, Jw, R_j, p_j, v_j, a_j)
     for i in range(q.shape[0]):

@@ -2,7 +2,7 @@
 
 Each 1 ms cycle of the winding (``sim.task.WindingTask``) steps three things after the
 measurement: the setpoint filter of η₁ᵈ (Eq. 4.21), the path follower (Eq. 3.25–3.63, with
-the robot's dynamics: ``robot.chain.dynamics_terms`` inside the call, or Pinocchio's
+the robot's dynamics: ``robot.dynamics_terms.dynamics_terms`` inside the call, or Pinocchio's
 ``computeAllTerms`` before it) and the supervisor's torque clip and joint checks. Called from
 Python one after the other they cost three dispatches and their glue; measured in the closed
 loop, the filter and the supervisor took 2 µs each for a few dozen flops. :func:`pf_cycle_kernel`
@@ -97,7 +97,7 @@ class PathFollowingCycle:
                 q, dq, pf.tau, True, pf.distance, pf.feasible, tension_ratio, motor_saturated,
                 clip=True,
             )  # fmt: skip
-        if self._pin_dynamics:  # else pf_step computes them (robot.chain.dynamics_terms)
+        if self._pin_dynamics:  # else pf_step computes them (robot.dynamics_terms.dynamics_terms)
             pf.ws.update_dynamics(q, dq)
         r = pf_cycle_kernel(*args, q, dq, tau_ext, pf.theta_star, target, steps)
         return self.complete(r, q, dq, tension_ratio, motor_saturated)

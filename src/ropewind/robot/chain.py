@@ -6,13 +6,9 @@ Python costs more than its arithmetic (~2 µs for ABA, ~1.6 µs for a frame Jaco
 and a compiled caller cannot call Pinocchio at all: the articulated-body algorithm with a
 classical RK4 step around it (the rigid plant), the composite-rigid-body algorithm M(q) with a
 Cholesky factorisation and inverse (the flexible plant, ``sim.plant.flexible_period``), the TCP
-pose and Jacobian, and what the controller reads of ``computeAllTerms`` (:func:`dynamics_terms`:
-M, C q̇ + g, the joint Jacobians and the last joint's motion; ``RobotWorkspace``). All are
-tested against Pinocchio (or numpy) to rounding (tests/robot/test_chain.py), and the closed
-loop with the controller on Pinocchio's ``computeAllTerms`` against the same loop on
-:func:`dynamics_terms` (tests/sim/test_closed_loop.py): the plant and the controller now
-share this module, so that test, not separate implementations, keeps a slip in it from
-cancelling out of a simulation.
+pose and Jacobian, and the spatial transforms the controller's compiled dynamics share
+(:mod:`ropewind.robot.dynamics_terms`). All are tested against Pinocchio (or numpy) to
+rounding (tests/robot/test_chain.py).
 """
 
 from __future__ import annotations
@@ -20,21 +16,20 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ropewind.layout import Dim, Layout, field_view
-
 __all__ = [
     "serial_chain",
     "tcp_placement",
     "aba",
     "rk4_aba",
     "crba",
-    "dynamics_terms",
-    "CHAIN_DYNAMICS",
-    "chain_dynamics_buffer",
-    "dynamics_terms_packed",
     "cholesky",
     "cho_inverse",
     "tcp_kinematics",
+    "add_force_to_parent",
+    "crba_rotated",
+    "joint_rotation",
+    "motion_from_parent",
+    "twist_column",
 ]
 
 
@@ -74,13 +69,9 @@ def _skew(v) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _joint_rotation(E, i, qi, R):  # pragma: no cover - compiled
+def joint_rotation(E, i, qi, R):  # pragma: no cover - compiled
     """R = E_i Rz(q_i): the rotation of joint i's frame in its parent's."""
-    cq, sq = np.cos(qi), np.sin(qi)
-    for r in range(3):
-        R[r, 0] = E[i, r, 0] * cq + E[i, r, 1] * sq
-        R[r, 1] = -E[i, r, 0] * sq + E[i, r, 1] * cq
-        R[r, 2] = E[i, r, 2]
+    _rotation_cs(E, i, np.cos(qi), np.sin(qi), R)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -191,7 +182,7 @@ def _add_congruence(I, U, inv_d, R, pi, P, scr):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _add_force_to_parent(f, R, pi, out):  # pragma: no cover - compiled
+def add_force_to_parent(f, R, pi, out):  # pragma: no cover - compiled
     """out += Xᵀ f: a spatial force f = [n; f] of the child in the parent's axes,
     f_p = R f, n_p = R n + p × f_p."""
     px, py, pz = pi[0], pi[1], pi[2]
@@ -207,7 +198,7 @@ def _add_force_to_parent(f, R, pi, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _motion_from_parent(m, R, pi, out):  # pragma: no cover - compiled
+def motion_from_parent(m, R, pi, out):  # pragma: no cover - compiled
     """out = X m: a spatial motion [ω; v] of the parent in the child's axes,
     ω = Rᵀ ω_p, v = Rᵀ (v_p + ω_p × p)."""
     px, py, pz = pi[0], pi[1], pi[2]
@@ -234,7 +225,15 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
     work: (4, n, 6, 6) scratch: rotations R (work[0, i, :3, :3]), articulated inertias
     (work[1]), and rows for v, c, pA, U, a (work[2, i, 0..4]); scr: (3, 6, 6) scratch.
     """
-    n = q.shape[0]
+    for i in range(q.shape[0]):
+        joint_rotation(E, i, q[i], work[0, i])
+    _aba_rotated(dq, u, p, inertia, arm, a0, ddq, work, scr)
+
+
+@njit(cache=True, nogil=True)
+def _aba_rotated(dq, u, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover - compiled
+    """:func:`aba` after the joint rotations are in work[0]."""
+    n = dq.shape[0]
     Rs = work[0]
     IA = work[1]
     vec = work[2]  # vec[i, 0] = v_i, vec[i, 1] = c_i, vec[i, 2] = pA_i, vec[i, 3] = U_i,
@@ -244,13 +243,12 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
     tmp = scr[1, 0]
     for i in range(n):
         R = Rs[i]
-        _joint_rotation(E, i, q[i], R)
         v = vec[i, 0]
         if i == 0:
             for r in range(6):
                 v[r] = 0.0
         else:
-            _motion_from_parent(vec[i - 1, 0], R, p[i], v)
+            motion_from_parent(vec[i - 1, 0], R, p[i], v)
         v[2] += dq[i]
         # c = v × (S dq): motion cross product with S dq = dq e_ωz.
         cvec = vec[i, 1]
@@ -296,12 +294,12 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
             )
         R = Rs[i]
         _add_congruence(Ia, U, invD, R, p[i], IA[i - 1], scr)
-        _add_force_to_parent(tmp, R, p[i], vec[i - 1, 2])
+        add_force_to_parent(tmp, R, p[i], vec[i - 1, 2])
     for i in range(n):
         a = vec[i, 4]
         cvec = vec[i, 1]
         ap = a0 if i == 0 else vec[i - 1, 4]
-        _motion_from_parent(ap, Rs[i], p[i], a)  # a = X a_p + c
+        motion_from_parent(ap, Rs[i], p[i], a)  # a = X a_p + c
         for r in range(6):
             a[r] += cvec[r]
         U = vec[i, 3]
@@ -315,30 +313,76 @@ def aba(q, dq, u, E, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cover -
 @njit(cache=True, nogil=True)
 def rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st):  # pragma: no cover
     """``substeps`` classical RK4 steps of h [s] of the chain's forward dynamics, in place
-    (st: (10, n) scratch for the stages)."""
+    (st: (14, n) scratch for the stages, and the joint angles' cosines and sines).
+
+    The stages' angles are q + δ with δ = (h/2) q̇, (h/2) v₂, h v₃: their rotations come from
+    cos q, sin q by the addition formulas (:func:`_shifted_rotations`), not from three more
+    sines and cosines per joint (measured: the RK4 step 0.75-0.80x the time)."""
     n = q.shape[0]
     k1, k2, k3, k4 = st[0], st[1], st[2], st[3]
-    q2, v2, q3, v3, q4, v4 = st[4], st[5], st[6], st[7], st[8], st[9]
+    v2, v3, v4, d = st[5], st[7], st[9], st[4]
+    c0, s0 = st[10], st[11]
+    Rs = work[0]
     for _ in range(substeps):
-        aba(q, dq, u, E, p, inertia, arm, a0, k1, work, scr)
         for i in range(n):
-            q2[i] = q[i] + 0.5 * h * dq[i]
+            c0[i] = np.cos(q[i])
+            s0[i] = np.sin(q[i])
+            _rotation_cs(E, i, c0[i], s0[i], Rs[i])
+        _aba_rotated(dq, u, p, inertia, arm, a0, k1, work, scr)
+        for i in range(n):
+            d[i] = 0.5 * h * dq[i]
             v2[i] = dq[i] + 0.5 * h * k1[i]
-        aba(q2, v2, u, E, p, inertia, arm, a0, k2, work, scr)
+        _shifted_rotations(E, q, c0, s0, d, Rs)
+        _aba_rotated(v2, u, p, inertia, arm, a0, k2, work, scr)
         for i in range(n):
-            q3[i] = q[i] + 0.5 * h * v2[i]
+            d[i] = 0.5 * h * v2[i]
             v3[i] = dq[i] + 0.5 * h * k2[i]
-        aba(q3, v3, u, E, p, inertia, arm, a0, k3, work, scr)
+        _shifted_rotations(E, q, c0, s0, d, Rs)
+        _aba_rotated(v3, u, p, inertia, arm, a0, k3, work, scr)
         for i in range(n):
-            q4[i] = q[i] + h * v3[i]
+            d[i] = h * v3[i]
             v4[i] = dq[i] + h * k3[i]
-        aba(q4, v4, u, E, p, inertia, arm, a0, k4, work, scr)
+        _shifted_rotations(E, q, c0, s0, d, Rs)
+        _aba_rotated(v4, u, p, inertia, arm, a0, k4, work, scr)
         w = h / 6.0
         for i in range(n):
             q[i] += w * (dq[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
             dq[i] += w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(n):
         ddq[i] = k4[i]
+
+
+_SHIFT_SERIES_MAX = 0.03  # |δ| [rad] up to which the series below are exact to rounding
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _rotation_cs(E, i, cq, sq, R):  # pragma: no cover - compiled
+    """R = E_i Rz(q_i) from cos q_i, sin q_i (:func:`joint_rotation`'s formula)."""
+    for r in range(3):
+        R[r, 0] = E[i, r, 0] * cq + E[i, r, 1] * sq
+        R[r, 1] = -E[i, r, 0] * sq + E[i, r, 1] * cq
+        R[r, 2] = E[i, r, 2]
+
+
+@njit(cache=True, nogil=True)
+def _shifted_rotations(E, q, c0, s0, d, Rs):  # pragma: no cover - compiled
+    """Rs[i] = E_i Rz(q_i + δ_i) from c0 = cos q, s0 = sin q and δ = ``d``:
+    cos(q + δ) = cos q cos δ − sin q sin δ, sin(q + δ) = sin q cos δ + cos q sin δ, with cos δ
+    and sin δ by their Taylor series to δ⁸ and δ⁷ (the next terms are below 2e-18 of them for
+    |δ| ≤ 0.03 rad: exact to rounding; δ = h q̇ is ~1e-3 rad at the arm's speeds); a larger δ
+    (a diverging plant) takes the direct cosine and sine."""
+    for i in range(q.shape[0]):
+        x = d[i]
+        if abs(x) <= _SHIFT_SERIES_MAX:
+            x2 = x * x
+            sd = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)))
+            cd = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)))
+            cq = c0[i] * cd - s0[i] * sd
+            sq = s0[i] * cd + c0[i] * sd
+        else:
+            cq = np.cos(q[i] + x)
+            sq = np.sin(q[i] + x)
+        _rotation_cs(E, i, cq, sq, Rs[i])
 
 
 @njit(cache=True, nogil=True)
@@ -354,12 +398,12 @@ def crba(q, E, p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
     """
     n = q.shape[0]
     for i in range(n):
-        _joint_rotation(E, i, q[i], work[0, i])
-    _crba_rotated(p, inertia, arm, M, work, scr)
+        joint_rotation(E, i, q[i], work[0, i])
+    crba_rotated(p, inertia, arm, M, work, scr)
 
 
 @njit(cache=True, nogil=True)
-def _crba_rotated(p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
+def crba_rotated(p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
     """:func:`crba` after the joint rotations are in work[0]."""
     n = p.shape[0]
     Rs = work[0]
@@ -379,154 +423,11 @@ def _crba_rotated(p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
         for j in range(i, 0, -1):
             for r in range(6):
                 g[r] = 0.0
-            _add_force_to_parent(f, Rs[j], p[j], g)
+            add_force_to_parent(f, Rs[j], p[j], g)
             for r in range(6):
                 f[r] = g[r]
             M[i, j - 1] = f[2]
             M[j - 1, i] = f[2]
-
-
-@njit(cache=True, nogil=True)
-def dynamics_terms(
-    q, dq, E, p, inertia, arm, a0, M, nle, Jw, R_j, p_j, v_j, a_j, work, scr
-):  # pragma: no cover - compiled
-    """What the controller reads of Pinocchio's ``computeAllTerms`` (``RobotWorkspace``), for
-    the same chain as :func:`aba`, in one pass:
-
-    - M (n, n): :func:`crba`, both triangles, armature on the diagonal (Eq. 2.46);
-    - nle (n,) = C(q, q̇) q̇ + g(q) (Eq. 2.46): the recursive Newton–Euler algorithm
-      (Featherstone, RBDA Table 5.1) at q̈ = 0;
-    - Jw (6, n): each joint's twist at the world origin, base axes, rows [v; ω] (Pinocchio's
-      ``data.J``, WORLD): [o_i × z_i; z_i] for joint i at o_i with axis z_i;
-    - R_j, p_j: the last joint's placement in the base (``data.oMi[n]``);
-    - v_j, a_j: its spatial velocity and its acceleration at q̈ = 0 without gravity, in its
-      own axes, [v; ω] (Pinocchio's order, ``data.v[n]``, ``data.a[n]``).
-
-    Internally spatial vectors are [ω; v] (as :func:`aba`); gravity enters the forces as the
-    base acceleration a0 = −g (RNEA's trick), not the accelerations a_j reports: in frame i
-    it is a_g,i = [0; oR_iᵀ a0_v] (no angular part, so no transport term).
-    work: (4, n, 6, 6) scratch (rotations work[0], composite inertias work[1], rows work[2]
-    as :func:`crba`, base placements in work[3, i, :3, :3] and work[3, i, 3, :3], v, a, f in
-    work[3, i, 4..5] and work[2, i, 2..]); scr: (3, 6, 6) scratch.
-    """
-    _forward_terms(q, dq, E, p, inertia, a0, Jw, R_j, p_j, v_j, a_j, work, scr)
-    n = q.shape[0]
-    Rs = work[0]
-    for i in range(n - 1, -1, -1):
-        f = work[2, i, 2]
-        nle[i] = f[2]
-        if i > 0:
-            _add_force_to_parent(f, Rs[i], p[i], work[2, i - 1, 2])
-    # M last: CRBA overwrites work[1] and work[2, 0, 0..1] (not the rows used above)
-    _crba_rotated(p, inertia, arm, M, work, scr)
-
-
-@njit(cache=True, nogil=True)
-def _forward_terms(q, dq, E, p, inertia, a0, Jw, R_j, p_j, v_j, a_j, work, scr):  # pragma: no cover
-    """The forward pass of :func:`dynamics_terms` (RNEA's, Featherstone RBDA Table 5.1, at
-    q̈ = 0): the joint rotations (work[0]), base placements, velocities, accelerations and the
-    link forces f_i = I_i (a_i + a_g,i) + v_i ×* I_i v_i (work[2, i, 2], not yet summed over
-    the successors), the joint Jacobians and the last joint's terms."""
-    n = q.shape[0]
-    Rs = work[0]
-    g0, g1, g2 = a0[3], a0[4], a0[5]
-    for i in range(n):
-        R = Rs[i]
-        _joint_rotation(E, i, q[i], R)
-        W = work[3, i]  # oR_i in W[:3, :3], o_i in W[3, :3]
-        v = work[3, i, 4]
-        a = work[3, i, 5]
-        f = work[2, i, 2]
-        if i == 0:
-            for r in range(3):
-                for c in range(3):
-                    W[r, c] = R[r, c]
-                W[3, r] = p[0, r]
-            for r in range(6):
-                v[r] = 0.0
-                a[r] = 0.0
-        else:
-            P = work[3, i - 1]
-            for r in range(3):
-                e0, e1, e2 = P[r, 0], P[r, 1], P[r, 2]
-                for c in range(3):
-                    W[r, c] = e0 * R[0, c] + e1 * R[1, c] + e2 * R[2, c]
-                W[3, r] = P[3, r] + e0 * p[i, 0] + e1 * p[i, 1] + e2 * p[i, 2]
-            _motion_from_parent(P[4], R, p[i], v)
-            _motion_from_parent(P[5], R, p[i], a)
-        # gravity in frame i: oR_iᵀ a0_v
-        ag0 = W[0, 0] * g0 + W[1, 0] * g1 + W[2, 0] * g2
-        ag1 = W[0, 1] * g0 + W[1, 1] * g1 + W[2, 1] * g2
-        ag2 = W[0, 2] * g0 + W[1, 2] * g1 + W[2, 2] * g2
-        d = dq[i]
-        v[2] += d
-        # a += v × (S q̇) (q̈ = 0; the joint's own velocity is in v already: ω × e_z d)
-        a[0] += v[1] * d
-        a[1] -= v[0] * d
-        a[3] += v[4] * d
-        a[4] -= v[3] * d
-        # f = I (a + a_g) + v ×* (I v)
-        w0, w1, w2, l0, l1, l2 = v[0], v[1], v[2], v[3], v[4], v[5]
-        b0, b1, b2, b3, b4, b5 = a[0], a[1], a[2], a[3] + ag0, a[4] + ag1, a[5] + ag2
-        Y = inertia[i]
-        h = scr[1, 0]
-        for r in range(6):
-            h[r] = (Y[r, 0] * w0 + Y[r, 1] * w1 + Y[r, 2] * w2 + Y[r, 3] * l0 + Y[r, 4] * l1
-                    + Y[r, 5] * l2)  # fmt: skip
-            f[r] = (Y[r, 0] * b0 + Y[r, 1] * b1 + Y[r, 2] * b2 + Y[r, 3] * b3 + Y[r, 4] * b4
-                    + Y[r, 5] * b5)  # fmt: skip
-        h0, h1, h2, k0, k1, k2 = h[0], h[1], h[2], h[3], h[4], h[5]
-        f[0] += w1 * h2 - w2 * h1 + l1 * k2 - l2 * k1
-        f[1] += w2 * h0 - w0 * h2 + l2 * k0 - l0 * k2
-        f[2] += w0 * h1 - w1 * h0 + l0 * k1 - l1 * k0
-        f[3] += w1 * k2 - w2 * k1
-        f[4] += w2 * k0 - w0 * k2
-        f[5] += w0 * k1 - w1 * k0
-        # Jw column i: [o_i × z_i; z_i] = [z_i × (0 − o_i); z_i]
-        _twist_column(Jw, i, W[0, 2], W[1, 2], W[2, 2], -W[3, 0], -W[3, 1], -W[3, 2])
-    last = work[3, n - 1]
-    for r in range(3):
-        for c in range(3):
-            R_j[r, c] = last[r, c]
-        p_j[r] = last[3, r]
-        v_j[r] = last[4, r + 3]
-        v_j[r + 3] = last[4, r]
-        a_j[r] = last[5, r + 3]
-        a_j[r + 3] = last[5, r]
-
-
-@njit(cache=True, nogil=True)
-def joint_torques(p, inertia, arm, ddq, tau, work, scr):  # pragma: no cover - compiled
-    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (Eq. 2.46) for this q̈ after :func:`_forward_terms` at
-    (q, q̇) (the same ``work``): RNEA completed for q̈ without M. The motion is linear in q̈, so
-    the accelerations add a_q̈,i = X_i a_q̈,i−1 + S q̈_i to those at q̈ = 0 and the forces
-    add I_i a_q̈,i to the forward pass's; the backward pass sums them towards the base and
-    τ_i = Sᵀ f_i + armature_i q̈_i (as Pinocchio's ``rnea``). One RNEA instead of the CRBA and
-    M q̈ (the CRBA costs as much as an ABA here, measured)."""
-    n = ddq.shape[0]
-    Rs = work[0]
-    prev = scr[1, 1]
-    cur = scr[1, 2]
-    for i in range(n):
-        if i == 0:
-            for r in range(6):
-                cur[r] = 0.0
-        else:
-            _motion_from_parent(prev, Rs[i], p[i], cur)
-        cur[2] += ddq[i]
-        f0 = work[2, i, 2]
-        f = work[2, i, 3]
-        Y = inertia[i]
-        for r in range(6):
-            f[r] = f0[r] + (Y[r, 0] * cur[0] + Y[r, 1] * cur[1] + Y[r, 2] * cur[2]
-                            + Y[r, 3] * cur[3] + Y[r, 4] * cur[4] + Y[r, 5] * cur[5])  # fmt: skip
-        for r in range(6):
-            prev[r] = cur[r]
-    for i in range(n - 1, -1, -1):
-        f = work[2, i, 3]
-        tau[i] = f[2] + arm[i] * ddq[i]
-        if i > 0:
-            _add_force_to_parent(f, Rs[i], p[i], work[2, i - 1, 3])
 
 
 @njit(cache=True, nogil=True)
@@ -621,13 +522,13 @@ def tcp_kinematics(q, E, p, tcp, T, J, scr):  # pragma: no cover - compiled
     T[3, 3] = 1.0
     for j in range(n):
         F = scr[j + 1]
-        _twist_column(
+        twist_column(
             J, j, F[0, 2], F[1, 2], F[2, 2], T[0, 3] - F[3, 0], T[1, 3] - F[3, 1], T[2, 3] - F[3, 2]
         )
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _twist_column(J, j, zx, zy, zz, dx, dy, dz):  # pragma: no cover - compiled
+def twist_column(J, j, zx, zy, zz, dx, dy, dz):  # pragma: no cover - compiled
     """Column j of a Jacobian for a revolute joint with axis z: [z × d; z], d from the joint's
     origin to the point whose velocity the rows give."""
     J[0, j] = zy * dz - zz * dy
@@ -636,65 +537,3 @@ def _twist_column(J, j, zx, zy, zz, dx, dy, dz):  # pragma: no cover - compiled
     J[3, j] = zx
     J[4, j] = zy
     J[5, j] = zz
-
-
-_n = Dim("n")
-
-#: :func:`dynamics_terms`' constants (:func:`serial_chain`) and scratch in one buffer, so that a
-#: compiled caller passes one array (a call costs ~130 ns per array argument).
-CHAIN_DYNAMICS = Layout(
-    "chain dynamics", dims=(_n,), E=(_n, 3, 3), p=(_n, 3), inertia=(_n, 6, 6), armature=(_n,),
-    a0=(6,), work=(4, _n, 6, 6), scr=(3, 6, 6),
-)  # fmt: skip
-_D = CHAIN_DYNAMICS.spec
-
-
-def chain_dynamics_buffer(model) -> np.ndarray | None:
-    """The :data:`CHAIN_DYNAMICS` buffer of a Pinocchio model for
-    :func:`dynamics_terms_packed`, or None if the model is not a chain :func:`serial_chain`
-    takes."""
-    chain = serial_chain(model)
-    if chain is None:
-        return None
-    n = model.nv
-    buf = CHAIN_DYNAMICS.zeros(n=n)
-    v = CHAIN_DYNAMICS.views(buf, n=n)
-    for name, src in zip(("E", "p", "inertia", "armature", "a0"), chain, strict=True):
-        getattr(v, name)[...] = src
-    return buf
-
-
-@njit(cache=True, nogil=True)
-def forward_terms_packed(buf, q, dq, Jw, R_j, p_j, v_j, a_j):  # pragma: no cover - compiled
-    """:func:`dynamics_terms`' forward pass alone (the joint terms, no M, no nle), for
-    :func:`joint_torques_packed` after the law's q̈; one :data:`CHAIN_DYNAMICS` buffer."""
-    nk = (q.shape[0],)
-    _forward_terms(
-        q, dq, field_view(buf, _D.E, nk), field_view(buf, _D.p, nk),
-        field_view(buf, _D.inertia, nk), field_view(buf, _D.a0, nk), Jw, R_j, p_j, v_j, a_j,
-        field_view(buf, _D.work, nk), field_view(buf, _D.scr, nk),
-    )  # fmt: skip
-
-
-@njit(cache=True, nogil=True)
-def joint_torques_packed(buf, ddq, tau):  # pragma: no cover - compiled
-    """:func:`joint_torques` after :func:`forward_terms_packed` (the same buffer)."""
-    nk = (ddq.shape[0],)
-    joint_torques(
-        field_view(buf, _D.p, nk), field_view(buf, _D.inertia, nk),
-        field_view(buf, _D.armature, nk), ddq, tau, field_view(buf, _D.work, nk),
-        field_view(buf, _D.scr, nk),
-    )  # fmt: skip
-
-
-@njit(cache=True, nogil=True)
-def dynamics_terms_packed(buf, q, dq, M, nle, Jw, R_j, p_j, v_j, a_j):  # pragma: no cover
-    """:func:`dynamics_terms` with its constants and scratch in one :data:`CHAIN_DYNAMICS`
-    buffer."""
-    nk = (q.shape[0],)
-    dynamics_terms(
-        q, dq, field_view(buf, _D.E, nk), field_view(buf, _D.p, nk),
-        field_view(buf, _D.inertia, nk), field_view(buf, _D.armature, nk),
-        field_view(buf, _D.a0, nk), M, nle, Jw, R_j, p_j, v_j, a_j,
-        field_view(buf, _D.work, nk), field_view(buf, _D.scr, nk),
-    )  # fmt: skip

@@ -52,7 +52,7 @@ class FrameTermsViews:
         data: its ``Data`` (the views stay valid while ``data`` lives: its buffers are never
             reallocated; the caller keeps ``data``), or None: arrays of the same shapes and
             memory orders owned by this object, for a workspace whose compiled dynamics write
-            them (``robot.chain.dynamics_terms``).
+            them (``robot.dynamics_terms.dynamics_terms``).
         frame_id: the frame (the TCP).
     """
 

@@ -1,7 +1,7 @@
 """The hot-path workspace of a robot model: M, C q̇ + g, the TCP pose, Jacobian and drift in
 preallocated arrays, one dynamics pass per control cycle (``RobotModel.workspace()``).
 
-The dynamics come from the compiled serial chain (``robot.chain.dynamics_terms``) where the
+The dynamics come from the compiled serial chain (``robot.dynamics_terms.dynamics_terms``) where the
 model is one (every SRS model), else from Pinocchio's ``computeAllTerms``; both give the same
 terms to rounding (tests/robot/test_robot_workspace.py), and a compiled caller (the path
 follower's step) can run the compiled pass inside its own call.
@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from ropewind.exceptions import InvalidInputError
-from ropewind.robot.chain import chain_dynamics_buffer, dynamics_terms_packed, tcp_placement
+from ropewind.robot.chain import tcp_placement
+from ropewind.robot.dynamics_terms import chain_dynamics_buffer, dynamics_terms_packed
 from ropewind.robot.frame_terms import FrameTermsViews, frame_terms_kernel
 
 __all__ = ["RobotWorkspace"]
@@ -42,14 +43,13 @@ class RobotWorkspace:
         dynamics: ``"compiled"`` or ``"pinocchio"``: who computes M, nle and the joint terms
             the TCP terms come from (see ``dynamics`` below).
         dynamics_buffer: the compiled dynamics' constants and scratch
-            (``robot.chain.CHAIN_DYNAMICS``) for a compiled caller that runs
-            ``robot.chain.dynamics_terms_packed`` itself (the path follower's step); empty with
-            ``"pinocchio"``.
+            (``robot.dynamics_terms.CHAIN_DYNAMICS``) for a compiled caller that runs them
+            itself (the path follower's step); empty with ``"pinocchio"``.
 
     Args:
         robot: the model, a ``ropewind.robot.RobotModel`` (not imported here: the model
             imports this module).
-        dynamics: ``"compiled"``: ``robot.chain.dynamics_terms`` (numba; a serial chain of
+        dynamics: ``"compiled"``: ``robot.dynamics_terms.dynamics_terms`` (numba; a serial chain of
             revolute joints with the TCP on its last link: every SRS model), the same terms as
             Pinocchio's ``computeAllTerms`` to rounding (tests/robot/test_robot_workspace.py);
             measured 0.5x its time, and a compiled caller can run it inside its own call.
