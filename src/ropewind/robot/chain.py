@@ -317,7 +317,8 @@ def rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st): 
 
     The stages' angles are q + δ with δ = (h/2) q̇, (h/2) v₂, h v₃: their rotations come from
     cos q, sin q by the addition formulas (:func:`_shifted_rotations`), not from three more
-    sines and cosines per joint (measured: the RK4 step 0.75-0.80x the time)."""
+    sines and cosines per joint (measured: the RK4 step 0.96-0.97x the time of the direct
+    ones, both compiled in one process, alternating blocks at the arm's speeds)."""
     n = q.shape[0]
     k1, k2, k3, k4 = st[0], st[1], st[2], st[3]
     v2, v3, v4, d = st[5], st[7], st[9], st[4]
