@@ -149,9 +149,28 @@ def _other_checks(s, path_active, feasible, distance, spool_on, checked):  # pra
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _hand_back(s, t0, r):  # pragma: no cover - compiled
+    """A cycle Python finishes (:data:`EXIT_PENDING`): when it began, and the kernel's result
+    (0 where ``r`` is -2: the kernel's checks passed, another decision is Python's)."""
+    s[_T0] = float(t0)
+    s[_R] = 0.0 if r == -2 else float(r)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _command(s, tau, task_tau, t0):  # pragma: no cover - compiled
+    """A quiet cycle's end: the command copied to the task's (logged and sent), and the
+    cycle's time [µs], kept in ``s`` and returned."""
+    for i in range(tau.shape[0]):
+        task_tau[i] = tau[i]
+    step_us = (clock_ns() - t0) * 1e-3
+    s[_STEP_US] = step_us
+    return step_us
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _cell_period(s, task_tau, extra, cell_tab):  # pragma: no cover - compiled
     """SimulatedRobot.send with ideal faults: the spool motor, the clock, the rope load and
-    the rigid period; the rope tracker's events (0: none)."""
+    the rigid period; the rope tracker's events (0: none; else also kept in ``s``)."""
     tau_m, sat = motor_step_kernel(s[_TAU_M], s[_CMD], s[_LIM], s[_PHI])
     s[_SEQ] += 1.0
     t = s[_SEQ] * s[_DT]
@@ -161,6 +180,7 @@ def _cell_period(s, task_tau, extra, cell_tab):  # pragma: no cover - compiled
         task_tau, extra, s[_H], int(s[_SUB]), t, tension, -tau_m, s[_LAG], s[_GAIN], cell_tab
     )
     s[_TAU_M], s[_TENSION], s[_SAT] = tau_m, tension, 1.0 if sat else 0.0
+    s[_NE] = float(ne)
     return ne
 
 
@@ -200,23 +220,17 @@ def lockstep_stretch(
         if r == 0 and traverse and math.isnan(s[_T_REACHED]) and e1d >= s[_LENGTH] - 1e-6:
             r = -2  # the path end is reached: the task records when
         if r != 0:
-            s[_T0] = float(t0)
-            s[_R] = 0.0 if r == -2 else float(r)
+            _hand_back(s, t0, r)
             return EXIT_PENDING, j
         s[_THETA] = buf[idx[0]]
         s[_E1D], s[_E2D], s[_E1DD] = e1d, x[1, 0], x[2, 0]
-        for i in range(tau.shape[0]):
-            task_tau[i] = tau[i]
-        step_us = (clock_ns() - t0) * 1e-3
-        s[_STEP_US] = step_us
+        step_us = _command(s, tau, task_tau, t0)
         # The log row (WindingRun.log_row: the task's signals and the cell's truth)
         fill_pf_row(
             rows[j], buf, cols, src, task_tau, tau_ext, fixed, truth, t, s[_PHASE], e1d,
             s[_E2D], s[_E1DD], s[_TAU_M], s[_CMD], step_us,
         )  # fmt: skip
-        ne = _cell_period(s, task_tau, extra, cell_tab)
-        if ne:
-            s[_NE] = float(ne)
+        if _cell_period(s, task_tau, extra, cell_tab):
             return EXIT_ROPE, j + 1
     return EXIT_LIMIT, n
 
@@ -259,20 +273,14 @@ def approach_stretch(
         if r == 0 and _other_checks(s, False, True, 0.0, spool_on, checked):
             r = -2
         if r != 0:
-            s[_T0] = float(t0)
-            s[_R] = 0.0 if r == -2 else float(r)
+            _hand_back(s, t0, r)
             return EXIT_PENDING, j
-        for i in range(ct_tau.shape[0]):
-            task_tau[i] = ct_tau[i]
-        step_us = (clock_ns() - t0) * 1e-3
-        s[_STEP_US] = step_us
+        step_us = _command(s, ct_tau, task_tau, t0)
         fill_approach_row(
             rows[j], fixed, nan_cols, b_col, task_tau, tau_ext, truth, T, t, s[_PHASE],
             s[_TAU_M], s[_CMD], step_us,
         )  # fmt: skip
-        ne = _cell_period(s, task_tau, extra, cell_tab)
-        if ne:
-            s[_NE] = float(ne)
+        if _cell_period(s, task_tau, extra, cell_tab):
             return EXIT_ROPE, j + 1
     return EXIT_LIMIT, n
 

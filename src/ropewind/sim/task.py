@@ -237,7 +237,7 @@ class WindingTask:
         behind = min(int(round((t - self._t_prev) / self.dt)) - 1, MAX_CATCH_UP_STEPS)
         self._t_prev = t
         spool_on = t >= mo.t_spool_on_s
-        self.motor_cmd = self._tau_m_d if spool_on else 0.0
+        self.motor_cmd = self._motor_cmd_at(t)
         if self._stop_steps_left >= 0:
             self.phase = Phase.SAFE_STOP
             tau = self.safe_stop.step(q_m, dq_m, tau_ext)
@@ -261,9 +261,8 @@ class WindingTask:
                 self._hold = float(pf.eta[0])  # η₁ at the switch-on: the arc length at ϑ*
                 self.eta_filter.reset(np.array([self._hold]))
                 self.pf_started = True
-            traverse = t >= mo.t_traversal_s
-            self.phase = Phase.TRAVERSAL if traverse else Phase.HOLD
-            target = self.length if traverse else self._hold
+            self.phase = self._pf_phase_at(t)
+            target = self.length if self.phase is Phase.TRAVERSAL else self._hold
             # η₁ᵈ filter, path follower, clip and joint checks: one compiled call (pf_cycle)
             cyc = self._cycle
             code = cyc.step(
@@ -273,6 +272,14 @@ class WindingTask:
             self.eta1_d, self.eta2_d, self.eta1_dd = cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd
             tau = pf.tau
         return self._end_step(code, tau, t, q_m, _clock, t0)
+
+    def _motor_cmd_at(self, t: float) -> float:
+        """The spool motor's command at robot time ``t`` [N m]: the set torque once it is on."""
+        return self._tau_m_d if t >= self._mo.t_spool_on_s else 0.0
+
+    def _pf_phase_at(self, t: float) -> Phase:
+        """The path follower's phase at robot time ``t``: the traversal, or the hold before."""
+        return Phase.TRAVERSAL if t >= self._mo.t_traversal_s else Phase.HOLD
 
     def _tension_ratio(self, state: RobotState) -> float | None:
         """The measured tension over the set one, once it is checked (None before)."""
@@ -360,18 +367,18 @@ class WindingTask:
             return {
                 "phase": float(Phase.APPROACH), "spool_on": float(spool_on),
                 "checked": float(t >= self._t_tension_check),
-                "motor_cmd": self._tau_m_d if spool_on else 0.0, "filter": filt,
+                "motor_cmd": self._motor_cmd_at(t), "filter": filt,
                 "ct": self.ct.kernel_args, "joint_limits": self.supervisor.joint_limits,
                 "row": (self._row_fixed, self._row_nan, self._row_b),
             }  # fmt: skip
         pf = self.pf
         return {
             "theta_star": pf.theta_star, "target": self.length if traverse else self._hold,
-            "phase": float(Phase.TRAVERSAL if traverse else Phase.HOLD),
+            "phase": float(self._pf_phase_at(t)),
             "spool_on": float(spool_on), "traverse": float(traverse),
             "checked": float(t >= self._t_tension_check),
             "t_reached": math.nan if self._t_reached is None else self._t_reached,
-            "motor_cmd": self._tau_m_d if spool_on else 0.0, "cycle": self._cycle._args,
+            "motor_cmd": self._motor_cmd_at(t), "cycle": self._cycle._args,
             "tau": pf.tau,
             "buf": pf.buffer, "idx": self._result_idx,
             "row": (self._row_cols, self._row_src, self._row_fixed),
@@ -387,12 +394,8 @@ class WindingTask:
         :meth:`resume_approach` or :meth:`resume_cycle`. A stretch crosses no boundary of the
         phase or the spool motor: both are those :meth:`step` sets at ``t_step``."""
         self._t_prev = t_step
-        mo = self._mo
-        if approach:
-            self.phase = Phase.APPROACH
-        else:
-            self.phase = Phase.TRAVERSAL if t_step >= mo.t_traversal_s else Phase.HOLD
-        self.motor_cmd = self._tau_m_d if t_step >= mo.t_spool_on_s else 0.0
+        self.phase = Phase.APPROACH if approach else self._pf_phase_at(t_step)
+        self.motor_cmd = self._motor_cmd_at(t_step)
         if done:
             self.step_us = step_us
             self.supervisor.saturated_steps = 0  # its quiet cycles clipped nothing
