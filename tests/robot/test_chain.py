@@ -215,3 +215,19 @@ def test_the_rk4_stages_rotations_by_the_addition_formulas_are_the_direct_ones(r
                 joint_rotation(E, i, q[i] + d[i], want[i])
             # the direct side rounds q + δ first: 2 ulp of |q| ≤ 3 rad (4.4e-16 each)
             assert np.abs(got - want).max() <= 1e-15, scale
+
+
+@pytest.mark.parametrize("name", list(_models()))
+def test_inertia_times_is_the_dense_product_to_the_last_bit(rng, name):
+    """chain.inertia_times skips the structural zeros of a rigid body's spatial inertia and
+    keeps the dense product's order: the same bits as Y @ v (a link whose inertia broke the
+    structure, or a reordered sum, would differ)."""
+    from ropewind.robot.chain import inertia_times
+
+    _, _, inertia, _, _ = serial_chain(_models()[name].pin_model)
+    for Y in inertia:
+        for _ in range(50):
+            v = rng.normal(size=6) * 10.0 ** rng.uniform(-3, 3, 6)
+            dense = [sum(Y[r, c] * v[c] for c in range(6)) for r in range(6)]  # left to right
+            got = inertia_times(Y, *v)
+            assert list(got) == dense

@@ -15,26 +15,41 @@ from ropewind.sim.log import read_log
 
 SCRIPT = textwrap.dedent(
     """
-    import sys
+    import pathlib, signal, sys, time
     from ropewind.sim.closed_loop import simulate
     from ropewind.sim.scenario import default_scenario
-    simulate(default_scenario(), frame="pt", log_path=sys.argv[1])
+    held = pathlib.Path(sys.argv[2])
+    # Ctrl-C as in a terminal, also when the tests run in a background job (which starts
+    # its children with SIGINT ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def hold(t_s, total_s):
+        # the run waits here for the test's signal once 4 s are simulated, once (the bar's
+        # close after Ctrl-C reports again): a run that finishes in under a second (the
+        # compiled loop) cannot outrun the test
+        if t_s >= 4.0 and not held.exists():
+            held.touch()
+            while True:
+                time.sleep(0.05)
+
+    simulate(default_scenario(), frame="pt", log_path=sys.argv[1], progress=hold)
     """
 )
 MIN_ROWS = 1000  # the run is killed after at least 1 s of simulated time was logged
 
 
 def _start_and_wait(log):
-    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(log)])
-    deadline = time.monotonic() + 120.0
+    held = log.with_suffix(".held")
+    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(log), str(held)])
+    deadline = time.monotonic() + 120.0  # only a bound for a broken run, not the condition
     while time.monotonic() < deadline:
-        if log.exists() and log.stat().st_size > 2 * MIN_ROWS * 8 * 80:
+        if held.exists() and log.exists() and log.stat().st_size > 2 * MIN_ROWS * 8 * 80:
             return proc
         if proc.poll() is not None:
             pytest.fail(f"the simulation ended before it could be killed (rc {proc.returncode})")
         time.sleep(0.2)
     proc.kill()
-    pytest.fail("the simulation did not start writing its log in time")
+    pytest.fail("the simulation did not reach its hold with its log written in time")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])

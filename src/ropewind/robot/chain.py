@@ -27,6 +27,7 @@ __all__ = [
     "tcp_kinematics",
     "add_force_to_parent",
     "crba_rotated",
+    "inertia_times",
     "joint_rotation",
     "motion_from_parent",
     "twist_column",
@@ -68,7 +69,7 @@ def _skew(v) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def joint_rotation(E, i, qi, R):  # pragma: no cover - compiled
     """R = E_i Rz(q_i): the rotation of joint i's frame in its parent's."""
     _rotation_cs(E, i, np.cos(qi), np.sin(qi), R)
@@ -97,30 +98,53 @@ def _rotate_symmetric(R, s00, s01, s02, s11, s12, s22):  # pragma: no cover - co
     )
 
 
+@njit(cache=True, nogil=True, inline="always")
+def inertia_times(Y, w0, w1, w2, l0, l1, l2):  # pragma: no cover - compiled
+    """Y [ω; v] for a rigid body's spatial inertia Y at a frame, Y = [Ī m[c]×; −m[c]× m 1]
+    (:func:`serial_chain`'s): the product without the structural zeros (the diagonal of
+    m[c]×, the off-diagonal of m 1), the other terms in the dense product's order, so the
+    result is the dense product's to the last bit; 24 products instead of 36. Not for an
+    articulated inertia (dense)."""
+    return (
+        Y[0, 0] * w0 + Y[0, 1] * w1 + Y[0, 2] * w2 + Y[0, 4] * l1 + Y[0, 5] * l2,
+        Y[1, 0] * w0 + Y[1, 1] * w1 + Y[1, 2] * w2 + Y[1, 3] * l0 + Y[1, 5] * l2,
+        Y[2, 0] * w0 + Y[2, 1] * w1 + Y[2, 2] * w2 + Y[2, 3] * l0 + Y[2, 4] * l1,
+        Y[3, 1] * w1 + Y[3, 2] * w2 + Y[3, 3] * l0,
+        Y[4, 0] * w0 + Y[4, 2] * w2 + Y[4, 4] * l1,
+        Y[5, 0] * w0 + Y[5, 1] * w1 + Y[5, 5] * l2,
+    )
+
+
 _NO_U = np.zeros(6)  # _add_congruence's U for a plain inertia (no rank-one term)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _add_pair(P, r, c, t):  # pragma: no cover - compiled
-    """P[r, c] += t and P[c, r] += t (an off-diagonal entry of a symmetric result)."""
-    P[r, c] += t
-    P[c, r] += t
+def _add_pair(out, base, r, c, t):  # pragma: no cover - compiled
+    """out[r, c] = base[r, c] + t and out[c, r] = base[c, r] + t (an off-diagonal entry of a
+    symmetric result)."""
+    out[r, c] = base[r, c] + t
+    out[c, r] = base[c, r] + t
 
 
-@njit(cache=True, nogil=True)
-def _add_congruence(I, U, inv_d, R, pi, P, scr):  # pragma: no cover - compiled
-    """P += Xᵀ Ia X with Ia = I − U Uᵀ·inv_d (the articulated inertia ABA passes to the parent;
-    U = 0 passes I itself), for the motion transform X = [Rᵀ 0; −Rᵀ[p]× Rᵀ] of a joint
-    (rotation R, origin p in the parent): a symmetric spatial inertia (6, 6) of the child moved
-    to the parent. Ia is never formed: each entry it needs is I_rc − U_r U_c·inv_d.
+@njit(cache=True, nogil=True, inline="always")
+def _add_congruence(I, U, inv_d, R, pi, base, out, scr):  # pragma: no cover - compiled
+    """out = base + Xᵀ Ia X with Ia = I − U Uᵀ·inv_d (the articulated inertia ABA passes to
+    the parent; U = 0 passes I itself), for the motion transform X = [Rᵀ 0; −Rᵀ[p]× Rᵀ] of a
+    joint (rotation R, origin p in the parent): a symmetric spatial inertia (6, 6) of the child
+    moved to the parent. Ia is never formed: each entry it needs is I_rc − U_r U_c·inv_d.
 
     In 3×3 blocks (X is never formed either), for Ia = [A B; Bᵀ C]:
     Xᵀ Ia X = [A' + V + Vᵀ − W P, B' + W; (B' + W)ᵀ, C'] with A' = R A Rᵀ (same for B', C'),
     P = [p]×, W = P C', V = P B'ᵀ. A', C' and W P (= P C' P) are symmetric: only their upper
     triangles are computed (from those of A and C), and the result is written symmetric.
     The blocks live in local variables (registers), not in scratch arrays: measured 35-40 %
-    faster than the same formulas through scratch memory. scr: (3, 6, 6) scratch, of which
-    only scr[0, 0:3, 0:3] (B') is used.
+    faster than the same formulas through scratch memory. Every entry of ``out`` is written
+    once (base = out adds in place; ABA starts from the parent's rigid inertia). scr: (3, 6, 6)
+    scratch, of which only scr[0, 0:3, 0:3] (B') is used.
+
+    Inlined into its callers, as :func:`add_force_to_parent`: a compiled call passes each
+    array as a struct and costs more than the arithmetic here (the plant's RK4 step, 12 such
+    calls per ABA, measured 0.73x the time with both inlined).
     """
     px, py, pz = pi[0], pi[1], pi[2]
     u0, u1, u2, u3, u4, u5 = U[0], U[1], U[2], U[3], U[4], U[5]
@@ -158,30 +182,30 @@ def _add_congruence(I, U, inv_d, R, pi, P, scr):  # pragma: no cover - compiled
     m00, m01, m02 = w01 * pz - w02 * py, w02 * px - w00 * pz, w00 * py - w01 * px
     m11, m12 = w12 * px - w10 * pz, w10 * py - w11 * px
     m22 = w20 * py - w21 * px
-    P[0, 0] += a00 + 2.0 * v00 - m00
-    P[1, 1] += a11 + 2.0 * v11 - m11
-    P[2, 2] += a22 + 2.0 * v22 - m22
-    _add_pair(P, 0, 1, a01 + v01 + v10 - m01)
-    _add_pair(P, 0, 2, a02 + v02 + v20 - m02)
-    _add_pair(P, 1, 2, a12 + v12 + v21 - m12)
-    _add_pair(P, 0, 3, b00 + w00)  # B' + W and its transpose
-    _add_pair(P, 0, 4, b01 + w01)
-    _add_pair(P, 0, 5, b02 + w02)
-    _add_pair(P, 1, 3, b10 + w10)
-    _add_pair(P, 1, 4, b11 + w11)
-    _add_pair(P, 1, 5, b12 + w12)
-    _add_pair(P, 2, 3, b20 + w20)
-    _add_pair(P, 2, 4, b21 + w21)
-    _add_pair(P, 2, 5, b22 + w22)
-    P[3, 3] += c00
-    P[4, 4] += c11
-    P[5, 5] += c22
-    _add_pair(P, 3, 4, c01)
-    _add_pair(P, 3, 5, c02)
-    _add_pair(P, 4, 5, c12)
+    out[0, 0] = base[0, 0] + (a00 + 2.0 * v00 - m00)
+    out[1, 1] = base[1, 1] + (a11 + 2.0 * v11 - m11)
+    out[2, 2] = base[2, 2] + (a22 + 2.0 * v22 - m22)
+    _add_pair(out, base, 0, 1, a01 + v01 + v10 - m01)
+    _add_pair(out, base, 0, 2, a02 + v02 + v20 - m02)
+    _add_pair(out, base, 1, 2, a12 + v12 + v21 - m12)
+    _add_pair(out, base, 0, 3, b00 + w00)  # B' + W and its transpose
+    _add_pair(out, base, 0, 4, b01 + w01)
+    _add_pair(out, base, 0, 5, b02 + w02)
+    _add_pair(out, base, 1, 3, b10 + w10)
+    _add_pair(out, base, 1, 4, b11 + w11)
+    _add_pair(out, base, 1, 5, b12 + w12)
+    _add_pair(out, base, 2, 3, b20 + w20)
+    _add_pair(out, base, 2, 4, b21 + w21)
+    _add_pair(out, base, 2, 5, b22 + w22)
+    out[3, 3] = base[3, 3] + c00
+    out[4, 4] = base[4, 4] + c11
+    out[5, 5] = base[5, 5] + c22
+    _add_pair(out, base, 3, 4, c01)
+    _add_pair(out, base, 3, 5, c02)
+    _add_pair(out, base, 4, 5, c12)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def add_force_to_parent(f, R, pi, out):  # pragma: no cover - compiled
     """out += Xᵀ f: a spatial force f = [n; f] of the child in the parent's axes,
     f_p = R f, n_p = R n + p × f_p."""
@@ -256,14 +280,9 @@ def _aba_rotated(dq, u, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cove
         d = dq[i]
         cvec[0], cvec[1], cvec[2] = w1 * d, -w0 * d, 0.0
         cvec[3], cvec[4], cvec[5] = l1 * d, -l0 * d, 0.0
-        # IA = I; pA = v ×* (I v).
-        for r in range(6):
-            acc = 0.0
-            for c in range(6):
-                IA[i, r, c] = inertia[i, r, c]
-                acc += inertia[i, r, c] * v[c]
-            tmp[r] = acc
-        h0, h1, h2, f0, f1, f2 = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[5]
+        # pA = v ×* (I v); IA starts as I (the last link's below, the others in the backward
+        # pass as I + the child's articulated inertia moved here).
+        h0, h1, h2, f0, f1, f2 = inertia_times(inertia[i], w0, w1, w2, l0, l1, l2)
         pa = vec[i, 2]
         # force cross: [ω×h + v×f; ω×f]
         pa[0] = w1 * h2 - w2 * h1 + l1 * f2 - l2 * f1
@@ -272,6 +291,9 @@ def _aba_rotated(dq, u, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cove
         pa[3] = w1 * f2 - w2 * f1
         pa[4] = w2 * f0 - w0 * f2
         pa[5] = w0 * f1 - w1 * f0
+    for r in range(6):
+        for c in range(6):
+            IA[n - 1, r, c] = inertia[n - 1, r, c]
     for i in range(n - 1, -1, -1):
         U = vec[i, 3]
         Ia = IA[i]
@@ -293,7 +315,7 @@ def _aba_rotated(dq, u, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cove
                 pa[r] + Ia[r, 0] * c0 + Ia[r, 1] * c1 + Ia[r, 3] * c3 + Ia[r, 4] * c4 + U[r] * k
             )
         R = Rs[i]
-        _add_congruence(Ia, U, invD, R, p[i], IA[i - 1], scr)
+        _add_congruence(Ia, U, invD, R, p[i], inertia[i - 1], IA[i - 1], scr)
         add_force_to_parent(tmp, R, p[i], vec[i - 1, 2])
     for i in range(n):
         a = vec[i, 4]
@@ -414,7 +436,7 @@ def crba_rotated(p, inertia, arm, M, work, scr):  # pragma: no cover - compiled
             for c in range(6):
                 Ic[i, r, c] = inertia[i, r, c]
     for i in range(n - 1, 0, -1):
-        _add_congruence(Ic[i], _NO_U, 0.0, Rs[i], p[i], Ic[i - 1], scr)
+        _add_congruence(Ic[i], _NO_U, 0.0, Rs[i], p[i], Ic[i - 1], Ic[i - 1], scr)
     f = work[2, 0, 0]  # F = I_c,i S in the frame of joint j
     g = work[2, 0, 1]  # F in the frame of joint j − 1
     for i in range(n):

@@ -23,6 +23,7 @@ from ropewind.layout import Dim, Layout, field_view
 from ropewind.robot.chain import (
     add_force_to_parent,
     crba_rotated,
+    inertia_times,
     joint_rotation,
     motion_from_parent,
     serial_chain,
@@ -123,13 +124,8 @@ def _forward_terms(q, dq, E, p, inertia, a0, Jw, R_j, p_j, v_j, a_j, work, scr):
         w0, w1, w2, l0, l1, l2 = v[0], v[1], v[2], v[3], v[4], v[5]
         b0, b1, b2, b3, b4, b5 = a[0], a[1], a[2], a[3] + ag0, a[4] + ag1, a[5] + ag2
         Y = inertia[i]
-        h = scr[1, 0]
-        for r in range(6):
-            h[r] = (Y[r, 0] * w0 + Y[r, 1] * w1 + Y[r, 2] * w2 + Y[r, 3] * l0 + Y[r, 4] * l1
-                    + Y[r, 5] * l2)  # fmt: skip
-            f[r] = (Y[r, 0] * b0 + Y[r, 1] * b1 + Y[r, 2] * b2 + Y[r, 3] * b3 + Y[r, 4] * b4
-                    + Y[r, 5] * b5)  # fmt: skip
-        h0, h1, h2, k0, k1, k2 = h[0], h[1], h[2], h[3], h[4], h[5]
+        h0, h1, h2, k0, k1, k2 = inertia_times(Y, w0, w1, w2, l0, l1, l2)
+        f[0], f[1], f[2], f[3], f[4], f[5] = inertia_times(Y, b0, b1, b2, b3, b4, b5)
         f[0] += w1 * h2 - w2 * h1 + l1 * k2 - l2 * k1
         f[1] += w2 * h0 - w0 * h2 + l2 * k0 - l0 * k2
         f[2] += w0 * h1 - w1 * h0 + l0 * k1 - l1 * k0
@@ -170,10 +166,9 @@ def joint_torques(p, inertia, arm, ddq, tau, work, scr):  # pragma: no cover - c
         cur[2] += ddq[i]
         f0 = work[2, i, 2]
         f = work[2, i, 3]
-        Y = inertia[i]
+        y = inertia_times(inertia[i], cur[0], cur[1], cur[2], cur[3], cur[4], cur[5])
         for r in range(6):
-            f[r] = f0[r] + (Y[r, 0] * cur[0] + Y[r, 1] * cur[1] + Y[r, 2] * cur[2]
-                            + Y[r, 3] * cur[3] + Y[r, 4] * cur[4] + Y[r, 5] * cur[5])  # fmt: skip
+            f[r] = f0[r] + y[r]
         for r in range(6):
             prev[r] = cur[r]
     for i in range(n - 1, -1, -1):
