@@ -32,7 +32,7 @@ def test_the_cycle_is_its_pieces(frame, fused, tau_max_scale, rng):
     _, _, pf2, filt2, sup2, _ = _parts(frame, tau_max_scale)
     cyc = PathFollowingCycle(filt, pf, sup)
     if not fused:
-        cyc._args = None  # the path taken for a curve whose projection runs in Python
+        cyc.kernel_args = None  # the path taken for a curve whose projection runs in Python
     q0 = _start(robot, curve, q_ref, rng)
     a, w = 0.02 * rng.normal(size=7), 2.0 + rng.random(7)
     for c, f in ((pf, filt), (pf2, filt2)):

@@ -58,13 +58,15 @@ class PathFollowingCycle:
         self._y = x.reshape(-1)  # y, ẏ, ÿ of the one channel (a view)
         pa = pf.step_kernel_args
         self._pin_dynamics = pf.ws.dynamics != "compiled"
-        self._args = None  # no compiled cycle: the path follower's projection runs in Python
+        # pf_cycle_kernel's arguments before the measured state, also for a compiled caller
+        # (sim.lockstep); None: no compiled cycle, the path follower's projection runs in Python
+        self.kernel_args: tuple | None = None
         if pa is not None:
             self._arrays = CYCLE_ARRAYS.bind(
                 A_d=A_d, b_d=b_d, du_max=du_max, r=r, x=x, u=u,
                 joint_limits=supervisor.joint_limits, tau=pf.tau,
             )  # fmt: skip
-            self._args = (self._arrays.addresses, *pa)
+            self.kernel_args = (self._arrays.addresses, *pa)
 
     def step(
         self,
@@ -87,7 +89,7 @@ class PathFollowingCycle:
             tension_ratio, motor_saturated: as in ``SafetySupervisor.check``.
         """
         pf = self.pf
-        args = self._args
+        args = self.kernel_args
         if args is None:  # the same steps from Python, and the supervisor's own check
             f = self.eta_filter
             for _ in range(steps):

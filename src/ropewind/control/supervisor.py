@@ -199,6 +199,13 @@ class SafetySupervisor:
         return self.code.describe(self.detail)
 
 
+# StopReason's codes as plain ints: constants of the compiled twin below
+_PROJECTION_INFEASIBLE = int(StopReason.PROJECTION_INFEASIBLE)
+_PATH_DISTANCE = int(StopReason.PATH_DISTANCE)
+_SPOOL_MOTOR_SATURATED = int(StopReason.SPOOL_MOTOR_SATURATED)
+_ROPE_TENSION_LOST = int(StopReason.ROPE_TENSION_LOST)
+
+
 def path_and_rope_code(
     path_active: bool,
     feasible: bool,
@@ -215,13 +222,13 @@ def path_and_rope_code(
     ratio. Plain Python, compiled once more as :data:`path_and_rope_code_kernel` for the
     lockstep loop's compiled stretch (``sim.lockstep``): one declaration of the rules."""
     if path_active and not feasible:
-        return 6  # StopReason.PROJECTION_INFEASIBLE
+        return _PROJECTION_INFEASIBLE
     if path_active and distance > max_distance:
-        return 5  # StopReason.PATH_DISTANCE
+        return _PATH_DISTANCE
     if motor_saturated:
-        return 8  # StopReason.SPOOL_MOTOR_SATURATED
+        return _SPOOL_MOTOR_SATURATED
     if tension_checked and tension_ratio < min_tension_ratio:
-        return 7  # StopReason.ROPE_TENSION_LOST
+        return _ROPE_TENSION_LOST
     return 0
 
 

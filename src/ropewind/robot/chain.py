@@ -335,7 +335,7 @@ def _aba_rotated(dq, u, p, inertia, arm, a0, ddq, work, scr):  # pragma: no cove
 @njit(cache=True, nogil=True)
 def rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st):  # pragma: no cover
     """``substeps`` classical RK4 steps of h [s] of the chain's forward dynamics, in place
-    (st: (14, n) scratch for the stages, and the joint angles' cosines and sines).
+    (st: (10, n) scratch for the stages, and the joint angles' cosines and sines).
 
     The stages' angles are q + δ with δ = (h/2) q̇, (h/2) v₂, h v₃: their rotations come from
     cos q, sin q by the addition formulas (:func:`_shifted_rotations`), not from three more
@@ -343,8 +343,8 @@ def rk4_aba(q, dq, u, h, substeps, E, p, inertia, arm, a0, ddq, work, scr, st): 
     ones, both compiled in one process, alternating blocks at the arm's speeds)."""
     n = q.shape[0]
     k1, k2, k3, k4 = st[0], st[1], st[2], st[3]
-    v2, v3, v4, d = st[5], st[7], st[9], st[4]
-    c0, s0 = st[10], st[11]
+    d, v2, v3, v4 = st[4], st[5], st[6], st[7]
+    c0, s0 = st[8], st[9]
     Rs = work[0]
     for _ in range(substeps):
         for i in range(n):

@@ -35,10 +35,10 @@ _n = Dim("n")  # joints
 
 #: The buffers of the compiled RK4 of the articulated-body algorithm
 #: (``robot.chain.rk4_aba``) for n joints: the held input u = τ + τ_ext [N m], the last q̈
-#: [rad/s²], ABA's per-link work (4, n, 6, 6) and scratch (3, 6, 6), the RK4 stages (14, n).
+#: [rad/s²], ABA's per-link work (4, n, 6, 6) and scratch (3, 6, 6), the RK4 stages (10, n).
 RK4_ABA = Layout(
     "rk4 aba buffers", dims=(_n,), u=(_n,), ddq=(_n,), work=(4, _n, 6, 6), aba=(3, 6, 6),
-    stages=(14, _n),
+    stages=(10, _n),
 )  # fmt: skip
 
 

@@ -16,7 +16,6 @@ the real-time loop runner (:mod:`ropewind.rt.runner`) alike.
 from __future__ import annotations
 
 import math
-from time import perf_counter as _clock
 
 import numpy as np
 from numba import njit
@@ -230,13 +229,12 @@ class WindingTask:
         self._q_last = q_m
         mo = self._mo
         pf = self.pf
-        t0 = _clock()
+        t0 = monotonic()  # the clock a compiled stretch times its cycles with
         # Robot periods since the last call beyond the one of this call: a real-time robot
         # steps on by itself when a command is late; the setpoint filters catch up, so that the
         # desired motion stays a function of robot time.
         behind = min(int(round((t - self._t_prev) / self.dt)) - 1, MAX_CATCH_UP_STEPS)
         self._t_prev = t
-        spool_on = t >= mo.t_spool_on_s
         self.motor_cmd = self._motor_cmd_at(t)
         if self._stop_steps_left >= 0:
             self.phase = Phase.SAFE_STOP
@@ -250,7 +248,7 @@ class WindingTask:
             tau = self.ct.step(q_m, dq_m, qd, dqd, ddqd, tau_ext)
             code = self.supervisor.check(
                 q_m, dq_m, tau, False, 0.0, True, self._tension_ratio(state),
-                spool_on and state.motor_saturated, clip=True,
+                self._motor_saturated(state), clip=True,
             )  # fmt: skip
             cycles_left = int(round((mo.t_controller_on_s - t) / self.dt))
             if 1 <= cycles_left <= PREWARM_CYCLES:
@@ -267,11 +265,11 @@ class WindingTask:
             cyc = self._cycle
             code = cyc.step(
                 q_m, dq_m, tau_ext, target, behind + 1, self._tension_ratio(state),
-                spool_on and state.motor_saturated,
+                self._motor_saturated(state),
             )  # fmt: skip
             self.eta1_d, self.eta2_d, self.eta1_dd = cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd
             tau = pf.tau
-        return self._end_step(code, tau, t, q_m, _clock, t0)
+        return self._end_step(code, tau, t, q_m, t0)
 
     def _motor_cmd_at(self, t: float) -> float:
         """The spool motor's command at robot time ``t`` [N m]: the set torque once it is on."""
@@ -280,6 +278,10 @@ class WindingTask:
     def _pf_phase_at(self, t: float) -> Phase:
         """The path follower's phase at robot time ``t``: the traversal, or the hold before."""
         return Phase.TRAVERSAL if t >= self._mo.t_traversal_s else Phase.HOLD
+
+    def _motor_saturated(self, state: RobotState) -> bool:
+        """The spool motor saturated, which counts once it is on."""
+        return state.t >= self._mo.t_spool_on_s and state.motor_saturated
 
     def _tension_ratio(self, state: RobotState) -> float | None:
         """The measured tension over the set one, once it is checked (None before)."""
@@ -290,16 +292,14 @@ class WindingTask:
         (``sim.lockstep``: its pre-cycle work done there as :meth:`step` does it, then
         ``pf_cycle_kernel``, which returned ``r``), begun at ``t0`` (``ropewind.clock``): the
         supervisor's decision and the rest of :meth:`step`. Returns τ as :meth:`step` does."""
-        t = state.t
         cyc = self._cycle
-        spool_on = t >= self._mo.t_spool_on_s
         code = cyc.complete(
-            r, state.q, state.dq, self._tension_ratio(state), spool_on and state.motor_saturated
+            r, state.q, state.dq, self._tension_ratio(state), self._motor_saturated(state)
         )
         self.eta1_d, self.eta2_d, self.eta1_dd = cyc.eta1_d, cyc.eta2_d, cyc.eta1_dd
-        return self._end_step(code, self.pf.tau, t, state.q, monotonic, t0)
+        return self._end_step(code, self.pf.tau, state.t, state.q, t0)
 
-    def _end_step(self, code, tau, t: float, q_m, clock, t0: float) -> np.ndarray:
+    def _end_step(self, code, tau, t: float, q_m, t0: float) -> np.ndarray:
         """The end of :meth:`step` after the controller's command ``tau`` and the supervisor's
         ``code``: a stop, the logged command and cycle time, and whether the task is over."""
         tau_finite = False  # known to be finite (no test needed below)
@@ -309,7 +309,7 @@ class WindingTask:
                 self.safe_stop.start(tau, q_m)
             tau_finite = code == 0  # code 1 is the first check: any non-finite q, dq or τ
         self.tau[:] = tau
-        self.step_us = (clock() - t0) * 1e6
+        self.step_us = (monotonic() - t0) * 1e6
 
         # When is the task over?
         if self._stop_steps_left == 0 or not (
@@ -333,7 +333,7 @@ class WindingTask:
         """What ``sim.lockstep`` needs of the task for a whole run (``STRETCH_STATE``'s names),
         or None when the path-following cycle is not one compiled call with the dynamics
         inside (a curve projected in Python, a model on Pinocchio's dynamics)."""
-        if self._cycle._args is None or self.ct.kernel_args is None:
+        if self._cycle.kernel_args is None or self.ct.kernel_args is None:
             return None  # (the computed torque's kernel: the compiled dynamics)
         mo, lim = self._mo, self._sa
         return {
@@ -378,7 +378,7 @@ class WindingTask:
             "spool_on": float(spool_on), "traverse": float(traverse),
             "checked": float(t >= self._t_tension_check),
             "t_reached": math.nan if self._t_reached is None else self._t_reached,
-            "motor_cmd": self._motor_cmd_at(t), "cycle": self._cycle._args,
+            "motor_cmd": self._motor_cmd_at(t), "cycle": self._cycle.kernel_args,
             "tau": pf.tau,
             "buf": pf.buffer, "idx": self._result_idx,
             "row": (self._row_cols, self._row_src, self._row_fixed),
@@ -410,13 +410,11 @@ class WindingTask:
         torque, the clip and joint checks: ``clipped + 2·state`` = ``r``) ran in a compiled
         stretch (``sim.lockstep``), begun at ``t0`` (``ropewind.clock``): the supervisor's
         decision and the rest of :meth:`step`."""
-        t = state.t
-        spool_on = t >= self._mo.t_spool_on_s
         code = self.supervisor.judge(
             bool(r & 1), r >> 1, state.q, state.dq, False, 0.0, True, self._tension_ratio(state),
-            spool_on and state.motor_saturated,
+            self._motor_saturated(state),
         )  # fmt: skip
-        return self._end_step(code, self.ct.tau, t, state.q, monotonic, t0)
+        return self._end_step(code, self.ct.tau, state.t, state.q, t0)
 
     def _prewarm(self, i: int, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> None:
         """Piece ``i`` of a dry run of the path follower's switch-on, one per cycle in the
